@@ -6,6 +6,7 @@ line (formulas (7)-(11)).  Angles are in radians; frames and Euler conventions a
 :mod:`models.frames` (ENU navigation frame, ``dcm_nb`` maps body to ENU).  The paper's Table 1
 and Fig. 3 are reproduced in :mod:`align.paper`.
 """
+
 from ._inputs import PARALLEL_SIN_TOL, POLE_LATITUDE_LIMIT
 from .coarse import Alignment, coarse_align
 from .errors import (

@@ -3,6 +3,7 @@
 The thresholds live here so that :mod:`align.latitude`, :mod:`align.coarse` and :mod:`align.errors`
 agree on where the geometry stops being usable.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -32,8 +33,9 @@ def as_vectors(x, name: str, unit: str) -> np.ndarray:
     if np.any(bad):
         i = int(np.argmax(np.atleast_1d(bad)))
         where = f" sample {i}" if a.ndim == 2 else ""
-        raise ValueError(f"{name}{where} = {np.atleast_2d(a)[i].tolist()} {unit} is not finite "
-                         "(NaN and infinity are not allowed)")
+        raise ValueError(
+            f"{name}{where} = {np.atleast_2d(a)[i].tolist()} {unit} is not finite (NaN and infinity are not allowed)"
+        )
     return a
 
 
@@ -75,25 +77,30 @@ def rest_geometry(f_b: np.ndarray, w_b: np.ndarray):
     try:
         np.broadcast_shapes(f_b.shape, w_b.shape)
     except ValueError:
-        raise ValueError(f"f_b of shape {f_b.shape} and w_b of shape {w_b.shape} do not pair sample by "
-                         "sample; give (3,) or (n, 3) arrays with the same n") from None
+        raise ValueError(
+            f"f_b of shape {f_b.shape} and w_b of shape {w_b.shape} do not pair sample by "
+            "sample; give (3,) or (n, 3) arrays with the same n"
+        ) from None
     norm_f = np.linalg.norm(f_b, axis=-1)
     norm_w = np.linalg.norm(w_b, axis=-1)
     tiny = np.finfo(float).tiny
     for norm, name, unit in ((norm_f, "f_b", "m/s^2"), (norm_w, "w_b", "rad/s")):
         zero = norm <= tiny
         if np.any(zero):
-            raise ValueError(f"{name} is the zero vector{_sample(zero)} (norm {np.max(norm * zero):.3g} "
-                             f"{unit}): it has no direction")
+            raise ValueError(
+                f"{name} is the zero vector{_sample(zero)} (norm {np.max(norm * zero):.3g} {unit}): it has no direction"
+            )
     cross = np.cross(w_b, f_b)
     norm_cross = np.linalg.norm(cross, axis=-1)
     sin_angle = norm_cross / (norm_f * norm_w)
     parallel = sin_angle < PARALLEL_SIN_TOL
     if np.any(parallel):
         s = float(np.min(sin_angle))
-        raise ValueError(f"w_b is parallel to f_b{_sample(parallel)} (angle {s:.3g} rad from (anti)parallel, "
-                         f"below {PARALLEL_SIN_TOL:g}): the latitude is singular and the east direction "
-                         "w x f is undefined")
+        raise ValueError(
+            f"w_b is parallel to f_b{_sample(parallel)} (angle {s:.3g} rad from (anti)parallel, "
+            f"below {PARALLEL_SIN_TOL:g}): the latitude is singular and the east direction "
+            "w x f is undefined"
+        )
     return np.sum(w_b * f_b, axis=-1), cross, norm_cross
 
 
@@ -103,7 +110,9 @@ def check_not_polar(lat_rad, what: str) -> np.ndarray:
     polar = np.abs(lat) > POLE_LATITUDE_LIMIT
     if np.any(polar):
         v = np.ravel(lat)[np.argmax(np.ravel(polar))]
-        raise ValueError(f"{what} undefined near the pole: latitude {np.rad2deg(v):.6g} deg is beyond "
-                         f"+-{np.rad2deg(POLE_LATITUDE_LIMIT):g} deg (horizontal Earth rate cos(lat) * "
-                         "OMEGA_IE too small)")
+        raise ValueError(
+            f"{what} undefined near the pole: latitude {np.rad2deg(v):.6g} deg is beyond "
+            f"+-{np.rad2deg(POLE_LATITUDE_LIMIT):g} deg (horizontal Earth rate cos(lat) * "
+            "OMEGA_IE too small)"
+        )
     return lat

@@ -22,6 +22,7 @@ dominates alone; where neighbours overlap they lift the reading.  :func:`fit_noi
 draws the four lines jointly, by a weighted least-squares fit to the Allan variance, and returns the
 tangent values beside them as upper bounds.
 """
+
 from __future__ import annotations
 
 import math
@@ -29,7 +30,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from models.imu import FLICKER_FLOOR  # 0.664: the Allan floor of flicker noise per unit of B
+from ins_testbed.models.units import FLICKER_FLOOR  # 0.664: the Allan floor of flicker noise per unit of B
 
 #: Longest averaging time computed by default, as a fraction of the record length: beyond T/8 the
 #: overlapping estimate has fewer than about six degrees of freedom.

@@ -1,11 +1,12 @@
 """Analytic coarse alignment at rest: latitude, levelling and gyrocompass azimuth from mean f and w."""
+
 from __future__ import annotations
 
 from dataclasses import dataclass
 
 import numpy as np
 
-from models.frames import euler_from_dcm
+from ins_testbed.models.frames import euler_from_dcm
 
 from ._inputs import as_vectors, check_not_polar, rest_geometry
 from .errors import ImuErrors, euler_error, predicted_sigma

@@ -11,14 +11,15 @@ Conventions (all checked against a direct perturbation of :func:`align.coarse_al
   ``phi_U = -eps_E/(Omega cos lat) + (nabla_E/g) tan(lat)`` agree with the perturbation.
 * Azimuth is clockwise, so a counter-clockwise ``phi_U`` raises the azimuth of the body by ``+phi_U``.
 """
+
 from __future__ import annotations
 
 from dataclasses import dataclass, fields
 
 import numpy as np
 
-from models.earth import OMEGA_IE, check_latitude, normal_gravity
-from models.frames import euler_from_dcm
+from ins_testbed.models.earth import OMEGA_IE, check_latitude, normal_gravity
+from ins_testbed.models.frames import euler_from_dcm
 
 from ._inputs import check_finite, check_not_polar
 
@@ -181,11 +182,14 @@ def _euler_map(dcm_nb) -> np.ndarray:
     sa, ca = np.sin(azimuth), np.cos(azimuth)
     tp, cp = np.tan(pitch), np.cos(pitch)
     z, o = np.zeros_like(sa), np.ones_like(sa)
-    return np.stack([
-        np.stack([-tp * sa, -tp * ca, o], -1),        # azimuth: phi_U plus a tilt term when pitched
-        np.stack([-ca, sa, z], -1),                   # pitch
-        np.stack([-sa / cp, -ca / cp, z], -1),        # roll
-    ], -2)
+    return np.stack(
+        [
+            np.stack([-tp * sa, -tp * ca, o], -1),  # azimuth: phi_U plus a tilt term when pitched
+            np.stack([-ca, sa, z], -1),  # pitch
+            np.stack([-sa / cp, -ca / cp, z], -1),  # roll
+        ],
+        -2,
+    )
 
 
 def misalignment_to_euler_error(dcm_nb, phi_n):
@@ -274,8 +278,7 @@ def euler_error(dcm_nb, lat, eps_b, nabla_b, *, g=None, omega: float = OMEGA_IE)
     return {name: d[..., i] for i, name in enumerate(ANGLES)}
 
 
-def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=None,
-                    omega: float = OMEGA_IE) -> dict:
+def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=None, omega: float = OMEGA_IE) -> dict:
     """Predicted 1-sigma of the coarse-alignment estimate by linear propagation.
 
     ``cov = J S J^T`` with ``J`` from :func:`error_jacobian` and ``S`` the body-frame covariance of

@@ -1,9 +1,10 @@
 """Latitude from one strapdown IMU at rest: the paper's formula (4) and the classic gyrocompass latitude."""
+
 from __future__ import annotations
 
 import numpy as np
 
-from models.earth import OMEGA_IE
+from ins_testbed.models.earth import OMEGA_IE
 
 from ._inputs import as_vectors, check_finite, rest_geometry
 
@@ -75,6 +76,8 @@ def gyrocompass_latitude(w_x, w_y, *, rtol: float = 1e-6, omega: float = OMEGA_I
     too_big = ratio > 1.0 + rtol
     if np.any(too_big):
         v = np.ravel(np.broadcast_to(ratio, too_big.shape))[np.argmax(np.ravel(too_big))]
-        raise ValueError(f"horizontal rate sqrt(w_x^2 + w_y^2) = {v:.9g} Omega exceeds the Earth rate by more "
-                         f"than rtol = {rtol:g}: not a gyrocompass at rest")
+        raise ValueError(
+            f"horizontal rate sqrt(w_x^2 + w_y^2) = {v:.9g} Omega exceeds the Earth rate by more "
+            f"than rtol = {rtol:g}: not a gyrocompass at rest"
+        )
     return np.arccos(np.minimum(ratio, 1.0))

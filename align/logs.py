@@ -91,6 +91,7 @@ heading of the x (right) axis.  The recorded attitude is converted to :mod:`mode
 angles of that same RFU frame for comparison, and the estimate is also given as PSINS
 ``pitch, roll, yaw``.
 """
+
 from __future__ import annotations
 
 import math
@@ -100,13 +101,11 @@ from pathlib import Path
 
 import numpy as np
 
-from models.earth import ARCSEC, DEG_PER_H, OMEGA_IE
-from models.frames import euler_from_dcm, rot_x, rot_y, rot_z
+from ins_testbed.models.earth import OMEGA_IE
+from ins_testbed.models.frames import euler_from_dcm, rot_x, rot_y, rot_z
+from ins_testbed.models.units import ARCSEC, DEG_PER_H, G_N
 
 from .coarse import coarse_align
-
-#: Standard gravity, m/s^2: the unit ``g`` of ``accel_units`` (a unit, not the local gravity).
-STANDARD_GRAVITY = 9.80665
 
 #: Column names of the two CSV variants, without the optional ``t``.
 CSV_RATE_COLUMNS = ("wx", "wy", "wz", "fx", "fy", "fz")
@@ -114,12 +113,21 @@ CSV_INCREMENT_COLUMNS = ("dthx", "dthy", "dthz", "dvx", "dvy", "dvz")
 
 #: Unit name -> factor to SI (rad/s, m/s^2, rad, m/s), per column kind.
 GYRO_RATE_UNITS = {"rad/s": 1.0, "deg/s": math.radians(1.0), "deg/h": DEG_PER_H}
-ACCEL_RATE_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": STANDARD_GRAVITY}
+ACCEL_RATE_UNITS = {"m/s^2": 1.0, "m/s2": 1.0, "g": G_N}
 GYRO_INCREMENT_UNITS = {"rad": 1.0, "deg": math.radians(1.0)}
 ACCEL_INCREMENT_UNITS = {"m/s": 1.0}
 
-_HEADER_KEYS = ("rate_hz", "gyro_units", "accel_units", "lat_deg", "lon_deg", "height_m",
-                "azimuth_deg", "pitch_deg", "roll_deg")
+_HEADER_KEYS = (
+    "rate_hz",
+    "gyro_units",
+    "accel_units",
+    "lat_deg",
+    "lon_deg",
+    "height_m",
+    "azimuth_deg",
+    "pitch_deg",
+    "roll_deg",
+)
 _HEADER_RE = re.compile(r"^#\s*([A-Za-z_][A-Za-z0-9_]*)\s*:\s*(.*?)\s*$")
 _RATE_TOLERANCE = 0.01  # relative disagreement allowed between a stated rate and the t spacing
 
@@ -259,8 +267,11 @@ def read_log(path, rate_hz=None, units=None) -> ImuLog:
     if _is_psins(path, lines):
         for name, value in (("rate_hz", rate_hz), ("units", units)):
             if value is not None:
-                _fail(path, f"the {name} option ({value}) applies to CSV logs only: a PSINS .imu file "
-                      "states its sampling interval (row 2) and scale factors (row 3)")
+                _fail(
+                    path,
+                    f"the {name} option ({value}) applies to CSV logs only: a PSINS .imu file "
+                    "states its sampling interval (row 2) and scale factors (row 3)",
+                )
         return _read_psins(path, lines)
     return _read_csv(path, lines, rate_hz, units)
 
@@ -273,8 +284,12 @@ def _parse_units(path, text: str, where: str):
     return parts
 
 
-_UNITS = {("gyro", False): GYRO_RATE_UNITS, ("accel", False): ACCEL_RATE_UNITS,
-          ("gyro", True): GYRO_INCREMENT_UNITS, ("accel", True): ACCEL_INCREMENT_UNITS}
+_UNITS = {
+    ("gyro", False): GYRO_RATE_UNITS,
+    ("accel", False): ACCEL_RATE_UNITS,
+    ("gyro", True): GYRO_INCREMENT_UNITS,
+    ("accel", True): ACCEL_INCREMENT_UNITS,
+}
 
 
 def _unit_factor(path, name: str, kind: str, increments: bool, where: str) -> float:
@@ -324,8 +339,10 @@ def _numeric_rows(path, rows, names):
     bad = ~np.isfinite(data)
     if np.any(bad):
         i, j = np.argwhere(bad)[0]
-        _fail(path, f"line {rows[i][0]}: {names[j]} = {data[i, j]} is not finite "
-              "(NaN and infinity are not allowed in a log)")
+        _fail(
+            path,
+            f"line {rows[i][0]}: {names[j]} = {data[i, j]} is not finite (NaN and infinity are not allowed in a log)",
+        )
     return data
 
 
@@ -334,8 +351,11 @@ def _check_time(path, t, linenos):
     bad = step <= 0
     if np.any(bad):
         i = int(np.argmax(bad)) + 1
-        _fail(path, f"line {linenos[i]}: t = {t[i]:.9g} s does not increase (previous row t = {t[i - 1]:.9g} s); "
-              "t must be strictly increasing")
+        _fail(
+            path,
+            f"line {linenos[i]}: t = {t[i]:.9g} s does not increase (previous row t = {t[i - 1]:.9g} s); "
+            "t must be strictly increasing",
+        )
 
 
 def _read_csv(path, lines, rate_opt, units_opt) -> ImuLog:
@@ -366,8 +386,11 @@ def _read_csv(path, lines, rate_opt, units_opt) -> ImuLog:
             continue
         rows.append((lineno, fields))
     if columns is None:
-        _fail(path, "no column row and no data rows; expected a line 't,wx,wy,wz,fx,fy,fz' or "
-              "'t,dthx,dthy,dthz,dvx,dvy,dvz' followed by samples")
+        _fail(
+            path,
+            "no column row and no data rows; expected a line 't,wx,wy,wz,fx,fy,fz' or "
+            "'t,dthx,dthy,dthz,dvx,dvy,dvz' followed by samples",
+        )
     if not rows:
         _fail(path, f"no data rows after the column row ({','.join(columns[0])})")
     names, sensor = columns
@@ -399,16 +422,25 @@ def _read_csv(path, lines, rate_opt, units_opt) -> ImuLog:
         t = col["t"]
         _check_time(path, t, linenos)
         if len(t) < 2 and rate is None:
-            _fail(path, "one sample with t but no rate: give a rate_hz header or the rate_hz option "
-                  "(--log-rate) to know its interval")
+            _fail(
+                path,
+                "one sample with t but no rate: give a rate_hz header or the rate_hz option "
+                "(--log-rate) to know its interval",
+            )
         dt = float(np.median(np.diff(t))) if len(t) >= 2 else 1.0 / rate
         if rate is not None and abs(dt * rate - 1.0) > _RATE_TOLERANCE:
-            _fail(path, f"{rate_where} {rate:g} Hz disagrees with the t column, whose median spacing "
-                  f"{dt:.6g} s is {1.0 / dt:.6g} Hz (allowed: within {_RATE_TOLERANCE:.0%}); check the units of t")
+            _fail(
+                path,
+                f"{rate_where} {rate:g} Hz disagrees with the t column, whose median spacing "
+                f"{dt:.6g} s is {1.0 / dt:.6g} Hz (allowed: within {_RATE_TOLERANCE:.0%}); check the units of t",
+            )
     else:
         if rate is None:
-            _fail(path, "no sample rate: the file has no t column and no rate_hz header; add '# rate_hz: "
-                  "RATE' or give the rate_hz option (--log-rate RATE)")
+            _fail(
+                path,
+                "no sample rate: the file has no t column and no rate_hz header; add '# rate_hz: "
+                "RATE' or give the rate_hz option (--log-rate RATE)",
+            )
         dt = 1.0 / rate
         t = dt * np.arange(1, len(rows) + 1)
     intervals = np.diff(t, prepend=t[0] - dt)
@@ -421,17 +453,24 @@ def _read_csv(path, lines, rate_opt, units_opt) -> ImuLog:
 
     position_deg = _csv_position(path, headers)
     attitude_deg = _csv_attitude(path, headers)
-    meta = {"body_frame": AS_RECORDED, "gyro_units": gyro_u, "accel_units": accel_u,
-            "headers": {k: v for k, (_, v) in headers.items()} | extra, "comments": comments,
-            "position_deg": position_deg, "attitude_deg": attitude_deg}
+    meta = {
+        "body_frame": AS_RECORDED,
+        "gyro_units": gyro_u,
+        "accel_units": accel_u,
+        "headers": {k: v for k, (_, v) in headers.items()} | extra,
+        "comments": comments,
+        "position_deg": position_deg,
+        "attitude_deg": attitude_deg,
+    }
     position = attitude = None
     if position_deg is not None:
         lat, lon, height = position_deg
         position = (math.radians(lat), None if lon is None else math.radians(lon), height)
     if attitude_deg is not None:
         attitude = tuple(math.radians(a) for a in attitude_deg)
-    return ImuLog(t, w, f, dt, "csv-increments" if increments else "csv-rates", path, float(t[0] - dt),
-                  position, attitude, meta)
+    return ImuLog(
+        t, w, f, dt, "csv-increments" if increments else "csv-rates", path, float(t[0] - dt), position, attitude, meta
+    )
 
 
 def _csv_columns(path, lineno, fields):
@@ -439,8 +478,11 @@ def _csv_columns(path, lineno, fields):
     names = tuple(f.lower() for f in fields)
     allowed = "'t,wx,wy,wz,fx,fy,fz' or 't,dthx,dthy,dthz,dvx,dvy,dvz' (t optional, any order)"
     if all(_is_number(f) for f in fields):
-        _fail(path, f"line {lineno}: a data row where the column row belongs; the first line that is not a "
-              f"comment must name the columns: {allowed}")
+        _fail(
+            path,
+            f"line {lineno}: a data row where the column row belongs; the first line that is not a "
+            f"comment must name the columns: {allowed}",
+        )
     dup = sorted({n for n in names if names.count(n) > 1})
     if dup:
         _fail(path, f"line {lineno}: column {dup[0]!r} named twice; expected {allowed}")
@@ -482,8 +524,11 @@ def _csv_attitude(path, headers):
         return None
     if len(given) < 3:
         missing = [k for k in keys if k not in headers]
-        _fail(path, f"line {headers[given[0]][0]}: attitude headers need all of azimuth_deg, pitch_deg, "
-              f"roll_deg; missing {', '.join(missing)}")
+        _fail(
+            path,
+            f"line {headers[given[0]][0]}: attitude headers need all of azimuth_deg, pitch_deg, "
+            f"roll_deg; missing {', '.join(missing)}",
+        )
     az, pitch, roll = (_header_float(path, headers, k) for k in keys)
     if abs(pitch) > 90.0:
         _fail(path, f"line {headers['pitch_deg'][0]}: header pitch_deg {pitch:g} is outside [-90, 90] deg")
@@ -495,8 +540,10 @@ def _csv_attitude(path, headers):
 _PSINS_ROWS = (
     ("attitude and velocity", ("pitch0 [deg]", "roll0 [deg]", "yaw0 [deg]", "VE0 [m/s]", "VN0 [m/s]", "VU0 [m/s]")),
     ("position, time and interval", ("lat0 [deg]", "lon0 [deg]", "h0 [m]", "t0 [s]", "ts [ms]", "g [m/s^2]")),
-    ("scale factors", ("gx_sf [arcsec]", "gy_sf [arcsec]", "gz_sf [arcsec]",
-                       "ax_sf [ug*s]", "ay_sf [ug*s]", "az_sf [ug*s]")),
+    (
+        "scale factors",
+        ("gx_sf [arcsec]", "gy_sf [arcsec]", "gz_sf [arcsec]", "ax_sf [ug*s]", "ay_sf [ug*s]", "az_sf [ug*s]"),
+    ),
 )
 _PSINS_DATA = ("gx", "gy", "gz", "ax", "ay", "az", "dt [us]")
 _SPLIT = re.compile(r"[,\s]+")
@@ -513,8 +560,11 @@ def psins_dcm(pitch, roll, yaw):
 def psins_euler(dcm_nb):
     """PSINS ``(pitch, roll, yaw)``, rad, from a body-to-ENU DCM (PSINS m2att): the inverse of :func:`psins_dcm`."""
     c = np.asarray(dcm_nb, dtype=float)
-    return (float(np.arcsin(np.clip(c[2, 1], -1.0, 1.0))), float(np.arctan2(-c[2, 0], c[2, 2])),
-            float(np.arctan2(-c[0, 1], c[1, 1])))
+    return (
+        float(np.arcsin(np.clip(c[2, 1], -1.0, 1.0))),
+        float(np.arctan2(-c[2, 0], c[2, 2])),
+        float(np.arctan2(-c[0, 1], c[1, 1])),
+    )
 
 
 def _read_psins(path, lines) -> ImuLog:
@@ -528,10 +578,13 @@ def _read_psins(path, lines) -> ImuLog:
         if s:
             rows.append((lineno, _SPLIT.split(s)))
     if len(rows) < 3:
-        _fail(path, f"PSINS .imu needs 3 header rows (attitude and velocity; position, t0, ts, g; scale "
-              f"factors) before the data, found {len(rows)} numeric row(s)")
+        _fail(
+            path,
+            f"PSINS .imu needs 3 header rows (attitude and velocity; position, t0, ts, g; scale "
+            f"factors) before the data, found {len(rows)} numeric row(s)",
+        )
     header = []
-    for (lineno, fields), (what, names) in zip(rows[:3], _PSINS_ROWS):
+    for (lineno, fields), (_what, names) in zip(rows[:3], _PSINS_ROWS):
         if len(fields) == 7:
             fields = fields[:6]  # PSINS pads the header to the 7 columns of dithered data
         header.append(_numeric_rows(path, [(lineno, fields)], names)[0])
@@ -540,8 +593,11 @@ def _read_psins(path, lines) -> ImuLog:
         _fail(path, "no data rows after the 3 PSINS header rows")
     ncol = len(data_rows[0][1])
     if ncol not in (6, 7):
-        _fail(path, f"line {data_rows[0][0]}: {ncol} fields, expected 6 (gx gy gz ax ay az counts) or 7 "
-              "(with the time dither dt in microseconds)")
+        _fail(
+            path,
+            f"line {data_rows[0][0]}: {ncol} fields, expected 6 (gx gy gz ax ay az counts) or 7 "
+            "(with the time dither dt in microseconds)",
+        )
     counts = _numeric_rows(path, data_rows, _PSINS_DATA[:ncol])
 
     att_deg, vel = header[0][:3], header[0][3:]
@@ -577,10 +633,13 @@ def _read_psins(path, lines) -> ImuLog:
         attitude = (float(az), float(p), float(r))
     meta = {
         "body_frame": RFU,
-        "psins_attitude_deg": None if attitude is None else {"pitch": float(att_deg[0]), "roll": float(att_deg[1]),
-                                                             "yaw": float(att_deg[2])},
+        "psins_attitude_deg": None
+        if attitude is None
+        else {"pitch": float(att_deg[0]), "roll": float(att_deg[1]), "yaw": float(att_deg[2])},
         "velocity_enu_mps": tuple(float(v) for v in vel),
-        "t0_s": float(t0), "ts_s": ts, "g_mps2": float(g),
+        "t0_s": float(t0),
+        "ts_s": ts,
+        "g_mps2": float(g),
         "gyro_scale_arcsec": tuple(float(s) for s in scales[:3]),
         "accel_scale_ugs": tuple(float(s) for s in scales[3:]),
         "time_dither": ncol == 7,
@@ -639,8 +698,12 @@ def align_log(path, rate_hz=None, units=None) -> dict:
     except ValueError as exc:
         _fail(log.path, f"cannot align the mean of {log.samples} samples: {exc}")
     deg = math.degrees
-    estimate = {"latitude_deg": deg(a.latitude), "azimuth_deg": deg(a.azimuth),
-                "roll_deg": deg(a.roll), "pitch_deg": deg(a.pitch)}
+    estimate = {
+        "latitude_deg": deg(a.latitude),
+        "azimuth_deg": deg(a.azimuth),
+        "roll_deg": deg(a.roll),
+        "pitch_deg": deg(a.pitch),
+    }
     log_position = log_attitude = difference = psins = None
     diff = {}
     # the degrees as written in the file, not a round trip through radians
@@ -658,14 +721,23 @@ def align_log(path, rate_hz=None, units=None) -> dict:
         difference = diff
     if log.format == "psins-imu":
         p, r, y = (deg(v) for v in psins_euler(a.dcm))
-        psins = {"estimate": {"pitch_deg": p, "roll_deg": r, "yaw_deg": y},
-                 "log": None if log.meta["psins_attitude_deg"] is None else
-                 {k + "_deg": v for k, v in log.meta["psins_attitude_deg"].items()}}
+        psins = {
+            "estimate": {"pitch_deg": p, "roll_deg": r, "yaw_deg": y},
+            "log": None
+            if log.meta["psins_attitude_deg"] is None
+            else {k + "_deg": v for k, v in log.meta["psins_attitude_deg"].items()},
+        }
     out = {
-        "log": {"path": log.path, "format": log.format, "samples": log.samples, "duration_s": log.duration,
-                "rate_hz": 1.0 / log.dt, "body_frame": log.meta["body_frame"],
-                "mean_specific_force_mps2": float(np.linalg.norm(f_mean)),
-                "mean_rate_deg_h": float(np.linalg.norm(w_mean) / DEG_PER_H)},
+        "log": {
+            "path": log.path,
+            "format": log.format,
+            "samples": log.samples,
+            "duration_s": log.duration,
+            "rate_hz": 1.0 / log.dt,
+            "body_frame": log.meta["body_frame"],
+            "mean_specific_force_mps2": float(np.linalg.norm(f_mean)),
+            "mean_rate_deg_h": float(np.linalg.norm(w_mean) / DEG_PER_H),
+        },
         "estimate": estimate,
         "log_position": log_position,
         "log_attitude": log_attitude,
@@ -708,8 +780,10 @@ def format_log_result(out: dict) -> str:
         for k in ("pitch", "roll", "yaw"):
             lines.append(row(k, ps["estimate"][k + "_deg"], ps["log"] and ps["log"][k + "_deg"], None))
     lines.append("")
-    lines.append("azimuth: heading of the log's x axis, clockwise from true north; longitude is not sensed "
-                 "inertially (needs a reference point)")
+    lines.append(
+        "azimuth: heading of the log's x axis, clockwise from true north; longitude is not sensed "
+        "inertially (needs a reference point)"
+    )
     return "\n".join(lines)
 
 

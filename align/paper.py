@@ -5,6 +5,7 @@ Table 1 (lambda0 = 30 deg, phi0 = 50 deg, phi = 48 deg, A = -58 deg) lists the l
 of the approximate longitude difference (8) against the exact (7), versus azimuth, for
 phi = 46, 47, 48 deg and phi0 = 50 deg.  Both are pure geometry: no Earth constant enters.
 """
+
 from __future__ import annotations
 
 import csv
@@ -13,7 +14,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from models.earth import ARCMIN
+from ins_testbed.models.units import ARCMIN
 
 from .rhumb import longitude_error, rhumb_longitude
 
@@ -68,8 +69,9 @@ def table1() -> list[Table1Row]:
     return [Table1Row(*map(float, r)) for r in rows]
 
 
-def fig3_curves(azimuths_deg=FIG3_AZIMUTHS_DEG, lats_deg=FIG3_LATS_DEG, lat0_deg: float = 50.0,
-                method: str = "taylor") -> np.ndarray:
+def fig3_curves(
+    azimuths_deg=FIG3_AZIMUTHS_DEG, lats_deg=FIG3_LATS_DEG, lat0_deg: float = 50.0, method: str = "taylor"
+) -> np.ndarray:
     """Absolute error of an approximate rhumb longitude difference against the exact (7), arc minutes.
 
     Parameters
@@ -103,8 +105,11 @@ def sphere_vs_ellipsoid() -> dict:
     lat0, lon0, lat, azimuth = _case_rad()
     sphere = rhumb_longitude(lat0, lon0, lat, azimuth, "exact") - lon0
     ellipsoid = rhumb_longitude(lat0, lon0, lat, azimuth, "ellipsoid") - lon0
-    return {"sphere_deg": float(np.rad2deg(sphere)), "ellipsoid_deg": float(np.rad2deg(ellipsoid)),
-            "diff_arcmin": float((sphere - ellipsoid) / ARCMIN)}
+    return {
+        "sphere_deg": float(np.rad2deg(sphere)),
+        "ellipsoid_deg": float(np.rad2deg(ellipsoid)),
+        "diff_arcmin": float((sphere - ellipsoid) / ARCMIN),
+    }
 
 
 def _write_table1(path: Path) -> None:
@@ -112,8 +117,7 @@ def _write_table1(path: Path) -> None:
         w = csv.writer(fh)
         w.writerow(["d_azimuth_arcmin", "d_lat_arcmin", "paper_d_lon_arcmin", "d_lon_arcmin", "diff_arcmin"])
         for r in table1():
-            w.writerow([f"{r.d_azimuth:g}", f"{r.d_lat:g}", f"{r.paper_d_lon:.2f}", f"{r.d_lon:.4f}",
-                        f"{r.diff:+.4f}"])
+            w.writerow([f"{r.d_azimuth:g}", f"{r.d_lat:g}", f"{r.paper_d_lon:.2f}", f"{r.d_lon:.4f}", f"{r.diff:+.4f}"])
 
 
 def _plot_fig3(path: Path, method: str) -> None:

@@ -10,11 +10,12 @@ phi = 48 deg, A = -58 deg) it is 4.87953 deg on the sphere and 4.86542 deg on th
 
 Longitudes are returned as ``lon0 + d_lambda`` without wrapping to (-pi, pi].
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from models.earth import E2_WGS84
+from ins_testbed.models.earth import E2_WGS84
 
 from ._inputs import check_finite
 
@@ -30,8 +31,10 @@ def _open_latitude(lat_rad, name: str) -> np.ndarray:
     bad = np.abs(lat) >= np.pi / 2
     if np.any(bad):
         v = np.ravel(lat)[np.argmax(np.ravel(bad))]
-        raise ValueError(f"{name} {np.rad2deg(v):.6g} deg must lie strictly within (-90, 90) deg: a rhumb "
-                         "line reaches a pole only after infinitely many turns")
+        raise ValueError(
+            f"{name} {np.rad2deg(v):.6g} deg must lie strictly within (-90, 90) deg: a rhumb "
+            "line reaches a pole only after infinitely many turns"
+        )
     return lat
 
 
@@ -40,8 +43,10 @@ def _tan_course(azimuth_rad) -> np.ndarray:
     along_parallel = np.abs(np.cos(a)) < PARALLEL_COURSE_TOL
     if np.any(along_parallel):
         v = np.ravel(a)[np.argmax(np.ravel(along_parallel))]
-        raise ValueError(f"azimuth {np.rad2deg(v):.9g} deg: a course along a parallel leaves the rhumb "
-                         "formula undefined (|cos A| < 1e-9)")
+        raise ValueError(
+            f"azimuth {np.rad2deg(v):.9g} deg: a course along a parallel leaves the rhumb "
+            "formula undefined (|cos A| < 1e-9)"
+        )
     return np.tan(a)
 
 

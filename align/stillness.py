@@ -70,6 +70,7 @@ it, or ``lat_rad`` for WGS-84 normal gravity (:func:`models.earth.normal_gravity
 accelerometer scale-factor error and local gravity anomalies, which a model value does not: an error
 ``dg`` in ``g`` adds ``dg^2 / sigma_a^2`` to MAG and SHOE, already 1 for ``dg = sigma_a``.
 """
+
 from __future__ import annotations
 
 import math
@@ -78,7 +79,7 @@ from statistics import NormalDist
 
 import numpy as np
 
-from models.earth import OMEGA_IE, normal_gravity
+from ins_testbed.models.earth import OMEGA_IE, normal_gravity
 
 from ._inputs import check_finite
 
@@ -121,14 +122,18 @@ def _check_window(window, name: str) -> int:
         except (TypeError, ValueError):
             raise ValueError(f"window {window!r} must be a whole number of samples >= 1") from None
         if not (math.isfinite(x) and x.is_integer()):
-            raise ValueError(f"window {window!r} must be a whole number of samples >= 1 "
-                             "(for a length in seconds use window_samples(window_s, dt))") from None
+            raise ValueError(
+                f"window {window!r} must be a whole number of samples >= 1 "
+                "(for a length in seconds use window_samples(window_s, dt))"
+            ) from None
         W = int(x)
     if W < 1:
         raise ValueError(f"window {window!r} samples must be >= 1")
     if name == "mv" and W < 2:
-        raise ValueError(f"window {window!r} samples is too short for 'mv': the moving variance of one "
-                         "sample is identically zero; use window >= 2")
+        raise ValueError(
+            f"window {window!r} samples is too short for 'mv': the moving variance of one "
+            "sample is identically zero; use window >= 2"
+        )
     return W
 
 
@@ -161,8 +166,7 @@ def _check_samples(x, what: str, unit: str, allow_empty: bool) -> np.ndarray:
     bad = ~np.all(np.isfinite(a), axis=1)
     if np.any(bad):
         i = int(np.argmax(bad))
-        raise ValueError(f"{what} sample {i} = {a[i].tolist()} {unit} is not finite "
-                         "(NaN and infinity are not allowed)")
+        raise ValueError(f"{what} sample {i} = {a[i].tolist()} {unit} is not finite (NaN and infinity are not allowed)")
     return a
 
 
@@ -212,8 +216,12 @@ def noise_sigmas(vrw_m_s_rts, arw_rad_rts, dt, floor_a=SIGMA_A_FLOOR, floor_w=SI
     """
     dt = _check_positive(dt, "dt", "s")
     out = []
-    for v, what, unit in ((vrw_m_s_rts, "vrw_m_s_rts", "m/s/sqrt(s)"), (arw_rad_rts, "arw_rad_rts", "rad/sqrt(s)"),
-                          (floor_a, "floor_a", "m/s^2"), (floor_w, "floor_w", "rad/s")):
+    for v, what, unit in (
+        (vrw_m_s_rts, "vrw_m_s_rts", "m/s/sqrt(s)"),
+        (arw_rad_rts, "arw_rad_rts", "rad/sqrt(s)"),
+        (floor_a, "floor_a", "m/s^2"),
+        (floor_w, "floor_w", "rad/s"),
+    ):
         x = float(check_finite(v, what, unit))
         if x < 0.0:
             raise ValueError(f"{what} = {v!r} {unit} must be >= 0")
@@ -221,8 +229,10 @@ def noise_sigmas(vrw_m_s_rts, arw_rad_rts, dt, floor_a=SIGMA_A_FLOOR, floor_w=SI
     vrw, arw, fa, fw = out
     sigma_a = max(vrw / math.sqrt(dt), fa)
     sigma_w = max(arw / math.sqrt(dt), fw)
-    for s, what in ((sigma_a, "sigma_a (vrw_m_s_rts = 0 and floor_a = 0)"),
-                    (sigma_w, "sigma_w (arw_rad_rts = 0 and floor_w = 0)")):
+    for s, what in (
+        (sigma_a, "sigma_a (vrw_m_s_rts = 0 and floor_a = 0)"),
+        (sigma_w, "sigma_w (arw_rad_rts = 0 and floor_w = 0)"),
+    ):
         if s <= 0.0:
             raise ValueError(f"{what} is 0: the detector statistic would divide by zero; give a floor > 0")
     return sigma_a, sigma_w
@@ -266,7 +276,7 @@ def _blocks(x: np.ndarray, W: int, lead: int) -> np.ndarray:
     m = x.shape[0]
     nb = -(-(lead + m) // W)
     out = np.zeros((nb * W,) + x.shape[1:])
-    out[lead:lead + m] = x
+    out[lead : lead + m] = x
     return out.reshape((nb, W) + x.shape[1:])
 
 
@@ -385,8 +395,8 @@ def detector_statistic(name, f_b, w_b, window, sigma_a, sigma_w, g=None, *, lat_
     out = np.full(n, np.nan)
     if n < W:
         return out
-    g_k = g0 if g0 is not None else (np.cumsum(_norm(f)) / np.arange(1.0, n + 1.0))[W - 1:]
-    out[W - 1:] = _statistic(name, f, w, W, sigma_a, sigma_w, g_k, 0)
+    g_k = g0 if g0 is not None else (np.cumsum(_norm(f)) / np.arange(1.0, n + 1.0))[W - 1 :]
+    out[W - 1 :] = _statistic(name, f, w, W, sigma_a, sigma_w, g_k, 0)
     return out
 
 
@@ -483,12 +493,12 @@ class StillnessDetector:
         stat = np.full(m, np.nan)
         k = max(0, f.shape[0] - W + 1)  # new samples with a full window: the last k of the chunk
         if k:
-            g_k = self.g if self.g is not None else g_all[m - k:]
-            stat[m - k:] = _statistic(self.name, f, w, W, self.sigma_a, self.sigma_w, g_k, start % W)
+            g_k = self.g if self.g is not None else g_all[m - k :]
+            stat[m - k :] = _statistic(self.name, f, w, W, self.sigma_a, self.sigma_w, g_k, start % W)
         if self.g is None and m:
             self._norm_sum = float(run[-1])
         keep = min(W - 1, f.shape[0])
-        self._f, self._w = f[f.shape[0] - keep:].copy(), w[w.shape[0] - keep:].copy()
+        self._f, self._w = f[f.shape[0] - keep :].copy(), w[w.shape[0] - keep :].copy()
         self.n_seen += m
         with np.errstate(invalid="ignore"):
             return stat, stat < self.threshold
@@ -580,8 +590,9 @@ def threshold_for_false_alarm(name, sigma_a, sigma_w, window, p, *, rate_rad_s=0
             from scipy import stats
         except ImportError:
             if method == "scipy":
-                raise ValueError("method 'scipy' needs scipy, which does not import here; "
-                                 "use method 'wilson-hilferty'") from None
+                raise ValueError(
+                    "method 'scipy' needs scipy, which does not import here; use method 'wilson-hilferty'"
+                ) from None
         else:
             q = stats.ncx2.isf(pv, dof, nc) if nc > 0.0 else stats.chi2.isf(pv, dof)
             return float(q) / W
@@ -634,8 +645,9 @@ def score(still_pred, still_true, dt) -> dict:
     pred = _check_labels(still_pred, "still_pred")
     true = _check_labels(still_true, "still_true")
     if pred.shape != true.shape:
-        raise ValueError(f"still_pred of shape {pred.shape} and still_true of shape {true.shape} must have "
-                         "the same length")
+        raise ValueError(
+            f"still_pred of shape {pred.shape} and still_true of shape {true.shape} must have the same length"
+        )
     dt = _check_positive(dt, "dt", "s")
     tp = int(np.sum(pred & true))
     fp = int(np.sum(pred & ~true))

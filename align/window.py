@@ -10,11 +10,12 @@ Unlike :func:`align.coarse_align`, a window end where the geometry is unusable (
 raise: its angles and sigmas are NaN, so that a short, noise-dominated first window does not stop
 the sequence.  Frames and Euler conventions are those of :mod:`models.frames`.
 """
+
 from __future__ import annotations
 
 import numpy as np
 
-from models.frames import euler_from_dcm
+from ins_testbed.models.frames import euler_from_dcm
 
 from ._inputs import PARALLEL_SIN_TOL, POLE_LATITUDE_LIMIT, as_vectors
 from .errors import ImuErrors, error_jacobian
@@ -73,8 +74,7 @@ def coarse_align_batch(f_mean_b, w_mean_b, errors: ImuErrors | None = None, aver
     dcm[~valid] = np.nan
     lat = np.where(valid, lat, np.nan)
     azimuth, pitch, roll = euler_from_dcm(dcm)
-    out = {"latitude": lat, "azimuth": azimuth, "pitch": pitch, "roll": roll, "dcm": dcm, "valid": valid,
-           "sigma": None}
+    out = {"latitude": lat, "azimuth": azimuth, "pitch": pitch, "roll": roll, "dcm": dcm, "valid": valid, "sigma": None}
     if errors is not None:
         out["sigma"] = predicted_sigma_batch(dcm, lat, errors, averaging_time_s)
     return out

@@ -1,7 +1,7 @@
 """Benchmark: what writing a Rerun recording adds to a run's wall time.
 
 Prints, from one run: the wall time of simulating ``--sim-seconds`` of the default scene at 200 Hz
-(``Testbed.stream``, chunks discarded) and of the same simulation logged by
+(``ParkedVehicle.stream``, chunks discarded) and of the same simulation logged by
 :class:`envs.recording.RunRecorder` (static metadata and scene, every IMU sample with its truth
 pose and stillness truth, the growing-window estimates with their 1-sigma, the events, and the
 file closed with its footer), and their ratio; CPU time of the process (all threads, Rerun's
@@ -11,6 +11,7 @@ of each is taken, so that a busy machine affects both alike.
 
     python benchmarks/bench_recording.py [--sim-seconds 3600] [--imu navigation] [--repeat 1]
 """
+
 from __future__ import annotations
 
 import argparse
@@ -19,14 +20,12 @@ import tempfile
 import time
 from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from envs.experiment import Experiment  # noqa: E402
-from envs.recording import RunRecorder, package_version, window_errors  # noqa: E402
-from envs.sim import Testbed  # noqa: E402
+from ins_testbed.envs.experiment import Experiment, Simulation
+from ins_testbed.envs.recording import RunRecorder, window_errors
+from ins_testbed.envs.sim import ParkedVehicle
 
 
-def bench_plain(tb: Testbed, seconds: float) -> tuple[float, float]:
+def bench_plain(tb: ParkedVehicle, seconds: float) -> tuple[float, float]:
     tb.reset()
     t, c = time.perf_counter(), time.process_time()
     for _ in tb.stream(seconds):
@@ -34,14 +33,15 @@ def bench_plain(tb: Testbed, seconds: float) -> tuple[float, float]:
     return time.perf_counter() - t, time.process_time() - c
 
 
-def bench_recorded(tb: Testbed, seconds: float, exp: Experiment, path: Path) -> tuple[float, float]:
+def bench_recorded(tb: ParkedVehicle, seconds: float, exp: Experiment, path: Path) -> tuple[float, float]:
     tb.reset()
     t, c = time.perf_counter(), time.process_time()
     with RunRecorder(path) as rec:
-        rec.log_static(exp.describe(), exp.imu, package_version())
+        rec.log_static(exp.describe(), exp.imu)
         rec.log_scene_geometry(tb.model)
-        rec.start_window(0.0, seconds, errors=window_errors(tb.imu_spec), dcm_bs=exp.mount.dcm_bs,
-                         lat_true_rad=exp.site.lat_rad)
+        rec.start_window(
+            0.0, seconds, errors=window_errors(tb.imu_spec), dcm_bs=exp.mount.dcm_bs, lat_true_rad=exp.site.lat_rad
+        )
         for chunk in tb.stream(seconds):
             rec.log_chunk(chunk)
     return time.perf_counter() - t, time.process_time() - c
@@ -54,7 +54,7 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=1, help="interleaved trials, best of each (default 1)")
     a = p.parse_args(argv)
     exp = Experiment(imu=a.imu, duration=a.sim_seconds, settle=0.0)
-    tb = Testbed(exp.site, exp.mount, exp.imu, exp.timestep, exp.imu_rate_hz, seed=exp.seed)
+    tb = Simulation.of(exp).vehicle
     with tempfile.TemporaryDirectory() as tmp:
         path = Path(tmp) / "bench.rrd"
         bench_recorded(tb, 2.0, exp, path)  # warm-up (imports, first file)
@@ -65,8 +65,10 @@ def main(argv=None) -> int:
         size_mb = path.stat().st_size / 1e6
     (p_s, p_cpu), (r_s, r_cpu) = min(plain), min(recorded)
     n = round(a.sim_seconds / tb.dt_out)
-    print(f"{a.sim_seconds:g} simulated s, {n} IMU samples at {1 / tb.dt_out:g} Hz, IMU {a.imu}, "
-          f"chunk {tb.outputs_per_chunk * tb.dt_out:g} s")
+    print(
+        f"{a.sim_seconds:g} simulated s, {n} IMU samples at {1 / tb.dt_out:g} Hz, IMU {a.imu}, "
+        f"chunk {tb.outputs_per_chunk * tb.dt_out:g} s"
+    )
     print(f"simulation only      : {p_s:8.2f} s wall, {p_cpu:8.2f} s CPU (all threads)")
     print(f"simulation + .rrd    : {r_s:8.2f} s wall, {r_cpu:8.2f} s CPU  ({size_mb:.1f} MB file)")
     print(f"ratio recorded/plain : {r_s / p_s:.3f} wall  (target <= 1.20), {r_cpu / p_cpu:.3f} CPU")

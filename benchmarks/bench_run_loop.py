@@ -1,6 +1,6 @@
 """Benchmark: the testbed's run loop against a bare MuJoCo loop on the same compiled model.
 
-Prints, from one run: simulated seconds per wall second of ``Testbed.stream`` on the default scene
+Prints, from one run: simulated seconds per wall second of ``ParkedVehicle.stream`` on the default scene
 (IMU increments, truth and the per-step Earth and gravity controls included), the same for a bare
 ``mj_step(model, data, nstep=k)`` loop with no Python work between calls, and their ratio.
 Target: ratio >= 0.9 at a 1 ms timestep.  Best of ``--repeat`` interleaved trials, so that a busy
@@ -8,21 +8,20 @@ machine affects both loops alike.
 
     python benchmarks/bench_run_loop.py [--sim-seconds 60] [--repeat 3] [--timestep 0.001]
 """
+
 from __future__ import annotations
 
 import argparse
 import sys
 import time
-from pathlib import Path
 
 import mujoco
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
+from ins_testbed.envs.experiment import Experiment, Simulation
+from ins_testbed.envs.sim import ParkedVehicle
 
-from envs.sim import Testbed  # noqa: E402
 
-
-def bench_testbed(tb: Testbed, seconds: float) -> float:
+def bench_testbed(tb: ParkedVehicle, seconds: float) -> float:
     tb.reset()
     t = time.perf_counter()
     for _ in tb.stream(seconds):
@@ -30,7 +29,7 @@ def bench_testbed(tb: Testbed, seconds: float) -> float:
     return seconds / (time.perf_counter() - t)
 
 
-def bench_bare(tb: Testbed, seconds: float) -> float:
+def bench_bare(tb: ParkedVehicle, seconds: float) -> float:
     m = tb.model
     d = mujoco.MjData(m)
     tb.scene.initial_state(d)
@@ -48,7 +47,7 @@ def main(argv=None) -> int:
     p.add_argument("--repeat", type=int, default=3)
     p.add_argument("--timestep", type=float, default=1e-3)
     a = p.parse_args(argv)
-    tb = Testbed(timestep=a.timestep)
+    tb = Simulation.of(Experiment(timestep=a.timestep, duration=a.sim_seconds)).vehicle
     bench_bare(tb, 2.0)  # warm-up
     ours, bare = [], []
     for _ in range(a.repeat):

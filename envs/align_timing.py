@@ -3,9 +3,13 @@
 .. code-block:: python
 
     import gymnasium as gym
-    import envs  # registers the environment
-    env = gym.make("InsTestbed/AlignTiming-v0", imu="navigation", scenario="mixed")
+    env = gym.make("ins_testbed:InsTestbed/AlignTiming-v0", imu="navigation", scenario="mixed")
+
+(the ``ins_testbed:`` prefix makes gymnasium import the package, which registers the environment;
+after ``import gymnasium`` and then ``import ins_testbed``, or :func:`ins_testbed.register_envs`, the
+bare id works too).
 """
+
 from __future__ import annotations
 
 import math
@@ -14,13 +18,13 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-import align
-from models import earth, frames
-from models.scene import Site
+from ins_testbed import align
+from ins_testbed.models import earth, frames
+from ins_testbed.models.scene import Site
+from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .experiment import ARCSEC_PER_RAD, DETECT_WINDOW_S, detector_sigmas, wrap_pi
+from .experiment import DETECT_WINDOW_S, Experiment, Simulation, detector_sigmas
 from .scenarios import load_scenario
-from .sim import Testbed
 
 SKIP, COLLECT, FINISH = 0, 1, 2
 
@@ -90,13 +94,31 @@ class AlignTimingEnv(gym.Env):
 
     metadata = {"render_modes": ["rerun"], "render_fps": 2}
 
-    def __init__(self, imu="navigation", scenario="mixed", decision_s=0.5, max_time_s=120.0, settle_s=5.0,
-                 target_s=60.0, time_cost=0.005, error_scale_arcsec=600.0, error_cap=10.0,
-                 lat_range_deg=(-60.0, 60.0), timestep=2.5e-3, render_mode=None, rrd_path="align_timing.rrd"):
+    def __init__(
+        self,
+        imu="navigation",
+        scenario="mixed",
+        decision_s=0.5,
+        max_time_s=120.0,
+        settle_s=5.0,
+        target_s=60.0,
+        time_cost=0.005,
+        error_scale_arcsec=600.0,
+        error_cap=10.0,
+        lat_range_deg=(-60.0, 60.0),
+        timestep=2.5e-3,
+        render_mode=None,
+        rrd_path="align_timing.rrd",
+    ):
         if render_mode not in (None, "rerun"):
             raise ValueError(f"render_mode {render_mode!r} is not one of None, 'rerun'")
-        for name, v in (("decision_s", decision_s), ("max_time_s", max_time_s), ("target_s", target_s),
-                        ("error_scale_arcsec", error_scale_arcsec), ("error_cap", error_cap)):
+        for name, v in (
+            ("decision_s", decision_s),
+            ("max_time_s", max_time_s),
+            ("target_s", target_s),
+            ("error_scale_arcsec", error_scale_arcsec),
+            ("error_cap", error_cap),
+        ):
             if not (math.isfinite(v) and v > 0):
                 raise ValueError(f"{name} {v!r} must be finite and > 0")
         self.imu, self.scenario = imu, scenario
@@ -118,8 +140,18 @@ class AlignTimingEnv(gym.Env):
         lat = float(rng.uniform(*self.lat_range_deg))
         site = Site(lat, 30.0, float(rng.uniform(0, 360)), float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
         run_seed = int(rng.integers(2**31))
-        sc = load_scenario(self.scenario, self.settle_s + self.max_time_s + self.decision_s, run_seed)
-        self._tb = Testbed(site, imu=self.imu, timestep=self.timestep, seed=run_seed, disturbances=sc.disturbances)
+        # The episode's run: its scenario spans settling, the time limit and one more stretch.
+        exp = Experiment(
+            site=site,
+            imu=self.imu,
+            duration=self.max_time_s + self.decision_s,
+            settle=self.settle_s,
+            timestep=self.timestep,
+            seed=run_seed,
+            scenario=self.scenario,
+        )
+        sim = Simulation.of(exp)
+        self._tb, sc = sim.vehicle, sim.scenario
         self._events = sc.events()
         self._sig_a, self._sig_w = detector_sigmas(self._tb.imu_spec, self._tb.dt_out)
         spec = self._tb.imu_spec
@@ -148,8 +180,13 @@ class AlignTimingEnv(gym.Env):
             self._n += len(rec)
             self._q_sum += frames.quat_to_dcm(rec.q_nb).sum(axis=0)
         r_time = -self.time_cost * self.decision_s
-        info = {"reward_time": r_time, "reward_accuracy": 0.0, "collected_s": self._n * self._tb.dt_out,
-                "still_fraction": float(self._last.extras["still"].mean()), "action": action}
+        info = {
+            "reward_time": r_time,
+            "reward_accuracy": 0.0,
+            "collected_s": self._n * self._tb.dt_out,
+            "still_fraction": float(self._last.extras["still"].mean()),
+            "action": action,
+        }
         self._log_decision(action)
         terminated = action == FINISH
         truncated = False
@@ -195,8 +232,13 @@ class AlignTimingEnv(gym.Env):
             sig = self._arw / (earth.OMEGA_IE * math.cos(lat) * math.sqrt(t_col)) * ARCSEC_PER_RAD
         else:
             sig = 1e6 if t_col == 0 else 1e-6
-        obs = stats + [np.log10(w_std + 1e-15), np.log10(f_std + 1e-15), self._t / self.max_time_s,
-                       t_col / self.target_s, np.log10(sig)]
+        obs = stats + [
+            np.log10(w_std + 1e-15),
+            np.log10(f_std + 1e-15),
+            self._t / self.max_time_s,
+            t_col / self.target_s,
+            np.log10(sig),
+        ]
         return np.clip(np.asarray(obs, dtype=np.float32), -30.0, 30.0)
 
     def _score(self) -> tuple[float, float]:

@@ -1,4 +1,5 @@
 """Stillness detectors scored against the simulation's truth labels (``ins-testbed detect``)."""
+
 from __future__ import annotations
 
 import csv
@@ -7,7 +8,7 @@ from pathlib import Path
 
 import numpy as np
 
-import align
+from ins_testbed import align
 
 from .experiment import DETECT_WINDOW_S, FALSE_ALARM_P, run_detector
 from .sim import ImuRecord
@@ -32,8 +33,17 @@ def score_detectors(rec: ImuRecord, spec=None, window_s: float = DETECT_WINDOW_S
 
 def summary_rows(scores: dict) -> list[dict]:
     """JSON/CSV-ready rows: detector, threshold, precision, recall, f1, latency mean/max (s), missed."""
-    keys = ("threshold", "precision", "recall", "f1", "false_still_fraction", "latency_mean_s", "latency_max_s",
-            "n_transitions", "n_missed")
+    keys = (
+        "threshold",
+        "precision",
+        "recall",
+        "f1",
+        "false_still_fraction",
+        "latency_mean_s",
+        "latency_max_s",
+        "n_transitions",
+        "n_missed",
+    )
     rows = []
     for name, s in scores.items():
         row = {"detector": name}
@@ -60,20 +70,41 @@ def plot_detectors(rec: ImuRecord, scores: dict, events, path: Path, title: str)
     t = rec.t
     still = rec.extras["still"]
     for ax, (name, s) in zip(np.atleast_1d(axes), scores.items()):
-        ax.fill_between(t, 0, 1, where=still, transform=ax.get_xaxis_transform(), color="tab:green", alpha=0.15,
-                        step="mid", label="truth: still")
-        ax.fill_between(t, 0, 1, where=s["still"], transform=ax.get_xaxis_transform(), color="tab:blue",
-                        alpha=0.15, step="mid", label="declared still")
+        ax.fill_between(
+            t,
+            0,
+            1,
+            where=still,
+            transform=ax.get_xaxis_transform(),
+            color="tab:green",
+            alpha=0.15,
+            step="mid",
+            label="truth: still",
+        )
+        ax.fill_between(
+            t,
+            0,
+            1,
+            where=s["still"],
+            transform=ax.get_xaxis_transform(),
+            color="tab:blue",
+            alpha=0.15,
+            step="mid",
+            label="declared still",
+        )
         stat = np.where(np.isfinite(s["statistic"]), s["statistic"], np.nan)
         ax.semilogy(t, np.maximum(stat, 1e-3), lw=0.7, color="k", label="statistic")
         ax.axhline(s["threshold"], color="tab:red", lw=1, ls="--", label=f"threshold {s['threshold']:.3g}")
-        for t0, _, text in events:
+        for t0, _, _text in events:
             if t[0] <= t0 <= t[-1]:
                 ax.axvline(t0, color="tab:orange", lw=0.6, alpha=0.7)
         prec, rec_ = s["precision"], s["recall"]
         ax.set_ylabel(f"{name.upper()} statistic [-]")
-        ax.set_title(f"{name.upper()}: precision {prec:.3f}, recall {rec_:.3f}, "
-                     f"latency {s['latency_mean_s']:.2f} s mean", fontsize=9, loc="left")
+        ax.set_title(
+            f"{name.upper()}: precision {prec:.3f}, recall {rec_:.3f}, latency {s['latency_mean_s']:.2f} s mean",
+            fontsize=9,
+            loc="left",
+        )
         ax.legend(loc="upper right", fontsize=7, ncol=4)
     np.atleast_1d(axes)[-1].set_xlabel("simulated time [s]  (orange lines: disturbance events)")
     fig.suptitle(title)

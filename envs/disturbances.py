@@ -27,6 +27,7 @@ Defaults come from real vehicles (a 1.8 t sedan):
 * :class:`Tremor`: ground vibration of a heavy vehicle passing: vertical ground motion of a given
   peak particle velocity (default 1 mm/s) at 15 Hz under a Gaussian envelope, as base motion.
 """
+
 from __future__ import annotations
 
 import math
@@ -34,7 +35,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from models import frames
+from ins_testbed.models import frames
 
 SEATS = ("fl", "fr", "rl", "rr")
 
@@ -196,8 +197,13 @@ class Wind(Disturbance):
     _gust: dict = field(default_factory=dict, repr=False)
 
     def events(self):
-        return [(self.start_s, self.end_s, f"wind {self.mean_speed_m_s:g} m/s from {self.from_deg:g} deg, "
-                 f"gusts {self.gust_sigma_m_s:g} m/s")]
+        return [
+            (
+                self.start_s,
+                self.end_s,
+                f"wind {self.mean_speed_m_s:g} m/s from {self.from_deg:g} deg, gusts {self.gust_sigma_m_s:g} m/s",
+            )
+        ]
 
     def reset(self, tb, rng):
         self._gust = {"rng": rng, "t": np.zeros(1), "u": rng.standard_normal((1, 2)) * self.gust_sigma_m_s}
@@ -357,7 +363,13 @@ class Slam(Disturbance):
             self.impulse_n_s = 30.0 if self.where == "boot_lid" else 37.5
 
     def events(self):
-        return [(self.time_s, self.time_s + self.width_s, f"{self.where.replace('_', ' ')} slam, {self.impulse_n_s:.3g} N s")]
+        return [
+            (
+                self.time_s,
+                self.time_s + self.width_s,
+                f"{self.where.replace('_', ' ')} slam, {self.impulse_n_s:.3g} N s",
+            )
+        ]
 
     def active(self, t_k):
         return (t_k >= self.time_s) & (t_k < self.time_s + self.width_s)
@@ -425,7 +437,9 @@ class CargoLoad(Disturbance):
         # The drop: impulse m v as a half-sine, plus the weight ramping in over the contact time.
         peak = self.mass_kg * self.drop_speed_m_s * math.pi / (2 * self.width_s)
         t = t_k[on]
-        mag = peak * half_sine(t, self.time_s, self.width_s) + self.mass_kg * tb.scene.g_m_s2 * ramp(t, self.time_s, self.time_s + self.width_s)
+        mag = peak * half_sine(t, self.time_s, self.width_s) + self.mass_kg * tb.scene.g_m_s2 * ramp(
+            t, self.time_s, self.time_s + self.width_s
+        )
         p_w = _body_to_world_point(tb, tb.model.body_pos[tb.model.body("boot").id])
         add_force_at(xfrc, tb, p_w, mag[:, None] * _down(tb, t), rows=on)
 

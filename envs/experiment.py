@@ -8,6 +8,7 @@ gyrocompass azimuth of the vehicle plus the bearing of the point relative to the
 (known from the geometry, optionally with a sighting error).  The truth geometry is the WGS-84
 rhumb line (the real Earth); the estimate uses the rhumb formula the user picks.
 """
+
 from __future__ import annotations
 
 import math
@@ -15,12 +16,15 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
-import align
-from align.rhumb import METHODS as RHUMB_METHODS
-from models import earth, frames
-from models.scene import ImuMount, Site
+from ins_testbed import align
+from ins_testbed.align.rhumb import METHODS as RHUMB_METHODS
+from ins_testbed.models import earth, frames
+from ins_testbed.models.scene import ImuMount, Site
+from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .sim import ImuRecord, Testbed
+from . import seeds
+from .scenarios import Scenario, load_scenario
+from .sim import ImuRecord, ParkedVehicle
 
 #: Alignment windows: every sample after settling, the best detector, or one detector by name.
 WINDOWS = ("all", "auto") + align.DETECTORS
@@ -31,7 +35,6 @@ FALSE_ALARM_P = 1e-3
 #: and in ``ins-testbed detect`` on the presets.
 AUTO_DETECTOR = "shoe"
 
-ARCSEC_PER_RAD = 180.0 / math.pi * 3600.0
 QUANTITIES = ("latitude", "longitude", "azimuth", "roll", "pitch")
 #: Distance of the default reference point from the site, m, and its rhumb azimuth (the paper's A).
 DEFAULT_REF_DISTANCE_M = 200e3
@@ -123,13 +126,8 @@ class Experiment:
 def rhumb_course(lat0, lon0, lat, lon) -> float:
     """Azimuth (rad) of the WGS-84 rhumb line from (lat0, lon0) to (lat, lon), all rad."""
     d_psi = float(align.isometric_latitude(lat) - align.isometric_latitude(lat0))
-    d_lon = (lon - lon0 + math.pi) % (2 * math.pi) - math.pi
+    d_lon = float(wrap_pi(lon - lon0))
     return math.atan2(d_lon, d_psi)
-
-
-def wrap_pi(a):
-    """Wrap angles to (-pi, pi]."""
-    return -((-np.asarray(a, dtype=float) + np.pi) % (2 * np.pi) - np.pi)
 
 
 def truth_attitude(rec: ImuRecord) -> tuple[float, float, float]:
@@ -159,8 +157,13 @@ def imu_errors(spec, duration_s: float | None = None, f_b=None, w_b=None) -> ali
             var += sen.scale**2 * x2 + sen.misalign**2 * (x2.sum() - x2)
     if f_b is not None:
         gyro_bias = gyro.g_sens * np.asarray(f_b, dtype=float)
-    return align.ImuErrors(gyro_bias=tuple(gyro_bias), gyro_bias_sigma=tuple(np.sqrt(gyro_var)),
-                           accel_bias_sigma=tuple(np.sqrt(accel_var)), arw=float(e["arw"]), vrw=float(e["vrw"]))
+    return align.ImuErrors(
+        gyro_bias=tuple(gyro_bias),
+        gyro_bias_sigma=tuple(np.sqrt(gyro_var)),
+        accel_bias_sigma=tuple(np.sqrt(accel_var)),
+        arw=float(e["arw"]),
+        vrw=float(e["vrw"]),
+    )
 
 
 def detector_sigmas(spec, dt_out: float) -> tuple[float, float]:
@@ -169,8 +172,9 @@ def detector_sigmas(spec, dt_out: float) -> tuple[float, float]:
     return align.noise_sigmas(float(np.max(e["vrw"])), float(np.max(e["arw"])), dt_out)
 
 
-def run_detector(rec: ImuRecord, name: str, spec=None, window_s: float = DETECT_WINDOW_S,
-                 p: float = FALSE_ALARM_P) -> tuple[np.ndarray, np.ndarray, float]:
+def run_detector(
+    rec: ImuRecord, name: str, spec=None, window_s: float = DETECT_WINDOW_S, p: float = FALSE_ALARM_P
+) -> tuple[np.ndarray, np.ndarray, float]:
     """One stillness detector on a record, set up for the IMU: its per-sample noise sigmas, a window
     of ``window_s`` and the threshold at false-alarm probability ``p`` per window for a gyro that
     reads the Earth rate at rest.
@@ -196,13 +200,19 @@ def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
     """Align on a record (on the samples ``exp.window`` accepts) and compare with its truth: the
     ``window, truth, estimate, error, predicted_sigma`` parts of the ``ins-testbed align --json``
     object."""
-    rng = rng if rng is not None else np.random.default_rng([exp.seed, 3])
+    rng = rng if rng is not None else seeds.stream(exp.seed, seeds.SIGHTING)
     mask = stillness_mask(rec, exp.window, spec)
     if mask.sum() < 2:
-        raise ValueError(f"window {exp.window!r} accepted {int(mask.sum())} of {len(rec)} samples: "
-                         "nothing still enough to align on (try --window all or a longer --duration)")
-    window = {"method": exp.window, "samples": int(mask.sum()), "accepted_fraction": float(mask.mean()),
-              "saturated_samples": int(rec.saturated[mask].sum())}
+        raise ValueError(
+            f"window {exp.window!r} accepted {int(mask.sum())} of {len(rec)} samples: "
+            "nothing still enough to align on (try --window all or a longer --duration)"
+        )
+    window = {
+        "method": exp.window,
+        "samples": int(mask.sum()),
+        "accepted_fraction": float(mask.mean()),
+        "saturated_samples": int(rec.saturated[mask].sum()),
+    }
     if "still" in rec.extras:
         window["truth_still_fraction"] = float(rec.extras["still"].mean())
     rec = rec.slice(mask)
@@ -245,17 +255,74 @@ def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
     return {
         "window": window,
         "truth": {f"{k}_deg": math.degrees(v) % 360.0 if k == "azimuth" else math.degrees(v) for k, v in truth.items()},
-        "estimate": {f"{k}_deg": math.degrees(v) % 360.0 if k == "azimuth" else math.degrees(v) for k, v in estimate.items()},
+        "estimate": {
+            f"{k}_deg": math.degrees(v) % 360.0 if k == "azimuth" else math.degrees(v) for k, v in estimate.items()
+        },
         "error": {f"{k}_arcsec": v * ARCSEC_PER_RAD for k, v in error.items()},
         "predicted_sigma": {f"{k}_arcsec": v * ARCSEC_PER_RAD for k, v in sigma.items()},
     }
 
 
-def run_experiment(exp: Experiment, progress=None, disturbances=(), on_chunk=None) -> tuple[dict, ImuRecord]:
+@dataclass
+class Simulation:
+    """An experiment set up to run: the one way every command, the gym env and the tests simulate.
+
+    Build it with :meth:`of`, look at (or record) the vehicle and the scenario, then :meth:`run` it.
+
+    Attributes
+    ----------
+    experiment : Experiment
+        What is simulated.
+    scenario : Scenario
+        Its disturbance scenario, loaded for ``settle + duration`` from the experiment's seed.
+    vehicle : ParkedVehicle
+        The parked vehicle at the experiment's site, with its mount, IMU, timestep, output rate and
+        seed, disturbed by the scenario.
+    """
+
+    experiment: Experiment
+    scenario: Scenario
+    vehicle: ParkedVehicle
+
+    @classmethod
+    def of(cls, exp: Experiment) -> Simulation:
+        """Load the scenario and build the vehicle of ``exp`` (refusing a bad IMU, scenario, rate)."""
+        scenario = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)
+        vehicle = ParkedVehicle(
+            exp.site,
+            exp.mount,
+            exp.imu,
+            exp.timestep,
+            exp.imu_rate_hz,
+            seed=exp.seed,
+            disturbances=scenario.disturbances,
+        )
+        return cls(exp, scenario, vehicle)
+
+    def run(self, progress=None, on_chunk=None) -> ImuRecord:
+        """Settle for ``settle`` s, then simulate ``duration`` s; the record of the ``duration`` part.
+
+        ``on_chunk``, if given, is called with every simulated chunk (an :class:`ImuRecord`,
+        settling included) in time order as it streams, e.g.
+        :meth:`ins_testbed.envs.recording.RunRecorder.log_chunk`; ``progress`` with the simulated
+        seconds of each chunk.
+        """
+        exp, vehicle = self.experiment, self.vehicle
+        for chunk in vehicle.stream(exp.settle, progress):
+            if on_chunk is not None:
+                on_chunk(chunk)
+        parts = []
+        for chunk in vehicle.stream(exp.duration, progress):
+            if on_chunk is not None:
+                on_chunk(chunk)
+            parts.append(chunk)
+        return ImuRecord.concatenate(parts)
+
+
+def run_experiment(exp: Experiment, progress=None, on_chunk=None) -> tuple[dict, ImuRecord]:
     """Simulate the parked vehicle for ``settle + duration`` and align on the last ``duration`` s.
 
-    ``on_chunk``, if given, is called with every simulated chunk (an :class:`ImuRecord`, settling
-    included) in time order as it streams, e.g. :meth:`envs.recording.RunRecorder.log_chunk`.
+    ``progress`` and ``on_chunk`` are those of :meth:`Simulation.run`.
 
     Returns
     -------
@@ -264,22 +331,12 @@ def run_experiment(exp: Experiment, progress=None, disturbances=(), on_chunk=Non
     record : ImuRecord
         The IMU stream and truth that were aligned on.
     """
-    if not disturbances and exp.scenario != "calm":
-        from .scenarios import load_scenario
+    return align_simulation(Simulation.of(exp), progress, on_chunk)
 
-        disturbances = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed).disturbances
-    tb = Testbed(exp.site, exp.mount, exp.imu, exp.timestep, exp.imu_rate_hz, seed=exp.seed,
-                 disturbances=disturbances)
-    if on_chunk is None:
-        rec = tb.run(exp.duration, settle=exp.settle, progress=progress)
-    else:
-        for chunk in tb.stream(exp.settle, progress):
-            on_chunk(chunk)
-        parts = []
-        for chunk in tb.stream(exp.duration, progress):
-            on_chunk(chunk)
-            parts.append(chunk)
-        rec = ImuRecord.concatenate(parts)
-    result = {"scenario": exp.describe()}
-    result.update(align_record(rec, exp, tb.imu_spec))
+
+def align_simulation(sim: Simulation, progress=None, on_chunk=None) -> tuple[dict, ImuRecord]:
+    """:func:`run_experiment` on a :class:`Simulation` already built (e.g. to record its scene first)."""
+    rec = sim.run(progress, on_chunk)
+    result = {"scenario": sim.experiment.describe()}
+    result.update(align_record(rec, sim.experiment, sim.vehicle.imu_spec))
     return result, rec

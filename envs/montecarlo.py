@@ -4,6 +4,7 @@ Each run ``i`` draws its latitude, azimuth and ground slope, and the seed of its
 ``numpy.random.default_rng([seed, i])`` alone, so a run's result does not depend on which worker ran
 it or how many there were: results are bit-identical for any ``--jobs``.
 """
+
 from __future__ import annotations
 
 import csv
@@ -16,7 +17,8 @@ from pathlib import Path
 
 import numpy as np
 
-from models.scene import MAX_SLOPE_DEG, Site
+from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
+from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
 from .experiment import QUANTITIES, Experiment, run_experiment
 
@@ -68,14 +70,18 @@ class MonteCarlo:
         if not (-90.0 <= lo <= hi <= 90.0):
             raise ValueError(f"latitude range {self.lat_range_deg} must lie within [-90, 90] deg, low <= high")
         if max(abs(lo), abs(hi)) > 89.0:
-            raise ValueError(f"latitude range {self.lat_range_deg} reaches the pole, where azimuth is undefined "
-                             "(keep |lat| <= 89 deg)")
+            raise ValueError(
+                f"latitude range {self.lat_range_deg} reaches the pole, where azimuth is undefined "
+                "(keep |lat| <= 89 deg)"
+            )
         a0, a1 = self.azimuth_range_deg
         if not (math.isfinite(a0) and math.isfinite(a1) and a0 <= a1):
             raise ValueError(f"azimuth range {self.azimuth_range_deg} must be finite, low <= high")
         if not 0.0 <= self.max_slope_deg <= MAX_SLOPE_DEG / math.sqrt(2):
-            raise ValueError(f"max slope {self.max_slope_deg!r} deg must be in [0, {MAX_SLOPE_DEG / math.sqrt(2):.2f}] deg "
-                             f"(pitch and roll both at it stay within the hold's {MAX_SLOPE_DEG:g} deg)")
+            raise ValueError(
+                f"max slope {self.max_slope_deg!r} deg must be in [0, {MAX_SLOPE_DEG / math.sqrt(2):.2f}] deg "
+                f"(pitch and roll both at it stay within the hold's {MAX_SLOPE_DEG:g} deg)"
+            )
 
     def experiment(self, i: int) -> Experiment:
         """The experiment of run ``i`` (deterministic in ``seed`` and ``i``)."""
@@ -83,9 +89,17 @@ class MonteCarlo:
         lat = rng.uniform(*self.lat_range_deg)
         az = rng.uniform(*self.azimuth_range_deg)
         sp, sr = rng.uniform(-self.max_slope_deg, self.max_slope_deg, 2)
-        return Experiment(site=Site(lat, 30.0, az, sp, sr), imu=self.imu, duration=self.duration, settle=self.settle,
-                          timestep=self.timestep, imu_rate_hz=self.imu_rate_hz, seed=int(rng.integers(2**31)),
-                          scenario=self.scenario, window=self.window)
+        return Experiment(
+            site=Site(lat, 30.0, az, sp, sr),
+            imu=self.imu,
+            duration=self.duration,
+            settle=self.settle,
+            timestep=self.timestep,
+            imu_rate_hz=self.imu_rate_hz,
+            seed=int(rng.integers(2**31)),
+            scenario=self.scenario,
+            window=self.window,
+        )
 
 
 def _mp_context():
@@ -148,9 +162,12 @@ def statistics(results: list[dict]) -> dict:
         s = np.array([r["predicted_sigma"][key] for r in results])
         n = len(e)
         z = e / s if np.all(s > 0) else np.full(n, np.nan)
-        out[key] = {"mean": float(e.mean()), "std": float(e.std(ddof=1)) if n > 1 else 0.0,
-                    "predicted_sigma": float(np.sqrt(np.mean(s**2))),
-                    "normalized_std": float(z.std(ddof=1)) if n > 1 else float("nan")}
+        out[key] = {
+            "mean": float(e.mean()),
+            "std": float(e.std(ddof=1)) if n > 1 else 0.0,
+            "predicted_sigma": float(np.sqrt(np.mean(s**2))),
+            "normalized_std": float(z.std(ddof=1)) if n > 1 else float("nan"),
+        }
     return out
 
 
@@ -162,10 +179,18 @@ def write_runs_csv(results: list[dict], path: Path) -> None:
         w.writerow(fields)
         for i, r in enumerate(results):
             s = r["scenario"]
-            w.writerow([i, s["site"]["lat_deg"], s["site"]["azimuth_deg"], s["site"]["slope_pitch_deg"],
-                        s["site"]["slope_roll_deg"], s["seed"]]
-                       + [r["error"][f"{q}_arcsec"] for q in QUANTITIES]
-                       + [r["predicted_sigma"][f"{q}_arcsec"] for q in QUANTITIES])
+            w.writerow(
+                [
+                    i,
+                    s["site"]["lat_deg"],
+                    s["site"]["azimuth_deg"],
+                    s["site"]["slope_pitch_deg"],
+                    s["site"]["slope_roll_deg"],
+                    s["seed"],
+                ]
+                + [r["error"][f"{q}_arcsec"] for q in QUANTITIES]
+                + [r["predicted_sigma"][f"{q}_arcsec"] for q in QUANTITIES]
+            )
 
 
 def plot_errors(results: list[dict], stats: dict, path: Path, title: str) -> None:
@@ -182,8 +207,9 @@ def plot_errors(results: list[dict], stats: dict, path: Path, title: str) -> Non
         s = st["predicted_sigma"]
         if s > 0:
             x = np.linspace(min(e.min(), -4 * s), max(e.max(), 4 * s), 300)
-            ax.plot(x, np.exp(-0.5 * ((x - st["mean"]) / s) ** 2) / (s * math.sqrt(2 * math.pi)), "r-",
-                    label="error model")
+            ax.plot(
+                x, np.exp(-0.5 * ((x - st["mean"]) / s) ** 2) / (s * math.sqrt(2 * math.pi)), "r-", label="error model"
+            )
         ax.set_title(f"{q}\nstd {st['std']:.3g}, model {s:.3g}", fontsize=9)
         ax.set_xlabel(f"{q} error [arcsec]")
     axes[0].set_ylabel("density [1/arcsec]")
@@ -197,16 +223,14 @@ def plot_errors(results: list[dict], stats: dict, path: Path, title: str) -> Non
 # --------------------------------------------------------------------------------------------------
 def _grade_one(args):
     """Errors of latitude and azimuth for growing averaging windows of one long run."""
-    import align
-    from models import frames
+    from ins_testbed import align
+    from ins_testbed.models import frames
 
-    from .experiment import truth_attitude
-    from .sim import Testbed
+    from .experiment import Simulation, truth_attitude
 
     mc, i, times = args
-    exp = mc.experiment(i)
-    tb = Testbed(exp.site, exp.mount, exp.imu, exp.timestep, exp.imu_rate_hz, seed=exp.seed)
-    rec = tb.run(max(times), settle=exp.settle)
+    exp = mc.experiment(i)  # its duration is the longest of the times
+    rec = Simulation.of(exp).run()
     az_t = truth_attitude(rec)[0]
     out = []
     for t in times:
@@ -216,15 +240,23 @@ def _grade_one(args):
         try:
             est = align.coarse_align(f, w)
             az = float(frames.euler_from_dcm(est.dcm @ exp.mount.dcm_bs.T)[0])
-            d_az = (az - az_t + math.pi) % (2 * math.pi) - math.pi
+            d_az = float(wrap_pi(az - az_t))
         except ValueError:  # a bias larger than the Earth rate can put the estimate past the pole
             d_az = math.nan
         out.append((lat - exp.site.lat_rad, d_az))
     return i, out
 
 
-def grade_comparison(presets, runs: int, lat_deg: float = 50.0, times=GRADE_TIMES_S, jobs: int = 1,
-                     timestep: float = 5e-3, seed: int = 0, progress=None) -> dict:
+def grade_comparison(
+    presets,
+    runs: int,
+    lat_deg: float = 50.0,
+    times=GRADE_TIMES_S,
+    jobs: int = 1,
+    timestep: float = 5e-3,
+    seed: int = 0,
+    progress=None,
+) -> dict:
     """RMS latitude and azimuth errors (arcsec) against averaging time for each IMU preset, from
     ``runs`` simulated runs at ``lat_deg`` (random azimuth), beside the error model's prediction.
 
@@ -233,16 +265,23 @@ def grade_comparison(presets, runs: int, lat_deg: float = 50.0, times=GRADE_TIME
     than 1 deg"``, ``"worse than 1 deg"`` or ``"not at all"`` (RMS beyond 20 deg, where the
     estimate carries no information about the place).
     """
-    import align
+    from ins_testbed import align
+    from ins_testbed.models.imu import resolve_imu
 
     from .experiment import imu_errors
-    from .sim import _resolve_imu
 
     out = {}
     jobs = (os.cpu_count() or 1) if jobs == 0 else int(jobs)
     for name in presets:
-        mc = MonteCarlo(imu=name, runs=runs, duration=max(times), timestep=timestep, seed=seed,
-                        lat_range_deg=(lat_deg, lat_deg), max_slope_deg=0.0)
+        mc = MonteCarlo(
+            imu=name,
+            runs=runs,
+            duration=max(times),
+            timestep=timestep,
+            seed=seed,
+            lat_range_deg=(lat_deg, lat_deg),
+            max_slope_deg=0.0,
+        )
         tasks = [(mc, i, tuple(times)) for i in range(runs)]
         errs = np.full((runs, len(times), 2), np.nan)
         if jobs == 1:
@@ -259,10 +298,9 @@ def grade_comparison(presets, runs: int, lat_deg: float = 50.0, times=GRADE_TIME
         finally:
             if pool is not None:
                 pool.shutdown()
-        arcsec = 180 / math.pi * 3600
-        lat_rms = np.sqrt(np.nanmean(errs[..., 0] ** 2, axis=0)) * arcsec
-        az_rms = np.sqrt(np.nanmean(errs[..., 1] ** 2, axis=0)) * arcsec
-        spec = _resolve_imu(name)
+        lat_rms = np.sqrt(np.nanmean(errs[..., 0] ** 2, axis=0)) * ARCSEC_PER_RAD
+        az_rms = np.sqrt(np.nanmean(errs[..., 1] ** 2, axis=0)) * ARCSEC_PER_RAD
+        spec = resolve_imu(name)
         lat_sig, az_sig = [], []
         for t in times:
             if spec is None:
@@ -271,13 +309,26 @@ def grade_comparison(presets, runs: int, lat_deg: float = 50.0, times=GRADE_TIME
             errors = imu_errors(spec, duration_s=t)
             dcm = np.eye(3)
             s = align.predicted_sigma(dcm, math.radians(lat_deg), errors, t)
-            lat_sig.append(float(s["latitude"]) * arcsec)
-            az_sig.append(float(s["azimuth"]) * arcsec)
+            lat_sig.append(float(s["latitude"]) * ARCSEC_PER_RAD)
+            az_sig.append(float(s["azimuth"]) * ARCSEC_PER_RAD)
         final = lat_rms[-1]
-        verdict = ("better than 1 arcmin" if final < 60 else "better than 1 deg" if final < 3600
-                   else "worse than 1 deg" if final < 20 * 3600 else "not at all")
-        out[name] = {"times_s": list(times), "lat_rms": lat_rms.tolist(), "az_rms": az_rms.tolist(),
-                     "lat_sigma": lat_sig, "az_sigma": az_sig, "verdict": verdict}
+        verdict = (
+            "better than 1 arcmin"
+            if final < 60
+            else "better than 1 deg"
+            if final < 3600
+            else "worse than 1 deg"
+            if final < 20 * 3600
+            else "not at all"
+        )
+        out[name] = {
+            "times_s": list(times),
+            "lat_rms": lat_rms.tolist(),
+            "az_rms": az_rms.tolist(),
+            "lat_sigma": lat_sig,
+            "az_sigma": az_sig,
+            "verdict": verdict,
+        }
     return out
 
 
@@ -308,4 +359,3 @@ def plot_grades(grades: dict, path: Path, lat_deg: float) -> None:
     ax_az.set_title("Azimuth by analytic gyrocompassing (dashed: error model)")
     ax_lat.legend(fontsize=8)
     fig.savefig(path, dpi=110)
-

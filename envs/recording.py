@@ -3,7 +3,7 @@
 :class:`RunRecorder` writes one ``.rrd`` file through its own :class:`rerun.RecordingStream` (never
 the global one) with a default blueprint, on the timeline ``sim_time`` (simulated seconds from the
 start of the run, settling included).  Data go in as whole columns with ``send_columns``: the
-chunks a :class:`envs.sim.Testbed` streams are buffered for ``flush_every_s`` simulated seconds and
+chunks a :class:`envs.sim.ParkedVehicle` streams are buffered for ``flush_every_s`` simulated seconds and
 then sent as one column per entity, so an hour of 200 Hz data costs a few hundred calls.  The same
 component can serve a gymnasium environment as its render mode (call :meth:`RunRecorder.log_chunk`
 per step chunk and :meth:`RunRecorder.log_events` for the agent's decisions).
@@ -52,26 +52,28 @@ them, so an interrupted run's file holds only the events of the time it simulate
 Reading back uses the installed Rerun's own reader, :class:`rerun.chunk.RrdReader`
 (:func:`load_recording`).
 """
+
 from __future__ import annotations
 
 import json
 import math
 import uuid
 import warnings
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable, Sequence
 
 import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
-from align.stillness import DETECTORS
-from align.window import coarse_align_batch, predicted_sigma_batch, window_ends
-from models import frames
+import ins_testbed
+from ins_testbed.align.stillness import DETECTORS
+from ins_testbed.align.window import coarse_align_batch, predicted_sigma_batch, window_ends
+from ins_testbed.models import frames
+from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .experiment import ARCSEC_PER_RAD, wrap_pi
 from .sim import ImuRecord
 
 #: The timeline every temporal entity is logged on: simulated time, s (a Rerun duration).
@@ -90,21 +92,20 @@ _EST_COLOR = [255, 150, 20]
 _SIGMA_COLOR = [150, 150, 150]
 _THRESHOLD_COLOR = [230, 60, 60]
 #: The per-detector score fields logged as ``detect/<name>/score`` (see :func:`envs.detect.score_detectors`).
-DETECTOR_SCORE_KEYS = ("threshold", "precision", "recall", "f1", "false_still_fraction", "latency_mean_s",
-                       "latency_max_s", "n_transitions", "n_missed")
+DETECTOR_SCORE_KEYS = (
+    "threshold",
+    "precision",
+    "recall",
+    "f1",
+    "false_still_fraction",
+    "latency_mean_s",
+    "latency_max_s",
+    "n_transitions",
+    "n_missed",
+)
 #: Arrow lengths, m: the IMU axes and the north/up directions.
 _AXES_LEN_M = 0.6
 _DIR_LEN_M = 1.5
-
-
-def package_version() -> str:
-    """The installed ``ins-testbed`` version (``0+unknown`` when not installed)."""
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("ins-testbed")
-    except PackageNotFoundError:
-        return "0+unknown"
 
 
 def default_blueprint(detectors: Sequence[str] = (), alignment: bool = True) -> rrb.Blueprint:
@@ -120,36 +121,54 @@ def default_blueprint(detectors: Sequence[str] = (), alignment: bool = True) -> 
         Include the alignment tabs (errors with their 1-sigma band, estimates against the truth).
     """
     scene = rrb.Spatial3DView(
-        origin="world", name="scene (ENU)",
+        origin="world",
+        name="scene (ENU)",
         eye_controls=rrb.EyeControls3D(position=[7.0, -9.0, 5.0], look_target=[0.0, 0.0, 0.6], eye_up=[0.0, 0.0, 1.0]),
     )
     errors = rrb.Vertical(
-        *[rrb.TimeSeriesView(origin=f"align/{q}/error_arcsec", name=f"{q} error, arcsec (+-1 sigma)")
-          for q in WINDOW_QUANTITIES],
+        *[
+            rrb.TimeSeriesView(origin=f"align/{q}/error_arcsec", name=f"{q} error, arcsec (+-1 sigma)")
+            for q in WINDOW_QUANTITIES
+        ],
         name="alignment errors",
     )
     values = rrb.Vertical(
-        *[rrb.TimeSeriesView(origin=f"align/{q}/value_deg", name=f"{q}, deg (estimate, truth)")
-          for q in WINDOW_QUANTITIES],
+        *[
+            rrb.TimeSeriesView(origin=f"align/{q}/value_deg", name=f"{q}, deg (estimate, truth)")
+            for q in WINDOW_QUANTITIES
+        ],
         name="estimates vs truth",
     )
     imu = rrb.Vertical(
         rrb.TimeSeriesView(origin="imu/rate_rad_s", name="angular rate, rad/s"),
         rrb.TimeSeriesView(origin="imu/specific_force_m_s2", name="specific force, m/s^2"),
         rrb.TimeSeriesView(origin="truth/energy_j", name="truth: disturbance kinetic energy, J"),
-        rrb.TimeSeriesView(origin="/", contents=["truth/still", "truth/disturbed", "align/window/accepted"],
-                           name="still (truth), disturbed (truth), accepted (detector): 0/1"),
+        rrb.TimeSeriesView(
+            origin="/",
+            contents=["truth/still", "truth/disturbed", "align/window/accepted"],
+            name="still (truth), disturbed (truth), accepted (detector): 0/1",
+        ),
         name="IMU",
     )
     tabs = [errors, values] if alignment else []
     if detectors:
-        tabs.insert(0, rrb.Vertical(
-            *[rrb.TimeSeriesView(origin=f"detect/{n}/log10", name=f"{n.upper()}: log10 statistic, log10 threshold")
-              for n in detectors],
-            rrb.TimeSeriesView(origin="/", contents=["truth/still", *[f"detect/{n}/still" for n in detectors]],
-                               name="still: truth and each detector's decision, 0/1"),
-            name="stillness detectors",
-        ))
+        tabs.insert(
+            0,
+            rrb.Vertical(
+                *[
+                    rrb.TimeSeriesView(
+                        origin=f"detect/{n}/log10", name=f"{n.upper()}: log10 statistic, log10 threshold"
+                    )
+                    for n in detectors
+                ],
+                rrb.TimeSeriesView(
+                    origin="/",
+                    contents=["truth/still", *[f"detect/{n}/still" for n in detectors]],
+                    name="still: truth and each detector's decision, 0/1",
+                ),
+                name="stillness detectors",
+            ),
+        )
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(scene, rrb.TextLogView(origin=EVENTS_ENTITY, name="events"), row_shares=[3, 1]),
@@ -255,8 +274,12 @@ class WindowTracker:
         est = coarse_align_batch(f_mean, w_mean, fixed, t_avg)
         if callable(self.errors):
             # An error spec that depends on the window (its length and mean f, w): one per window end.
-            sd = [predicted_sigma_batch(est["dcm"][i], est["latitude"][i], self.errors(t_avg[i], f_mean[i], w_mean[i]),
-                                        t_avg[i]) for i in range(t.size)]
+            sd = [
+                predicted_sigma_batch(
+                    est["dcm"][i], est["latitude"][i], self.errors(t_avg[i], f_mean[i], w_mean[i]), t_avg[i]
+                )
+                for i in range(t.size)
+            ]
             est["sigma"] = {q: np.concatenate([d[q] for d in sd]) for q in WINDOW_QUANTITIES}
         az, pitch, roll = frames.euler_from_dcm(est["dcm"] @ self.dcm_bs.T)
         # Truth: the chassis attitude averaged over the window (the nearest rotation to the mean DCM),
@@ -272,8 +295,9 @@ class WindowTracker:
         )
 
 
-def growing_window_estimates(rec: ImuRecord, n_points: int = 200, errors=None, *, dcm_bs=None,
-                             lat_true_rad: float = math.nan) -> WindowEstimates:
+def growing_window_estimates(
+    rec: ImuRecord, n_points: int = 200, errors=None, *, dcm_bs=None, lat_true_rad: float = math.nan
+) -> WindowEstimates:
     """Coarse alignment on ``n_points`` growing prefixes of a whole record (see :class:`WindowTracker`).
 
     ``rec`` is the alignment window only (e.g. the record :func:`envs.experiment.run_experiment`
@@ -305,8 +329,14 @@ class RunRecorder:
     buffered and closes the file with its footer, so it stays readable.
     """
 
-    def __init__(self, path, *, application_id: str = "ins-testbed", blueprint: rrb.Blueprint | None = None,
-                 flush_every_s: float = 20.0):
+    def __init__(
+        self,
+        path,
+        *,
+        application_id: str = "ins-testbed",
+        blueprint: rrb.Blueprint | None = None,
+        flush_every_s: float = 20.0,
+    ):
         self.path = Path(path)
         if not math.isfinite(flush_every_s) or flush_every_s < 0:
             raise ValueError(f"flush interval {flush_every_s!r} s must be finite and >= 0")
@@ -331,7 +361,7 @@ class RunRecorder:
         self._series_logged: set[str] = set()
 
     # ------------------------------------------------------------------ context
-    def __enter__(self) -> "RunRecorder":
+    def __enter__(self) -> RunRecorder:
         return self
 
     def __exit__(self, exc_type, exc, tb) -> None:
@@ -346,18 +376,26 @@ class RunRecorder:
             self.close()
 
     # ------------------------------------------------------------------ static
-    def log_static(self, scenario: dict, imu_name: str, version: str) -> None:
-        """Scenario (JSON-ready dict), IMU preset name and software version as static metadata.
+    def log_static(self, scenario: dict, imu_name: str) -> None:
+        """Scenario (JSON-ready dict), IMU preset name and the software versions as static metadata.
 
         Stored as the recording property :data:`PROPERTY` (``scenario_json``, ``imu``, ``version``,
         ``rerun_version``) and shown as a text document at ``meta/scenario``.
         """
         text = json.dumps(scenario, indent=2, sort_keys=True, default=float)
-        self._rec.send_property(PROPERTY, rr.AnyValues(
-            scenario_json=text, imu=str(imu_name), version=str(version), rerun_version=rr.__version__))
-        self._rec.log("meta/scenario", rr.TextDocument(
-            f"# ins-testbed {version}\n\nIMU: `{imu_name}`\n\n```json\n{text}\n```\n",
-            media_type=rr.MediaType.MARKDOWN), static=True)
+        version = ins_testbed.version()
+        self._rec.send_property(
+            PROPERTY,
+            rr.AnyValues(scenario_json=text, imu=str(imu_name), version=str(version), rerun_version=rr.__version__),
+        )
+        self._rec.log(
+            "meta/scenario",
+            rr.TextDocument(
+                f"# ins-testbed {version}\n\nIMU: `{imu_name}`\n\n```json\n{text}\n```\n",
+                media_type=rr.MediaType.MARKDOWN,
+            ),
+            static=True,
+        )
 
     def log_scene_geometry(self, model: mujoco.MjModel, imu_site: str = "imu") -> None:
         """The compiled scene's geometry, static, in the entity tree of the module docstring.
@@ -372,15 +410,22 @@ class RunRecorder:
         drawn = _bodies_drawn(model, imu_site)
         for b in range(1, model.nbody):
             if model.body_parentid[b] != 0 and b in drawn:
-                self._rec.log(paths[b], rr.Transform3D(translation=model.body_pos[b],
-                                                       quaternion=frames.quat_wxyz_to_xyzw(model.body_quat[b])),
-                              static=True)
+                self._rec.log(
+                    paths[b],
+                    rr.Transform3D(
+                        translation=model.body_pos[b], quaternion=frames.quat_wxyz_to_xyzw(model.body_quat[b])
+                    ),
+                    static=True,
+                )
         for b, q_adr in _free_roots(model):
             pose = model.qpos0[q_adr : q_adr + 7]
             if paths[b] == CHASSIS_ENTITY:
                 self._chassis_origin_n = pose[:3].copy()
-            self._rec.send_columns(paths[b], [rr.TimeColumn(TIMELINE, duration=[0.0])], rr.Transform3D.columns(
-                translation=pose[None, :3], quaternion=frames.quat_wxyz_to_xyzw(pose[None, 3:])))
+            self._rec.send_columns(
+                paths[b],
+                [rr.TimeColumn(TIMELINE, duration=[0.0])],
+                rr.Transform3D.columns(translation=pose[None, :3], quaternion=frames.quat_wxyz_to_xyzw(pose[None, 3:])),
+            )
         for g in range(model.ngeom):
             b = int(model.geom_bodyid[g])
             name = model.geom(g).name or f"geom_{g}"
@@ -392,20 +437,35 @@ class RunRecorder:
         s = model.site(imu_site)
         b = int(s.bodyid[0])
         imu_entity = self._imu_entity = f"{paths[b]}/imu"
-        self._rec.log(imu_entity, rr.Transform3D(translation=s.pos, quaternion=frames.quat_wxyz_to_xyzw(s.quat)),
-                      static=True)
-        self._rec.log(f"{imu_entity}/axes", rr.Arrows3D(
-            vectors=_AXES_LEN_M * np.eye(3), colors=_AXIS_COLORS, labels=["x", "y", "z"], radii=0.012), static=True)
-        self._rec.log(f"{imu_entity}/estimate", rr.Arrows3D.from_fields(
-            colors=[_EST_COLOR, _EST_COLOR], labels=["north (est.)", "up (est.)"], radii=0.02), static=True)
+        self._rec.log(
+            imu_entity, rr.Transform3D(translation=s.pos, quaternion=frames.quat_wxyz_to_xyzw(s.quat)), static=True
+        )
+        self._rec.log(
+            f"{imu_entity}/axes",
+            rr.Arrows3D(vectors=_AXES_LEN_M * np.eye(3), colors=_AXIS_COLORS, labels=["x", "y", "z"], radii=0.012),
+            static=True,
+        )
+        self._rec.log(
+            f"{imu_entity}/estimate",
+            rr.Arrows3D.from_fields(colors=[_EST_COLOR, _EST_COLOR], labels=["north (est.)", "up (est.)"], radii=0.02),
+            static=True,
+        )
         # The IMU's rest position in the Earth (ENU) frame, for the true directions.
         d = mujoco.MjData(model)
         mujoco.mj_kinematics(model, d)
         ref = _earth_body(model)
         p_n = d.xmat[ref].reshape(3, 3).T @ (d.site_xpos[s.id] - d.xpos[ref])
-        self._rec.log(f"{paths[ref]}/truth_directions", rr.Arrows3D(
-            origins=[p_n, p_n], vectors=[[0.0, _DIR_LEN_M, 0.0], [0.0, 0.0, _DIR_LEN_M]],
-            colors=[_TRUE_COLOR, _TRUE_COLOR], labels=["north (true)", "up (true)"], radii=0.015), static=True)
+        self._rec.log(
+            f"{paths[ref]}/truth_directions",
+            rr.Arrows3D(
+                origins=[p_n, p_n],
+                vectors=[[0.0, _DIR_LEN_M, 0.0], [0.0, 0.0, _DIR_LEN_M]],
+                colors=[_TRUE_COLOR, _TRUE_COLOR],
+                labels=["north (true)", "up (true)"],
+                radii=0.015,
+            ),
+            static=True,
+        )
         self._rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
 
     # ------------------------------------------------------------------ columns
@@ -429,8 +489,13 @@ class RunRecorder:
         ):
             self._series(entity, names)
             send(entity, idx, rr.Scalars.columns(scalars=values))
-        send(CHASSIS_ENTITY, idx, rr.Transform3D.columns(
-            translation=rec.pos_n + self._chassis_origin_n, quaternion=frames.quat_wxyz_to_xyzw(rec.q_nb)))
+        send(
+            CHASSIS_ENTITY,
+            idx,
+            rr.Transform3D.columns(
+                translation=rec.pos_n + self._chassis_origin_n, quaternion=frames.quat_wxyz_to_xyzw(rec.q_nb)
+            ),
+        )
         for key, values in rec.extras.items():
             v = np.asarray(values)
             if v.dtype.kind in "biuf" and len(v) == len(rec):
@@ -468,19 +533,27 @@ class RunRecorder:
             sd = np.zeros_like(t) if sigma is None else np.broadcast_to(np.asarray(sigma[q], dtype=float), t.shape)
             tru_deg = np.degrees(tru) % 360.0 if q == "azimuth" else np.degrees(tru)
             self._series(f"align/{q}/value_deg", ["estimate", "truth"], [_EST_COLOR, _TRUE_COLOR])
-            self._rec.send_columns(f"align/{q}/value_deg", idx, rr.Scalars.columns(
-                scalars=np.stack([tru_deg + np.degrees(err), tru_deg], axis=1)))
-            self._series(f"align/{q}/error_arcsec", ["estimate - truth", "+1 sigma", "-1 sigma"],
-                         [_EST_COLOR, _SIGMA_COLOR, _SIGMA_COLOR])
+            self._rec.send_columns(
+                f"align/{q}/value_deg",
+                idx,
+                rr.Scalars.columns(scalars=np.stack([tru_deg + np.degrees(err), tru_deg], axis=1)),
+            )
+            self._series(
+                f"align/{q}/error_arcsec",
+                ["estimate - truth", "+1 sigma", "-1 sigma"],
+                [_EST_COLOR, _SIGMA_COLOR, _SIGMA_COLOR],
+            )
             e = err * ARCSEC_PER_RAD
             s = sd * ARCSEC_PER_RAD
-            self._rec.send_columns(f"align/{q}/error_arcsec", idx, rr.Scalars.columns(
-                scalars=np.stack([e, s, -s], axis=1)))
+            self._rec.send_columns(
+                f"align/{q}/error_arcsec", idx, rr.Scalars.columns(scalars=np.stack([e, s, -s], axis=1))
+            )
         if dcm_ns is not None:
             dcm = np.asarray(dcm_ns, dtype=float)
             vec = _DIR_LEN_M * dcm[:, 1:3, :].reshape(-1, 3)  # rows north, up of each DCM, IMU coordinates
-            self._rec.send_columns(f"{self._imu_entity}/estimate", idx,
-                                   rr.Arrows3D.columns(vectors=vec).partition(np.full(len(t), 2)))
+            self._rec.send_columns(
+                f"{self._imu_entity}/estimate", idx, rr.Arrows3D.columns(vectors=vec).partition(np.full(len(t), 2))
+            )
 
     def log_events(self, times, texts, level: str = "INFO") -> None:
         """Text events at sim times ``times`` (s) on the ``events`` entity; ``level`` one or per event."""
@@ -491,17 +564,22 @@ class RunRecorder:
         if not texts:
             return
         levels = [level] * len(texts) if isinstance(level, str) else list(level)
-        self._rec.send_columns(EVENTS_ENTITY, [rr.TimeColumn(TIMELINE, duration=times)],
-                               rr.TextLog.columns(text=texts, level=levels))
+        self._rec.send_columns(
+            EVENTS_ENTITY, [rr.TimeColumn(TIMELINE, duration=times)], rr.TextLog.columns(text=texts, level=levels)
+        )
 
     def log_accepted(self, t, accepted, method: str) -> None:
         """A stillness detector's decisions per sample (sim times ``t``, s; bool) as ``align/window/accepted``."""
         accepted = np.asarray(accepted, dtype=bool)
         self._series("align/window/accepted", [f"accepted by {method}"])
-        self._rec.send_columns("align/window/accepted", [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
-                               rr.Scalars.columns(scalars=accepted.astype(float)))
-        self.log_events([float(np.asarray(t)[-1])], [f"window {method!r} accepted {int(accepted.sum())} of "
-                                                     f"{accepted.size} samples"])
+        self._rec.send_columns(
+            "align/window/accepted",
+            [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
+            rr.Scalars.columns(scalars=accepted.astype(float)),
+        )
+        self.log_events(
+            [float(np.asarray(t)[-1])], [f"window {method!r} accepted {int(accepted.sum())} of {accepted.size} samples"]
+        )
 
     def log_detectors(self, t, scores: dict) -> None:
         """Stillness detectors' statistics, thresholds and decisions per sample, and their scores.
@@ -540,14 +618,19 @@ class RunRecorder:
                 log_stat = np.where(np.isfinite(stat) & (stat > 0), np.log10(stat), np.nan)
             log_gamma = math.log10(gamma) if math.isfinite(gamma) and gamma > 0 else math.nan
             self._series(f"{base}/log10", ["log10 statistic", "log10 threshold"], [_TRUE_COLOR, _THRESHOLD_COLOR])
-            send(f"{base}/log10", idx, rr.Scalars.columns(
-                scalars=np.stack([log_stat, np.full(t.size, log_gamma)], axis=1)))
+            send(
+                f"{base}/log10",
+                idx,
+                rr.Scalars.columns(scalars=np.stack([log_stat, np.full(t.size, log_gamma)], axis=1)),
+            )
             values = {k: _plain(s[k]) for k in DETECTOR_SCORE_KEYS if k in s}
             self._rec.log(f"{base}/score", rr.AnyValues(**values), static=True)
-            texts.append(f"detector {name}: threshold {gamma:.4g}, precision {_fmt(s.get('precision'), '.3f')}, "
-                         f"recall {_fmt(s.get('recall'), '.3f')}, "
-                         f"latency {_fmt(s.get('latency_mean_s'), '.2f')} s mean, "
-                         f"missed {s.get('n_missed', '?')}/{s.get('n_transitions', '?')}")
+            texts.append(
+                f"detector {name}: threshold {gamma:.4g}, precision {_fmt(s.get('precision'), '.3f')}, "
+                f"recall {_fmt(s.get('recall'), '.3f')}, "
+                f"latency {_fmt(s.get('latency_mean_s'), '.2f')} s mean, "
+                f"missed {s.get('n_missed', '?')}/{s.get('n_transitions', '?')}"
+            )
         self.log_events(np.full(len(texts), t[-1]), texts)
 
     def log_final(self, result: dict, t_s: float | None = None) -> None:
@@ -560,21 +643,37 @@ class RunRecorder:
             values[f"window_{key}"] = v
         self._rec.log("align/final", rr.AnyValues(**values), static=True)
         err = result.get("error", {})
-        text = "final errors: " + ", ".join(f"{k.removesuffix('_arcsec')} {v:+.3f}\"" for k, v in err.items())
+        text = "final errors: " + ", ".join(f'{k.removesuffix("_arcsec")} {v:+.3f}"' for k, v in err.items())
         self.log_events([self._last_t if t_s is None else t_s], [text])
 
     # ------------------------------------------------------------------ streaming
-    def start_window(self, t_start_s: float, duration_s: float, *, errors=None, dcm_bs=None,
-                     lat_true_rad: float = math.nan, n_points: int = 200, estimates: bool = True) -> None:
+    def start_window(
+        self,
+        t_start_s: float,
+        duration_s: float,
+        *,
+        errors=None,
+        dcm_bs=None,
+        lat_true_rad: float = math.nan,
+        n_points: int = 200,
+        estimates: bool = True,
+    ) -> None:
         """Declare the alignment window: samples after ``t_start_s`` (s) for ``duration_s`` (s).
 
         :meth:`log_chunk` then logs the window's start and end events and, with ``estimates``, the
         growing-window estimates on all its samples (:class:`WindowTracker`; errors, mounting and
         truth latitude as there).  Both times are rounded to whole output intervals as
-        :meth:`envs.sim.Testbed.stream` does.
+        :meth:`envs.sim.ParkedVehicle.stream` does.
         """
-        self._window_spec = (float(t_start_s), float(duration_s), errors, dcm_bs, lat_true_rad, int(n_points),
-                             bool(estimates))
+        self._window_spec = (
+            float(t_start_s),
+            float(duration_s),
+            errors,
+            dcm_bs,
+            lat_true_rad,
+            int(n_points),
+            bool(estimates),
+        )
 
     def schedule_events(self, events, level: str = "WARN") -> None:
         """A scenario's named events, logged by :meth:`log_chunk` as the stream reaches them.
@@ -627,8 +726,13 @@ class RunRecorder:
         self._window.accumulate(part)  # evaluated in one batch per flush
         if self._window.complete:
             t_end = float(part.t[last])
-            self.log_events([t_end], [f"alignment window ends at {t_end:.3f} s: {self._window.n_expected} samples, "
-                                      f"{self._window.n_expected * dt:g} s averaged"])
+            self.log_events(
+                [t_end],
+                [
+                    f"alignment window ends at {t_end:.3f} s: {self._window.n_expected} samples, "
+                    f"{self._window.n_expected * dt:g} s averaged"
+                ],
+            )
 
     def _disturbance_events(self, chunk: ImuRecord) -> None:
         d = chunk.extras.get("disturbed")
@@ -638,8 +742,9 @@ class RunRecorder:
         change = np.nonzero(np.diff(np.concatenate([[self._disturbed_prev], d]).astype(np.int8)))[0]
         self._disturbed_prev = bool(d[-1])
         if change.size:
-            self.log_events(chunk.t[change], [f"disturbed (truth) {'starts' if d[i] else 'ends'}" for i in change],
-                            level="WARN")
+            self.log_events(
+                chunk.t[change], [f"disturbed (truth) {'starts' if d[i] else 'ends'}" for i in change], level="WARN"
+            )
 
     def _flush_pending(self) -> None:
         if self._pending:
@@ -731,8 +836,12 @@ def _geom_archetype(model: mujoco.MjModel, g: int):
     """A Rerun archetype for geom ``g`` in its body's frame (None for unsupported types)."""
     size = model.geom_size[g]
     color = np.clip(np.round(model.geom_rgba[g] * 255), 0, 255).astype(np.uint8)
-    pose = dict(centers=[model.geom_pos[g]], quaternions=[frames.quat_wxyz_to_xyzw(model.geom_quat[g])],
-                colors=[color], fill_mode=rr.components.FillMode.Solid)
+    pose = dict(
+        centers=[model.geom_pos[g]],
+        quaternions=[frames.quat_wxyz_to_xyzw(model.geom_quat[g])],
+        colors=[color],
+        fill_mode=rr.components.FillMode.Solid,
+    )
     t = model.geom_type[g]
     if t == mujoco.mjtGeom.mjGEOM_BOX:
         return rr.Boxes3D(half_sizes=[size], **pose)
@@ -745,8 +854,13 @@ def _geom_archetype(model: mujoco.MjModel, g: int):
     if t == mujoco.mjtGeom.mjGEOM_CAPSULE:
         # Rerun capsules start at the origin and run along +z: shift by half the length.
         centre = model.geom_pos[g] - frames.quat_to_dcm(model.geom_quat[g])[:, 2] * size[1]
-        return rr.Capsules3D(lengths=[2.0 * size[1]], radii=[size[0]], translations=[centre],
-                             quaternions=pose["quaternions"], colors=[color])
+        return rr.Capsules3D(
+            lengths=[2.0 * size[1]],
+            radii=[size[0]],
+            translations=[centre],
+            quaternions=pose["quaternions"],
+            colors=[color],
+        )
     return None
 
 
@@ -767,12 +881,6 @@ def record_run(chunks: Iterable[ImuRecord], recorder: RunRecorder) -> list[ImuRe
     return kept
 
 
-def disturbance_events(disturbances) -> list[tuple[float, float, str]]:
-    """(start_s, end_s, text) of every disturbance that names its events, in time order (as
-    :meth:`envs.scenarios.Scenario.events`, for a list of disturbance objects)."""
-    return sorted(e for d in disturbances if hasattr(d, "events") for e in d.events())
-
-
 def window_errors(spec):
     """The error spec of each growing window for an IMU spec: ``errors(T, f_mean_b, w_mean_b)``, or None.
 
@@ -786,55 +894,48 @@ def window_errors(spec):
     return lambda t_avg_s, f_mean_b, w_mean_b: imu_errors(spec, t_avg_s, f_mean_b, w_mean_b)
 
 
-def record_experiment(exp, path, progress=None, n_points: int = 200, disturbances=()) -> tuple[dict, ImuRecord]:
-    """Run an :class:`envs.experiment.Experiment` and write its recording to ``path`` (``align --rrd``).
+def record_experiment(exp, path, progress=None, n_points: int = 200) -> tuple[dict, ImuRecord]:
+    """Run an :class:`ins_testbed.envs.experiment.Experiment` and write its recording to ``path`` (``align --rrd``).
 
     Writes the static metadata, the scene geometry, the whole simulated stream with its truth
     (settling included), the growing-window estimates with their 1-sigma and truth, the window
     events, the scenario's named disturbance events and the final errors.  Interrupted (Ctrl-C) or
-    failed, the file keeps what was simulated.
-
-    The scenario is loaded here as :func:`envs.experiment.run_experiment` would load it
-    (``load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)``) and handed to it, so the
-    run is the one ``align`` without ``--rrd`` simulates; ``disturbances``, if given, replace it.
+    failed, the file keeps what was simulated.  The run is the :class:`~ins_testbed.envs.experiment.Simulation`
+    of ``exp``, the one ``align`` without ``--rrd`` simulates.
 
     With ``exp.window == "all"`` the growing-window estimates stream with the run.  With a stillness
     detector (``auto``, ``shoe``, ...) the samples it accepts are only known at the end: the
     estimates are then computed on the accepted samples after the run (their times are those of
     the accepted samples), and the detector's decisions are logged as ``align/window/accepted`` (0/1).
 
-    Returns what :func:`envs.experiment.run_experiment` returns.
+    Returns what :func:`ins_testbed.envs.experiment.run_experiment` returns.
     """
-    from models.scene import build_scene
+    from .experiment import Simulation, align_simulation, stillness_mask
 
-    from .experiment import run_experiment, stillness_mask
-
-    if not disturbances and exp.scenario != "calm":
-        from .scenarios import load_scenario
-
-        disturbances = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed).disturbances
-    spec = None
-    if exp.imu not in (None, "ideal"):
-        from models.imu import load_imu
-
-        spec = load_imu(exp.imu)
+    sim = Simulation.of(exp)
+    spec = sim.vehicle.imu_spec
     errors = window_errors(spec)
-    scenario = exp.describe()
-    model = build_scene(exp.site, exp.mount, exp.timestep).model
     streamed = exp.window == "all"
     with RunRecorder(path) as recorder:
-        recorder.log_static(scenario, exp.imu, package_version())
-        recorder.log_scene_geometry(model)
-        recorder.schedule_events(disturbance_events(disturbances))
-        recorder.start_window(exp.settle, exp.duration, errors=errors, dcm_bs=exp.mount.dcm_bs,
-                              lat_true_rad=exp.site.lat_rad, n_points=n_points, estimates=streamed)
-        result, rec = run_experiment(exp, progress=progress, disturbances=disturbances,
-                                     on_chunk=recorder.log_chunk)
+        recorder.log_static(exp.describe(), exp.imu)
+        recorder.log_scene_geometry(sim.vehicle.model)
+        recorder.schedule_events(sim.scenario.events())
+        recorder.start_window(
+            exp.settle,
+            exp.duration,
+            errors=errors,
+            dcm_bs=exp.mount.dcm_bs,
+            lat_true_rad=exp.site.lat_rad,
+            n_points=n_points,
+            estimates=streamed,
+        )
+        result, rec = align_simulation(sim, progress, recorder.log_chunk)
         if not streamed:
             mask = stillness_mask(rec, exp.window, spec)
             recorder.log_accepted(rec.t, mask, exp.window)
-            est = growing_window_estimates(rec.slice(mask), n_points, errors, dcm_bs=exp.mount.dcm_bs,
-                                           lat_true_rad=exp.site.lat_rad)
+            est = growing_window_estimates(
+                rec.slice(mask), n_points, errors, dcm_bs=exp.mount.dcm_bs, lat_true_rad=exp.site.lat_rad
+            )
             recorder.log_estimates(est.t, est.estimate, est.truth, est.sigma, est.dcm_ns)
         recorder.log_final(result)
     return result, rec
@@ -860,8 +961,11 @@ class Recording:
 
     def static(self, entity: str, component: str):
         """The last static value of a component (a Python object; a batch of one is unwrapped)."""
-        vals = [rb.column(component).to_pylist()[-1] for s, rb in self.batches.get(_abs(entity), ())
-                if s and component in rb.schema.names]
+        vals = [
+            rb.column(component).to_pylist()[-1]
+            for s, rb in self.batches.get(_abs(entity), ())
+            if s and component in rb.schema.names
+        ]
         if not vals:
             raise KeyError(f"{self.path}: no static {component} on {entity}")
         v = vals[-1]
@@ -895,8 +999,11 @@ class Recording:
 
     def times(self, entity: str, timeline: str = TIMELINE) -> np.ndarray:
         """Sorted times (s) of every temporal row of an entity, without decoding its components."""
-        ts = [_times_s(rb, timeline) for s, rb in self.batches.get(_abs(entity), ())
-              if not s and timeline in rb.schema.names]
+        ts = [
+            _times_s(rb, timeline)
+            for s, rb in self.batches.get(_abs(entity), ())
+            if not s and timeline in rb.schema.names
+        ]
         if not ts:
             raise KeyError(f"{self.path}: no rows on {entity} over {timeline}")
         return np.sort(np.concatenate(ts))
@@ -913,7 +1020,6 @@ def _times_s(rb, timeline: str) -> np.ndarray:
 def _values(col):
     """An Arrow component column as an (n, k) float array when numeric with k values per row, else a list."""
     import pyarrow as pa
-
     import pyarrow.compute as pc
 
     n, flat = len(col), col
@@ -923,8 +1029,12 @@ def _values(col):
             return col.to_pylist()  # ragged rows: keep them as lists
     while pa.types.is_list(flat.type) or pa.types.is_large_list(flat.type) or pa.types.is_fixed_size_list(flat.type):
         flat = flat.flatten()
-    if n and col.null_count == 0 and (pa.types.is_floating(flat.type) or pa.types.is_integer(flat.type)) \
-            and len(flat) % n == 0:
+    if (
+        n
+        and col.null_count == 0
+        and (pa.types.is_floating(flat.type) or pa.types.is_integer(flat.type))
+        and len(flat) % n == 0
+    ):
         return flat.to_numpy(zero_copy_only=False).astype(float).reshape(n, -1)
     return [v[0] if isinstance(v, list) and len(v) == 1 else v for v in col.to_pylist()]
 
@@ -971,8 +1081,13 @@ def load_recording(path, entities: Sequence[str] | None = None) -> Recording:
 
 # ---------------------------------------------------------------------------- summary
 #: Entities :func:`summarize` reads (the IMU columns themselves are not decoded, only their times).
-_SUMMARY_ENTITIES = ("/__properties/**", "/events", "/align/final", "/imu/rate_rad_s",
-                     *(f"/detect/{n}/score" for n in DETECTORS))
+_SUMMARY_ENTITIES = (
+    "/__properties/**",
+    "/events",
+    "/align/final",
+    "/imu/rate_rad_s",
+    *(f"/detect/{n}/score" for n in DETECTORS),
+)
 
 
 def summarize(path) -> dict:
@@ -994,11 +1109,23 @@ def summarize(path) -> dict:
     r = load_recording(path, _SUMMARY_ENTITIES)
     prop = "/__properties/" + PROPERTY
     if not r.has(prop) and not r.has("/imu/rate_rad_s"):
-        raise ValueError(f"{str(r.path)!r} is a Rerun recording but not one written by ins-testbed "
-                         f"(no {prop} property and no /imu/rate_rad_s)")
-    out = {"path": str(r.path), "version": None, "rerun_version": None, "imu": None, "scenario": None,
-           "samples": 0, "t_first_s": math.nan, "t_last_s": math.nan, "final": {}, "detectors": {},
-           "events": []}
+        raise ValueError(
+            f"{str(r.path)!r} is a Rerun recording but not one written by ins-testbed "
+            f"(no {prop} property and no /imu/rate_rad_s)"
+        )
+    out = {
+        "path": str(r.path),
+        "version": None,
+        "rerun_version": None,
+        "imu": None,
+        "scenario": None,
+        "samples": 0,
+        "t_first_s": math.nan,
+        "t_last_s": math.nan,
+        "final": {},
+        "detectors": {},
+        "events": [],
+    }
     if r.has(prop):
         out["version"] = r.static(prop, "version")
         out["rerun_version"] = r.static(prop, "rerun_version") if r.has(prop, "rerun_version") else None
@@ -1009,18 +1136,25 @@ def summarize(path) -> dict:
         out.update(samples=int(t.size), t_first_s=float(t[0]), t_last_s=float(t[-1]))
     if r.has("/align/final"):
         rb = [b for s, b in r.batches["/align/final"] if s][-1]
-        out["final"] = {name: r.static("/align/final", name) for name in rb.schema.names if ":" not in name
-                        and not name.startswith("rerun.")}
+        out["final"] = {
+            name: r.static("/align/final", name)
+            for name in rb.schema.names
+            if ":" not in name and not name.startswith("rerun.")
+        }
     for n in DETECTORS:
         entity = f"/detect/{n}/score"
         if r.has(entity):
             rb = [b for st, b in r.batches[entity] if st][-1]
-            out["detectors"][n] = {k: r.static(entity, k) for k in rb.schema.names
-                                   if ":" not in k and not k.startswith("rerun.")}
+            out["detectors"][n] = {
+                k: r.static(entity, k) for k in rb.schema.names if ":" not in k and not k.startswith("rerun.")
+            }
     if r.has(EVENTS_ENTITY, "TextLog:text"):
         t, text = r.temporal(EVENTS_ENTITY, "TextLog:text")
-        _, level = r.temporal(EVENTS_ENTITY, "TextLog:level") if r.has(EVENTS_ENTITY, "TextLog:level") \
+        _, level = (
+            r.temporal(EVENTS_ENTITY, "TextLog:level")
+            if r.has(EVENTS_ENTITY, "TextLog:level")
             else (t, ["INFO"] * len(text))
+        )
         out["events"] = [(float(a), str(b), str(c)) for a, b, c in zip(t, level, text)]
     return out
 
@@ -1036,7 +1170,8 @@ def format_summary(s: dict) -> str:
             f"azimuth {site.get('azimuth_deg', float('nan')):g} deg; IMU {s['imu']}; "
             f"{sc.get('duration', float('nan')):g} s scored after {sc.get('settle', float('nan')):g} s settling, "
             f"seed {sc.get('seed', '?')}; detector window {sc.get('window_s', float('nan')):g} s, false-alarm p "
-            f"{sc.get('false_alarm_p', float('nan')):g}")
+            f"{sc.get('false_alarm_p', float('nan')):g}"
+        )
     elif sc:
         site = sc.get("site", {})
         lines.append(
@@ -1044,37 +1179,51 @@ def format_summary(s: dict) -> str:
             f"vehicle azimuth {site.get('azimuth_deg', float('nan')):g} deg, slope "
             f"{site.get('slope_pitch_deg', 0):g}/{site.get('slope_roll_deg', 0):g} deg; IMU {s['imu']}; "
             f"{sc.get('duration', float('nan')):g} s averaged after {sc.get('settle', float('nan')):g} s settling, "
-            f"seed {sc.get('seed', '?')}; disturbances {sc.get('scenario', 'calm')}, window {sc.get('window', 'all')}")
+            f"seed {sc.get('seed', '?')}; disturbances {sc.get('scenario', 'calm')}, window {sc.get('window', 'all')}"
+        )
     if s["samples"]:
         dt = (s["t_last_s"] - s["t_first_s"]) / max(1, s["samples"] - 1)
-        lines.append(f"IMU stream: {s['samples']} samples, sim time {s['t_first_s']:.3f} .. {s['t_last_s']:.3f} s"
-                     + (f" ({1 / dt:g} Hz)" if s["samples"] > 1 and dt > 0 else ""))
+        lines.append(
+            f"IMU stream: {s['samples']} samples, sim time {s['t_first_s']:.3f} .. {s['t_last_s']:.3f} s"
+            + (f" ({1 / dt:g} Hz)" if s["samples"] > 1 and dt > 0 else "")
+        )
     else:
         lines.append("IMU stream: no samples")
     fin = s["final"]
     if "window_samples" in fin:
         frac = 100 * fin.get("window_accepted_fraction", 1.0)
-        lines.append(f"aligned on {fin['window_samples']:g} samples ({frac:.1f}% accepted by window "
-                     f"{fin.get('window_method', '?')})")
+        lines.append(
+            f"aligned on {fin['window_samples']:g} samples ({frac:.1f}% accepted by window "
+            f"{fin.get('window_method', '?')})"
+        )
     if fin:
-        lines += ["", f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} "
-                      f"{'1-sigma [arcsec]':>17s}"]
+        lines += [
+            "",
+            f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",
+        ]
         for q in ("latitude", "longitude", "azimuth", "roll", "pitch"):
             if f"error_{q}_arcsec" in fin:
                 g = lambda key: fin.get(key, math.nan)  # noqa: E731
-                lines.append(f"{q:10s} {g(f'truth_{q}_deg'):15.7f} {g(f'estimate_{q}_deg'):15.7f} "
-                             f"{g(f'error_{q}_arcsec'):15.4f} {g(f'predicted_sigma_{q}_arcsec'):17.4f}")
+                lines.append(
+                    f"{q:10s} {g(f'truth_{q}_deg'):15.7f} {g(f'estimate_{q}_deg'):15.7f} "
+                    f"{g(f'error_{q}_arcsec'):15.4f} {g(f'predicted_sigma_{q}_arcsec'):17.4f}"
+                )
     elif not (sc and sc.get("command") == "detect"):
         lines.append("final errors: none recorded (the run did not finish)")
     det = s.get("detectors") or {}
     if det:
-        lines += ["", f"{'detector':9s} {'threshold':>10s} {'precision':>10s} {'recall':>8s} {'f1':>7s} "
-                      f"{'latency mean [s]':>17s} {'missed':>7s}"]
+        lines += [
+            "",
+            f"{'detector':9s} {'threshold':>10s} {'precision':>10s} {'recall':>8s} {'f1':>7s} "
+            f"{'latency mean [s]':>17s} {'missed':>7s}",
+        ]
         for n, d in det.items():
-            lines.append(f"{n:9s} {_fmt(d.get('threshold'), '10.3g')} {_fmt(d.get('precision'), '10.3f')} "
-                         f"{_fmt(d.get('recall'), '8.3f')} {_fmt(d.get('f1'), '7.3f')} "
-                         f"{_fmt(d.get('latency_mean_s'), '17.2f')} {d.get('n_missed', '?')!s:>4s}/"
-                         f"{d.get('n_transitions', '?')}")
+            lines.append(
+                f"{n:9s} {_fmt(d.get('threshold'), '10.3g')} {_fmt(d.get('precision'), '10.3f')} "
+                f"{_fmt(d.get('recall'), '8.3f')} {_fmt(d.get('f1'), '7.3f')} "
+                f"{_fmt(d.get('latency_mean_s'), '17.2f')} {d.get('n_missed', '?')!s:>4s}/"
+                f"{d.get('n_transitions', '?')}"
+            )
     elif sc and sc.get("command") == "detect":
         lines.append("detector scores: none recorded (the run did not finish)")
     lines.append("")

@@ -54,6 +54,7 @@ kg, speeds m/s.  Every key is optional and defaults to the value in :mod:`envs.d
 Unknown keys, negative or non-finite values, and events outside the run are refused with one line
 naming the file and the key.  Presets live in ``envs/scenarios/NAME.toml``.
 """
+
 from __future__ import annotations
 
 import math
@@ -63,12 +64,21 @@ from pathlib import Path
 
 import numpy as np
 
+from ins_testbed.models import presets
+
 from . import disturbances as D
+from . import seeds
 
 PRESET_DIR = Path(__file__).resolve().parent / "scenarios"
 
-_FIXED = {"wind": D.Wind, "engine": D.Engine, "board": D.Boarding, "slam": D.Slam, "load": D.CargoLoad,
-          "tremor": D.Tremor}
+_FIXED = {
+    "wind": D.Wind,
+    "engine": D.Engine,
+    "board": D.Boarding,
+    "slam": D.Slam,
+    "load": D.CargoLoad,
+    "tremor": D.Tremor,
+}
 _RANDOM_KEYS = {
     "slam": {"rate_per_min", "impulse_n_s", "where"},
     "board": {"rate_per_min", "mass_kg", "stay_s"},
@@ -94,7 +104,8 @@ class Scenario:
 
 
 def list_presets() -> list[str]:
-    return sorted(p.stem for p in PRESET_DIR.glob("*.toml"))
+    """Names of the scenario presets (``envs/scenarios/*.toml``)."""
+    return presets.list_presets(PRESET_DIR)
 
 
 def _where(path) -> str:
@@ -122,8 +133,9 @@ def _build(path, table: str, entry: dict, duration: float):
     allowed = {f.name for f in fields(cls) if not f.name.startswith("_")}
     unknown = set(entry) - allowed
     if unknown:
-        raise ValueError(f"{_where(path)}: [{table}] unknown key {sorted(unknown)[0]!r} "
-                         f"(allowed: {', '.join(sorted(allowed))})")
+        raise ValueError(
+            f"{_where(path)}: [{table}] unknown key {sorted(unknown)[0]!r} (allowed: {', '.join(sorted(allowed))})"
+        )
     kwargs = {}
     for k, v in entry.items():
         if k in _STRINGS:
@@ -159,8 +171,10 @@ def _range(path, table, key, value):
 def _random_events(path, spec: dict, duration: float, rng: np.random.Generator) -> list:
     unknown = set(spec) - set(_RANDOM_KEYS) - {"start_s", "end_s"}
     if unknown:
-        raise ValueError(f"{_where(path)}: [random] unknown key {sorted(unknown)[0]!r} "
-                         f"(allowed: start_s, end_s, {', '.join(sorted(_RANDOM_KEYS))})")
+        raise ValueError(
+            f"{_where(path)}: [random] unknown key {sorted(unknown)[0]!r} "
+            f"(allowed: start_s, end_s, {', '.join(sorted(_RANDOM_KEYS))})"
+        )
     t0 = _number(path, "random", "start_s", spec.get("start_s", 0.0))
     t1 = _number(path, "random", "end_s", spec.get("end_s", duration))
     _time_in_run(path, "random", "start_s", t0, duration)
@@ -172,8 +186,10 @@ def _random_events(path, spec: dict, duration: float, rng: np.random.Generator) 
             raise ValueError(f"{_where(path)}: [random.{kind}] must be a table")
         unknown = set(entry) - _RANDOM_KEYS[kind]
         if unknown:
-            raise ValueError(f"{_where(path)}: [random.{kind}] unknown key {sorted(unknown)[0]!r} "
-                             f"(allowed: {', '.join(sorted(_RANDOM_KEYS[kind]))})")
+            raise ValueError(
+                f"{_where(path)}: [random.{kind}] unknown key {sorted(unknown)[0]!r} "
+                f"(allowed: {', '.join(sorted(_RANDOM_KEYS[kind]))})"
+            )
         if "rate_per_min" not in entry:
             raise ValueError(f"{_where(path)}: [random.{kind}] needs rate_per_min")
         rate = _number(path, f"random.{kind}", "rate_per_min", entry["rate_per_min"]) / 60.0
@@ -191,7 +207,9 @@ def _random_events(path, spec: dict, duration: float, rng: np.random.Generator) 
                 stay = float(draw["stay_s"][i]) if "stay_s" in draw else None
                 leave = t + stay if stay is not None and t + stay + 5.0 < duration else None
                 mass = float(draw["mass_kg"][i]) if "mass_kg" in draw else 80.0
-                out.append(D.Boarding(time_s=t, seat=D.SEATS[int(rng.integers(len(D.SEATS)))], mass_kg=mass, leave_s=leave))
+                out.append(
+                    D.Boarding(time_s=t, seat=D.SEATS[int(rng.integers(len(D.SEATS)))], mass_kg=mass, leave_s=leave)
+                )
             elif kind == "load":
                 stay = float(draw["stay_s"][i]) if "stay_s" in draw else None
                 unload = t + stay if stay is not None and t + stay < duration else None
@@ -233,12 +251,7 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
     seed : int
         Seed for the random arrivals (deterministic for a given seed).
     """
-    path = Path(name_or_path)
-    if not path.suffix and not path.exists():
-        preset = PRESET_DIR / f"{name_or_path}.toml"
-        if not preset.exists():
-            raise ValueError(f"scenario {name_or_path!r} is neither a preset ({', '.join(list_presets())}) nor a file")
-        path = preset
+    path = presets.resolve(name_or_path, PRESET_DIR, "scenario")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
     except FileNotFoundError:
@@ -252,7 +265,7 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
     if unknown:
         raise ValueError(f"{_where(path)}: unknown key {sorted(unknown)[0]!r} (allowed: {', '.join(sorted(known))})")
     dist = []
-    for table, cls in _FIXED.items():
+    for table, _cls in _FIXED.items():
         if table not in data:
             continue
         entries = data[table]
@@ -264,6 +277,6 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
             raise ValueError(f"{_where(path)}: {table} must be an array of tables ([[{table}]])")
         dist += [_build(path, table, e, duration) for e in entries]
     if "random" in data:
-        rng = np.random.default_rng([int(seed), 4])
+        rng = seeds.stream(seed, seeds.SCENARIO)
         dist += _random_events(path, data["random"], duration, rng)
     return Scenario(path.stem, str(data.get("description", "")), dist)

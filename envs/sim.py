@@ -20,25 +20,32 @@ Per physics step the loop prescribes (through rollout's per-step controls):
   would give with gravity updated at every step;
 * the disturbance forces of :mod:`envs.disturbances` (when given).
 
-Memory is bounded: :meth:`Testbed.stream` yields the run chunk by chunk, so hours of simulated time
+Memory is bounded: :meth:`ParkedVehicle.stream` yields the run chunk by chunk, so hours of simulated time
 never sit in memory unless the caller keeps them.
 """
+
 from __future__ import annotations
 
 import math
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
-from typing import Iterator, Sequence
 
 import mujoco
 import numpy as np
 from mujoco import rollout
 
-from models import earth, frames
-from models.scene import ImuMount, Scene, Site, build_scene
+from ins_testbed.models import earth, frames
+from ins_testbed.models.imu import ImuModel, resolve_imu
+from ins_testbed.models.scene import ImuMount, Scene, Site, build_scene
+
+from . import seeds
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
-_CONTROL = (int(mujoco.mjtState.mjSTATE_XFRC_APPLIED) | int(mujoco.mjtState.mjSTATE_MOCAP_POS)
-            | int(mujoco.mjtState.mjSTATE_MOCAP_QUAT))
+_CONTROL = (
+    int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
+    | int(mujoco.mjtState.mjSTATE_MOCAP_POS)
+    | int(mujoco.mjtState.mjSTATE_MOCAP_QUAT)
+)
 
 #: Stillness truth thresholds: the chassis counts as still when no disturbance acts and its motion
 #: relative to the ground is below both (smaller than a navigation-grade IMU's per-sample noise).
@@ -96,13 +103,13 @@ class ImuRecord:
     def __len__(self) -> int:
         return len(self.t)
 
-    def slice(self, sl: slice | np.ndarray) -> "ImuRecord":
+    def slice(self, sl: slice | np.ndarray) -> ImuRecord:
         """A sub-record of the samples selected by ``sl``."""
         arrays = {k: getattr(self, k)[sl] for k in _ARRAY_FIELDS}
         return ImuRecord(dt_out=self.dt_out, extras={k: v[sl] for k, v in self.extras.items()}, **arrays)
 
     @staticmethod
-    def concatenate(parts: Sequence["ImuRecord"]) -> "ImuRecord":
+    def concatenate(parts: Sequence[ImuRecord]) -> ImuRecord:
         """Join chunks in time order."""
         if not parts:
             raise ValueError("no IMU samples to join (the run produced none)")
@@ -114,7 +121,7 @@ class ImuRecord:
 _ARRAY_FIELDS = ("t", "dtheta", "dvel", "saturated", "q_ns", "q_nb", "pos_n", "vel_n", "angvel_n")
 
 
-class Testbed:
+class ParkedVehicle:
     """The parked vehicle on the rotating Earth, producing a strapdown IMU stream and its truth.
 
     Parameters
@@ -174,13 +181,22 @@ class Testbed:
         self.outputs_per_chunk = max(1, int(round(chunk_s / self.dt_out)))
         self.steps_per_chunk = self.outputs_per_chunk * self.steps_per_output
         self.seed = int(seed)
-        self.imu_spec = _resolve_imu(imu)
+        self.imu_spec = resolve_imu(imu)
         self.disturbances = list(disturbances)
 
         m = self.model
-        self._sl = {n: self.scene.sensor_slice(n) for n in (
-            "imu_gyro", "imu_accel", "imu_quat_n", "chassis_quat_n", "chassis_pos_n",
-            "chassis_linvel_n", "chassis_angvel_n")}
+        self._sl = {
+            n: self.scene.sensor_slice(n)
+            for n in (
+                "imu_gyro",
+                "imu_accel",
+                "imu_quat_n",
+                "chassis_quat_n",
+                "chassis_pos_n",
+                "chassis_linvel_n",
+                "chassis_angvel_n",
+            )
+        }
         self._mocap = self.scene.earth_mocap_id
         self._body_mass = m.body_mass  # a view: mass changes made by disturbances show up here
         self._chassis = int(m.body("chassis").id)
@@ -202,13 +218,11 @@ class Testbed:
         self._park_pos = self.data.sensordata[self._sl["chassis_pos_n"]].copy()
         self.imu_model = None
         if self.imu_spec is not None:
-            from models.imu import ImuModel
-
-            self.imu_model = ImuModel(self.imu_spec, self.dt, np.random.default_rng([self.seed, 1]))
+            self.imu_model = ImuModel(self.imu_spec, self.dt, seeds.stream(self.seed, seeds.IMU))
         self._quant = self.imu_model.quantizers() if self.imu_model is not None else (None, None)
         for d in self.disturbances:
             if hasattr(d, "reset"):
-                d.reset(self, np.random.default_rng([self.seed, 2]))
+                d.reset(self, seeds.stream(self.seed, seeds.DISTURBANCES))
 
     @property
     def time(self) -> float:
@@ -251,8 +265,7 @@ class Testbed:
         """Output samples until the next time a disturbance changes the model (a mass change), which
         must fall on a chunk boundary."""
         t0 = self.data.time
-        breaks = [b for d in self.disturbances if hasattr(d, "next_break")
-                  for b in [d.next_break(t0)] if b is not None]
+        breaks = [b for d in self.disturbances if hasattr(d, "next_break") for b in [d.next_break(t0)] if b is not None]
         if not breaks:
             return self.outputs_per_chunk
         k = int(math.ceil((min(breaks) - t0) / self.dt_out - 1e-9))
@@ -298,9 +311,18 @@ class Testbed:
         sensordata = np.empty((1, n, m.nsensordata))
         mujoco.mj_getState(m, d, self._state[0], _FULL)
         # Hand the solver's warm start across chunks, as consecutive mj_step calls would.
-        self._rollout.rollout([m], [d], self._state, control, control_spec=_CONTROL, nstep=n,
-                              skip_checks=True, initial_warmstart=d.qacc_warmstart[None].copy(),
-                              state=None, sensordata=sensordata)
+        self._rollout.rollout(
+            [m],
+            [d],
+            self._state,
+            control,
+            control_spec=_CONTROL,
+            nstep=n,
+            skip_checks=True,
+            initial_warmstart=d.qacc_warmstart[None].copy(),
+            state=None,
+            sensordata=sensordata,
+        )
         sd = sensordata[0]
 
         w = sd[:, self._sl["imu_gyro"]]
@@ -350,15 +372,8 @@ class Testbed:
         v_rel = sl[:, self._sl["chassis_linvel_n"]] - np.cross(w_e, sl[:, self._sl["chassis_pos_n"]])
         w_b = np.einsum("nji,nj->ni", frames.quat_to_dcm(sl[:, self._sl["chassis_quat_n"]]), w_rel)
         m_sprung = self._body_mass[self.sprung_bodies].sum()
-        energy = 0.5 * m_sprung * np.einsum("ni,ni->n", v_rel, v_rel) + 0.5 * (self._chassis_inertia * w_b**2).sum(axis=1)
+        energy = 0.5 * m_sprung * np.einsum("ni,ni->n", v_rel, v_rel) + 0.5 * (self._chassis_inertia * w_b**2).sum(
+            axis=1
+        )
         moving = (np.linalg.norm(w_rel, axis=1) > STILL_RATE_RAD_S) | (np.linalg.norm(v_rel, axis=1) > STILL_SPEED_M_S)
         return {"energy_j": energy, "disturbed": active, "still": ~(moving | active)}
-
-
-def _resolve_imu(imu):
-    if imu is None or (isinstance(imu, str) and imu == "ideal"):
-        return None
-    from models.imu import load_imu
-
-    spec = load_imu(imu) if isinstance(imu, str) else imu
-    return spec

@@ -6,17 +6,15 @@
 Prints the mean episode return and the median azimuth error of the trained policy beside two
 scripted baselines (collect everything; collect where SHOE says still), on the same seeds.
 """
+
 from __future__ import annotations
 
 import argparse
 import sys
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
-
-from envs.align_timing import COLLECT, SKIP, AlignTimingEnv  # noqa: E402
+from ins_testbed.envs.align_timing import COLLECT, SKIP, AlignTimingEnv
 
 
 def evaluate(env, policy, seeds):
@@ -43,7 +41,7 @@ def main(argv=None) -> int:
     try:
         from stable_baselines3 import PPO
     except ImportError:
-        print("train_ppo: error: stable-baselines3 is not installed (pip install -e \".[rl]\")", file=sys.stderr)
+        print('train_ppo: error: stable-baselines3 is not installed (pip install -e ".[rl]")', file=sys.stderr)
         return 2
     kw = dict(imu=a.imu, scenario=a.scenario, max_time_s=60.0, settle_s=10.0)
     model = PPO("MlpPolicy", AlignTimingEnv(**kw), n_steps=512, batch_size=128, seed=0, verbose=0)

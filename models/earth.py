@@ -3,6 +3,7 @@
 Units: SI (m, s, rad).  The paper's rounded constants are kept beside them for reproducing its
 tables, never for the simulation.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -28,10 +29,6 @@ R_MEAN = (2.0 * A_WGS84 + B_WGS84) / 3.0
 #: The paper's constants: g = 9.81 m/s^2 and Omega = 15.04 deg/h.
 PAPER_G = 9.81
 PAPER_OMEGA = np.deg2rad(15.04) / 3600.0
-
-DEG_PER_H = np.deg2rad(1.0) / 3600.0  #: 1 deg/h in rad/s
-ARCSEC = np.deg2rad(1.0) / 3600.0  #: 1 arcsec in rad
-ARCMIN = np.deg2rad(1.0) / 60.0  #: 1 arcmin in rad
 
 
 def check_latitude(lat_rad, name: str = "latitude"):

@@ -11,6 +11,7 @@
 * Quaternions are scalar-first (w, x, y, z) as in MuJoCo; Rerun wants (x, y, z, w): convert with
   :func:`quat_wxyz_to_xyzw` and nowhere else.
 """
+
 from __future__ import annotations
 
 import numpy as np
@@ -71,11 +72,14 @@ def quat_to_dcm(q_wxyz):
     q = np.asarray(q_wxyz, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
     w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack([
-        np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-        np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-        np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-    ], -2)
+    return np.stack(
+        [
+            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
+            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
+            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
+        ],
+        -2,
+    )
 
 
 def dcm_to_quat(dcm):
@@ -88,12 +92,15 @@ def dcm_to_quat(dcm):
     s = 2.0 * np.sqrt(np.take_along_axis(cand, i, -1))  # 4 |q_i|
     d21, d02, d10 = r[..., 2, 1] - r[..., 1, 2], r[..., 0, 2] - r[..., 2, 0], r[..., 1, 0] - r[..., 0, 1]
     s01, s02, s12 = r[..., 0, 1] + r[..., 1, 0], r[..., 0, 2] + r[..., 2, 0], r[..., 1, 2] + r[..., 2, 1]
-    table = np.stack([  # (..., case, component) times 4 |q_i|
-        np.stack([s[..., 0] ** 2 / 4, d21, d02, d10], -1),
-        np.stack([d21, s[..., 0] ** 2 / 4, s01, s02], -1),
-        np.stack([d02, s01, s[..., 0] ** 2 / 4, s12], -1),
-        np.stack([d10, s02, s12, s[..., 0] ** 2 / 4], -1),
-    ], -2)
+    table = np.stack(
+        [  # (..., case, component) times 4 |q_i|
+            np.stack([s[..., 0] ** 2 / 4, d21, d02, d10], -1),
+            np.stack([d21, s[..., 0] ** 2 / 4, s01, s02], -1),
+            np.stack([d02, s01, s[..., 0] ** 2 / 4, s12], -1),
+            np.stack([d10, s02, s12, s[..., 0] ** 2 / 4], -1),
+        ],
+        -2,
+    )
     q = np.take_along_axis(table, i[..., None], -2)[..., 0, :] / s
     return q * np.where(q[..., :1] < 0, -1.0, 1.0)
 

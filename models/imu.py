@@ -62,6 +62,7 @@ fixed order: feeding :meth:`ImuModel.corrupt` in chunks gives the same numbers a
 record (to floating-point rounding of the carried state), and two presets run with the same seed
 share their underlying normal deviates.
 """
+
 from __future__ import annotations
 
 import math
@@ -71,12 +72,10 @@ from pathlib import Path
 
 import numpy as np
 
-from models.earth import ARCSEC, DEG_PER_H, earth_rate_n, normal_gravity
+from ins_testbed.models import presets
+from ins_testbed.models.earth import earth_rate_n, normal_gravity
+from ins_testbed.models.units import ARCSEC, DEG_PER_H, FLICKER_FLOOR, G_N, MICRO_G
 
-#: Standard gravity g_n (CGPM 1901), m/s^2: the unit "g" of datasheets, not the local gravity.
-G_N = 9.80665
-#: 1 micro-g in m/s^2.
-MICRO_G = 1e-6 * G_N
 #: Folder of the preset TOML files.
 PRESET_DIR = Path(__file__).with_name("imus")
 
@@ -85,9 +84,6 @@ PRESET_DIR = Path(__file__).with_name("imus")
 FLICKER_DECADES = 4
 FLICKER_TERMS_PER_DECADE = 2
 FLICKER_TERMS = FLICKER_DECADES * FLICKER_TERMS_PER_DECADE + 1
-#: Allan deviation of flicker rate noise at its floor, in units of the bias instability B:
-#: sqrt(2 ln 2 / pi) (IEEE Std 952-1997, Annex C).
-FLICKER_FLOOR = math.sqrt(2.0 * math.log(2.0) / math.pi)
 
 
 # --------------------------------------------------------------------------------------------------
@@ -135,7 +131,7 @@ class GyroSpec:
     def __post_init__(self):
         _check_sensor(self, "gyro", "bias_instability_deg_h")
 
-    def to_si(self) -> "SensorSI":
+    def to_si(self) -> SensorSI:
         """The same figures in SI units (rad, s)."""
         return SensorSI(
             bias=self.bias_deg_h * DEG_PER_H,
@@ -183,7 +179,7 @@ class AccelSpec:
     def __post_init__(self):
         _check_sensor(self, "accel", "bias_instability_ug")
 
-    def to_si(self) -> "SensorSI":
+    def to_si(self) -> SensorSI:
         """The same figures in SI units (m, s)."""
         return SensorSI(
             bias=self.bias_ug * MICRO_G,
@@ -270,7 +266,7 @@ class ImuSpec:
     accel: AccelSpec = field(default_factory=AccelSpec)
 
     @classmethod
-    def ideal(cls) -> "ImuSpec":
+    def ideal(cls) -> ImuSpec:
         """An error-free IMU (all figures zero, unlimited range, no quantisation)."""
         return cls("ideal", "error-free IMU: every error term zero", "none (ideal sensor)")
 
@@ -324,7 +320,7 @@ _SENSOR_TABLES = {"gyro": GyroSpec, "accel": AccelSpec}
 
 def list_presets() -> list[str]:
     """Names accepted by :func:`load_imu`: ``ideal`` and the stems of ``models/imus/*.toml``."""
-    return ["ideal"] + sorted(p.stem for p in PRESET_DIR.glob("*.toml"))
+    return ["ideal", *presets.list_presets(PRESET_DIR)]
 
 
 def load_imu(name_or_path) -> ImuSpec:
@@ -344,13 +340,7 @@ def load_imu(name_or_path) -> ImuSpec:
     text = str(name_or_path)
     if text == "ideal":
         return ImuSpec.ideal()
-    path = Path(text)
-    if not (path.suffix == ".toml" or path.exists() or "/" in text or "\\" in text):
-        path = PRESET_DIR / f"{text}.toml"
-        if not path.is_file():
-            raise ValueError(
-                f"unknown IMU {text!r}: not a preset ({', '.join(list_presets())}) nor a TOML file"
-            )
+    path = presets.resolve(text, PRESET_DIR, "IMU", extra=("ideal",))
     try:
         with open(path, "rb") as fh:
             data = tomllib.load(fh)
@@ -359,6 +349,15 @@ def load_imu(name_or_path) -> ImuSpec:
     except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"IMU file {str(path)!r} is not valid TOML: {exc}") from None
     return spec_from_dict(data, origin=str(path))
+
+
+def resolve_imu(imu) -> ImuSpec | None:
+    """The error model an ``imu`` argument asks for: None for ``"ideal"`` or None (the simulation's
+    readings are used as they are), else the :class:`ImuSpec` of a preset name, a TOML path or a spec
+    (see :func:`load_imu`)."""
+    if imu is None or (isinstance(imu, str) and imu == "ideal"):
+        return None
+    return load_imu(imu)
 
 
 def spec_from_dict(data: dict, origin: str = "<dict>") -> ImuSpec:
@@ -835,8 +834,15 @@ class StaticRecord:
         return self.dv_b * self.rate_hz
 
 
-def static_record(spec, duration: float, dt: float = 1e-3, rate_hz: float = 200.0, seed=None,
-                  lat_deg: float = 45.0, progress: bool = False) -> StaticRecord:
+def static_record(
+    spec,
+    duration: float,
+    dt: float = 1e-3,
+    rate_hz: float = 200.0,
+    seed=None,
+    lat_deg: float = 45.0,
+    progress: bool = False,
+) -> StaticRecord:
     """Simulate an IMU at rest (axes on ENU) and return quantised output-rate increments.
 
     The ideal per-step input is constant: ``w = Earth rate`` at ``lat_deg``, ``f = (0, 0, g)`` with

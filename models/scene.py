@@ -7,6 +7,7 @@ set from a :class:`Site` and an :class:`ImuMount`.
 Frames (see :mod:`models.frames`): the world frame is inertial and equals the local ENU frame of the
 site at t = 0; the Earth body's frame *is* that ENU frame for all t; the chassis frame is FLU.
 """
+
 from __future__ import annotations
 
 import math

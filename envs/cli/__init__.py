@@ -4,12 +4,14 @@ Each subcommand module exposes ``add_parser(subparsers)`` (which sets ``func`` o
 is listed in :data:`COMMANDS`.  Errors a user can cause are raised as ``ValueError`` and reported
 here as one line on stderr with exit status 2, never a traceback.
 """
+
 from __future__ import annotations
 
 import argparse
 import importlib
 import sys
 
+from ins_testbed import version
 
 #: Subcommand modules, in the order ``--help`` lists them.
 COMMANDS = ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "detect", "review")
@@ -28,26 +30,11 @@ def build_parser() -> argparse.ArgumentParser:
         description="MuJoCo testbed for inertial alignment: latitude, azimuth and longitude from a "
         "strapdown IMU at rest on a rotating Earth.",
     )
-    parser.add_argument("--version", action="version", version=f"%(prog)s {_version()}")
+    parser.add_argument("--version", action="version", version=f"%(prog)s {version()}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
-        try:
-            mod = importlib.import_module(f"{__name__}.{name}_cmd")
-        except ModuleNotFoundError as exc:
-            if exc.name == f"{__name__}.{name}_cmd":
-                continue  # subcommand not built yet
-            raise
-        mod.add_parser(sub)
+        importlib.import_module(f"{__name__}.{name}_cmd").add_parser(sub)
     return parser
-
-
-def _version() -> str:
-    from importlib.metadata import PackageNotFoundError, version
-
-    try:
-        return version("ins-testbed")
-    except PackageNotFoundError:
-        return "0+unknown"
 
 
 def main(argv=None) -> int:

@@ -1,4 +1,5 @@
 """Shared argparse helpers: option types that reject bad values with one clear line."""
+
 from __future__ import annotations
 
 import argparse

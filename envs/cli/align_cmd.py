@@ -1,4 +1,5 @@
 """``ins-testbed align``: simulate the parked vehicle in MuJoCo and align, or align a recorded log."""
+
 from __future__ import annotations
 
 import json
@@ -18,16 +19,37 @@ def add_parser(sub) -> None:
     g = p.add_argument_group("scenario")
     g.add_argument("--lat", type=finite_float, default=50.0, help="latitude, deg (default 50)")
     g.add_argument("--lon", type=finite_float, default=30.0, help="longitude, deg (default 30)")
-    g.add_argument("--azimuth", type=finite_float, default=37.0,
-                   help="vehicle heading, deg clockwise from true north (default 37)")
-    g.add_argument("--slope-pitch", type=finite_float, default=0.0,
-                   help="ground grade along the heading, deg, nose up positive (default 0)")
-    g.add_argument("--slope-roll", type=finite_float, default=0.0,
-                   help="ground grade across the heading, deg, right side down positive (default 0)")
-    g.add_argument("--lever-arm", type=finite_float, nargs=3, metavar=("X", "Y", "Z"), default=(0.0, 0.0, 0.6),
-                   help="IMU position in the chassis frame (FLU), m (default 0 0 0.6)")
-    g.add_argument("--mount", type=finite_float, nargs=3, metavar=("ROLL", "PITCH", "YAW"), default=(0.0, 0.0, 0.0),
-                   help="IMU mounting angles on the chassis, deg (default 0 0 0)")
+    g.add_argument(
+        "--azimuth", type=finite_float, default=37.0, help="vehicle heading, deg clockwise from true north (default 37)"
+    )
+    g.add_argument(
+        "--slope-pitch",
+        type=finite_float,
+        default=0.0,
+        help="ground grade along the heading, deg, nose up positive (default 0)",
+    )
+    g.add_argument(
+        "--slope-roll",
+        type=finite_float,
+        default=0.0,
+        help="ground grade across the heading, deg, right side down positive (default 0)",
+    )
+    g.add_argument(
+        "--lever-arm",
+        type=finite_float,
+        nargs=3,
+        metavar=("X", "Y", "Z"),
+        default=(0.0, 0.0, 0.6),
+        help="IMU position in the chassis frame (FLU), m (default 0 0 0.6)",
+    )
+    g.add_argument(
+        "--mount",
+        type=finite_float,
+        nargs=3,
+        metavar=("ROLL", "PITCH", "YAW"),
+        default=(0.0, 0.0, 0.0),
+        help="IMU mounting angles on the chassis, deg (default 0 0 0)",
+    )
     g = p.add_argument_group("run")
     g.add_argument("--duration", type=positive_float, default=60.0, help="averaging time, s (default 60)")
     g.add_argument("--settle", type=nonneg_float, default=10.0, help="settling time before it, s (default 10)")
@@ -35,29 +57,54 @@ def add_parser(sub) -> None:
     g.add_argument("--imu-rate", type=positive_float, default=200.0, help="IMU output rate, Hz (default 200)")
     g.add_argument("--imu", default="ideal", help="IMU: ideal, a preset (see `ins-testbed imus`) or a TOML file")
     g.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
-    g.add_argument("--scenario", default="calm",
-                   help="disturbances: calm, engine-idle, windy, busy, mixed, or a scenario TOML file (default calm)")
-    g.add_argument("--window", default="all", choices=("all", "auto", "shoe", "mv", "mag", "are"),
-                   help="samples to align on: all after settling (default), auto (the best detector), "
-                   "or those one stillness detector accepts")
+    g.add_argument(
+        "--scenario",
+        default="calm",
+        help="disturbances: calm, engine-idle, windy, busy, mixed, or a scenario TOML file (default calm)",
+    )
+    g.add_argument(
+        "--window",
+        default="all",
+        choices=("all", "auto", "shoe", "mv", "mag", "are"),
+        help="samples to align on: all after settling (default), auto (the best detector), "
+        "or those one stillness detector accepts",
+    )
     g = p.add_argument_group("longitude")
     g.add_argument("--ref-lat", type=finite_float, default=None, help="reference point latitude, deg")
     g.add_argument("--ref-lon", type=finite_float, default=None, help="reference point longitude, deg")
-    g.add_argument("--sight-error", type=nonneg_float, default=0.0,
-                   help="1-sigma error of sighting the reference point's bearing, arcsec (default 0)")
-    g.add_argument("--rhumb", default="ellipsoid", choices=("ellipsoid", "exact", "taylor", "mean"),
-                   help="rhumb formula: WGS-84 ellipsoid, or the paper's (7) exact, (8) taylor, (9) mean")
+    g.add_argument(
+        "--sight-error",
+        type=nonneg_float,
+        default=0.0,
+        help="1-sigma error of sighting the reference point's bearing, arcsec (default 0)",
+    )
+    g.add_argument(
+        "--rhumb",
+        default="ellipsoid",
+        choices=("ellipsoid", "exact", "taylor", "mean"),
+        help="rhumb formula: WGS-84 ellipsoid, or the paper's (7) exact, (8) taylor, (9) mean",
+    )
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    g.add_argument("--log", default=None, metavar="FILE",
-                   help="align a recorded IMU log (CSV or PSINS .imu) instead of simulating")
-    g.add_argument("--log-rate", type=positive_float, default=None,
-                   help="sample rate of a CSV log without a rate in its header, Hz")
-    g.add_argument("--log-units", default=None,
-                   help="units of a CSV log's columns, e.g. 'rad/s,m/s^2' or 'deg/h,g' (see README)")
-    g.add_argument("--rrd", default=None, metavar="PATH",
-                   help="write a Rerun recording of the simulated run (scene, IMU, truth, estimates, events); "
-                   "review it with `ins-testbed review PATH`")
+    g.add_argument(
+        "--log", default=None, metavar="FILE", help="align a recorded IMU log (CSV or PSINS .imu) instead of simulating"
+    )
+    g.add_argument(
+        "--log-rate",
+        type=positive_float,
+        default=None,
+        help="sample rate of a CSV log without a rate in its header, Hz",
+    )
+    g.add_argument(
+        "--log-units", default=None, help="units of a CSV log's columns, e.g. 'rad/s,m/s^2' or 'deg/h,g' (see README)"
+    )
+    g.add_argument(
+        "--rrd",
+        default=None,
+        metavar="PATH",
+        help="write a Rerun recording of the simulated run (scene, IMU, truth, estimates, events); "
+        "review it with `ins-testbed review PATH`",
+    )
     p.set_defaults(func=run)
 
 
@@ -66,7 +113,7 @@ def run(args) -> int:
         raise ValueError("--rrd records a simulated run and cannot be combined with --log")
     if args.log:
         return _run_log(args)
-    from models.scene import ImuMount, Site
+    from ins_testbed.models.scene import ImuMount, Site
 
     from ..experiment import Experiment, run_experiment
     from ..progress import progress_bar
@@ -74,9 +121,18 @@ def run(args) -> int:
     exp = Experiment(
         site=Site(args.lat, args.lon, args.azimuth, args.slope_pitch, args.slope_roll),
         mount=ImuMount(tuple(args.lever_arm), tuple(args.mount)),
-        imu=args.imu, duration=args.duration, settle=args.settle, timestep=args.timestep,
-        imu_rate_hz=args.imu_rate, seed=args.seed, ref_lat_deg=args.ref_lat, ref_lon_deg=args.ref_lon,
-        sight_error_arcsec=args.sight_error, rhumb=args.rhumb, scenario=args.scenario, window=args.window,
+        imu=args.imu,
+        duration=args.duration,
+        settle=args.settle,
+        timestep=args.timestep,
+        imu_rate_hz=args.imu_rate,
+        seed=args.seed,
+        ref_lat_deg=args.ref_lat,
+        ref_lon_deg=args.ref_lon,
+        sight_error_arcsec=args.sight_error,
+        rhumb=args.rhumb,
+        scenario=args.scenario,
+        window=args.window,
     )
     with progress_bar(exp.settle + exp.duration, "simulating", disable=args.json) as bar:
         if args.rrd:
@@ -97,17 +153,23 @@ def format_result(result: dict) -> str:
     sc = result["scenario"]
     lines = [
         f"site lat {sc['site']['lat_deg']:g} deg, lon {sc['site']['lon_deg']:g} deg, vehicle azimuth "
-        f"{sc['site']['azimuth_deg']:g} deg, slope {sc['site']['slope_pitch_deg']:g}/{sc['site']['slope_roll_deg']:g} deg; "
+        f"{sc['site']['azimuth_deg']:g} deg, slope "
+        f"{sc['site']['slope_pitch_deg']:g}/{sc['site']['slope_roll_deg']:g} deg; "
         f"IMU {sc['imu']}, {sc['duration']:g} s averaged after {sc['settle']:g} s settling",
-        f"reference point lat {sc['ref_lat_deg']:.6f} deg, lon {sc['ref_lon_deg']:.6f} deg, rhumb formula {sc['rhumb']}",
+        f"reference point lat {sc['ref_lat_deg']:.6f} deg, lon {sc['ref_lon_deg']:.6f} deg, "
+        f"rhumb formula {sc['rhumb']}",
     ]
     w = result.get("window")
     if w and (sc.get("scenario", "calm") != "calm" or w["method"] != "all"):
         still = f", truly still {100 * w['truth_still_fraction']:.1f} %" if "truth_still_fraction" in w else ""
-        lines.append(f"scenario {sc.get('scenario')}: aligned on {w['samples']} samples "
-                     f"({100 * w['accepted_fraction']:.1f} % accepted by window {w['method']}{still})")
+        lines.append(
+            f"scenario {sc.get('scenario')}: aligned on {w['samples']} samples "
+            f"({100 * w['accepted_fraction']:.1f} % accepted by window {w['method']}{still})"
+        )
     if w and w.get("saturated_samples"):
-        lines.append(f"warning: {w['saturated_samples']} of the aligned samples saturated the IMU (clipped at its range)")
+        lines.append(
+            f"warning: {w['saturated_samples']} of the aligned samples saturated the IMU (clipped at its range)"
+        )
     lines += [
         "",
         f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",
@@ -121,7 +183,7 @@ def format_result(result: dict) -> str:
 
 
 def _run_log(args) -> int:
-    from align.logs import align_log
+    from ins_testbed.align.logs import align_log
 
     out = align_log(args.log, rate_hz=args.log_rate, units=args.log_units)
     if args.json:

@@ -1,4 +1,5 @@
 """``ins-testbed imus``: list the IMU presets with their key figures and datasheet sources."""
+
 from __future__ import annotations
 
 import argparse
@@ -20,10 +21,9 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
 
 def preset_lines() -> list[str]:
     """The table printed by ``ins-testbed imus``, one string per line."""
-    from models.imu import list_presets, load_imu
+    from ins_testbed.models.imu import list_presets, load_imu
 
-    head = (f"{'name':<14} {'gyro bias':>10} {'gyro BI':>9} {'ARW':>8} {'acc bias':>9} {'acc BI':>7} "
-            f"{'VRW':>7}  source")
+    head = f"{'name':<14} {'gyro bias':>10} {'gyro BI':>9} {'ARW':>8} {'acc bias':>9} {'acc BI':>7} {'VRW':>7}  source"
     units = f"{'':<14} {'deg/h':>10} {'deg/h':>9} {'deg/rt-h':>8} {'ug':>9} {'ug':>7} {'ug/rtHz':>7}"
     lines = [head, units]
     for name in list_presets():

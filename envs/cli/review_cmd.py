@@ -1,4 +1,5 @@
 """``ins-testbed review``: summarise a run's Rerun recording without a viewer, or open it in one."""
+
 from __future__ import annotations
 
 import shutil
@@ -11,7 +12,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "review",
         help="summarise a run's Rerun recording (.rrd), or open it in the viewer",
-        description="Read a recording written by `ins-testbed align|detect|montecarlo --rrd` with Rerun's own reader and print "
+        description="Read a recording written by `ins-testbed align|detect|montecarlo --rrd` with Rerun's own "
+        "reader and print "
         "its scenario, IMU stream length, final errors and events.  With --open, also start the Rerun viewer "
         "on it (the `rerun` executable must be installed).",
     )
@@ -36,8 +38,11 @@ def run(args) -> int:
         return 0
     exe = viewer_executable()
     if exe is None:
-        print("ins-testbed review: the Rerun viewer is unavailable (no `rerun` executable next to Python or on "
-              "PATH); install rerun-sdk to open the file", file=sys.stderr)
+        print(
+            "ins-testbed review: the Rerun viewer is unavailable (no `rerun` executable next to Python or on "
+            "PATH); install rerun-sdk to open the file",
+            file=sys.stderr,
+        )
         return 1
     subprocess.Popen([exe, str(args.file)], start_new_session=True)
     return 0

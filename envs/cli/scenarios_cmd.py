@@ -1,15 +1,23 @@
 """``ins-testbed scenarios``: the disturbance scenario presets and what they schedule."""
+
 from __future__ import annotations
 
 from ._args import positive_float, seed
 
 
 def add_parser(sub) -> None:
-    p = sub.add_parser("scenarios", help="list the disturbance scenario presets and their events",
-                       description="List the disturbance scenario presets (envs/scenarios/*.toml) with their "
-                       "descriptions and the events they schedule in a run of the given length.")
-    p.add_argument("--duration", type=positive_float, default=70.0,
-                   help="run length (settling included) to schedule the events for, s (default 70)")
+    p = sub.add_parser(
+        "scenarios",
+        help="list the disturbance scenario presets and their events",
+        description="List the disturbance scenario presets (envs/scenarios/*.toml) with their "
+        "descriptions and the events they schedule in a run of the given length.",
+    )
+    p.add_argument(
+        "--duration",
+        type=positive_float,
+        default=70.0,
+        help="run length (settling included) to schedule the events for, s (default 70)",
+    )
     p.add_argument("--seed", type=seed, default=0, help="seed for the random arrivals (default 0)")
     p.set_defaults(func=run)
 

@@ -16,6 +16,7 @@ All three are at latitude 50 deg, longitude 30 deg, height 120 m, 300 samples at
 here are the ones the tests use to build logs in a temporary folder; they convert units on their own
 (not through :mod:`align.logs`), so a reader mistake cannot cancel out.
 """
+
 from __future__ import annotations
 
 import math
@@ -24,21 +25,29 @@ from pathlib import Path
 
 import numpy as np
 
-from models.earth import earth_rate_n, normal_gravity
-from models.frames import dcm_from_euler, rot_x, rot_y, rot_z
+from ins_testbed.models.earth import earth_rate_n, normal_gravity
+from ins_testbed.models.frames import dcm_from_euler, rot_x, rot_y, rot_z
 
 LAT_DEG, LON_DEG, HEIGHT_M = 50.0, 30.0, 120.0
-AZIMUTH_DEG, PITCH_DEG, ROLL_DEG = 37.0, 1.5, -2.0        # CSV samples, models.frames convention
-PSINS_ATT_DEG = (1.5, -2.0, -37.0)                        # sample.imu: PSINS pitch, roll, yaw
+AZIMUTH_DEG, PITCH_DEG, ROLL_DEG = 37.0, 1.5, -2.0  # CSV samples, models.frames convention
+PSINS_ATT_DEG = (1.5, -2.0, -37.0)  # sample.imu: PSINS pitch, roll, yaw
 RATE_HZ, SAMPLES, SEED = 100.0, 300, 2024
-GYRO_NOISE = math.radians(0.01) / 3600.0                  # per-sample white noise, rad/s (0.01 deg/h)
-ACCEL_NOISE = 1e-5                                        # per-sample white noise, m/s^2 (about 1 ug)
-GYRO_SF_ARCSEC, ACCEL_SF_UGS = 0.001, 1.0                 # PSINS scale factors of sample.imu
-PSINS_G0 = 9.7803267714                                   # PSINS glv.g0, the g its files record
+GYRO_NOISE = math.radians(0.01) / 3600.0  # per-sample white noise, rad/s (0.01 deg/h)
+ACCEL_NOISE = 1e-5  # per-sample white noise, m/s^2 (about 1 ug)
+GYRO_SF_ARCSEC, ACCEL_SF_UGS = 0.001, 1.0  # PSINS scale factors of sample.imu
+PSINS_G0 = 9.7803267714  # PSINS glv.g0, the g its files record
 
 DEG = math.pi / 180.0
-UNIT_SI = {"rad/s": 1.0, "deg/s": DEG, "deg/h": DEG / 3600.0, "m/s^2": 1.0, "g": 9.80665,
-           "rad": 1.0, "deg": DEG, "m/s": 1.0}
+UNIT_SI = {
+    "rad/s": 1.0,
+    "deg/s": DEG,
+    "deg/h": DEG / 3600.0,
+    "m/s^2": 1.0,
+    "g": 9.80665,
+    "rad": 1.0,
+    "deg": DEG,
+    "m/s": 1.0,
+}
 
 
 def psins_cnb(pitch, roll, yaw):
@@ -57,8 +66,21 @@ def rest_imu(dcm_nb, lat_rad, n, rng=None, gyro_noise=0.0, accel_noise=0.0):
     return w_b, f_b
 
 
-def write_csv(path, w_b, f_b, dt, *, increments=False, with_t=True, gyro_units=None, accel_units=None,
-              headers=None, comments=(), units_in_header=True, t0=0.0):
+def write_csv(
+    path,
+    w_b,
+    f_b,
+    dt,
+    *,
+    increments=False,
+    with_t=True,
+    gyro_units=None,
+    accel_units=None,
+    headers=None,
+    comments=(),
+    units_in_header=True,
+    t0=0.0,
+):
     """Write a CSV log of rates (``wx..fz``) or increments (``dthx..dvz``) over intervals ``dt`` s.
 
     ``headers`` (dict) are written as ``# key: value`` lines; the units are written as headers too
@@ -89,13 +111,27 @@ def write_csv(path, w_b, f_b, dt, *, increments=False, with_t=True, gyro_units=N
 def psins_counts(increments, scale):
     """PSINS imufile quantisation: counts = diff(fix(cumsum(increments / scale))), so the error of any
     running sum stays below one count."""
-    return np.diff(np.vstack([np.zeros((1, increments.shape[1])), np.trunc(np.cumsum(increments / scale, axis=0))]),
-                   axis=0).astype(np.int64)
+    return np.diff(
+        np.vstack([np.zeros((1, increments.shape[1])), np.trunc(np.cumsum(increments / scale, axis=0))]), axis=0
+    ).astype(np.int64)
 
 
-def write_psins(path, w_b, f_b, ts, *, att_deg=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0.0), pos=(LAT_DEG, LON_DEG, HEIGHT_M),
-                t0=0.0, g=PSINS_G0, gyro_sf=GYRO_SF_ARCSEC, accel_sf=ACCEL_SF_UGS, offsets_s=None,
-                info="synthetic rest record, tests/data/make_samples.py"):
+def write_psins(
+    path,
+    w_b,
+    f_b,
+    ts,
+    *,
+    att_deg=(0.0, 0.0, 0.0),
+    vel=(0.0, 0.0, 0.0),
+    pos=(LAT_DEG, LON_DEG, HEIGHT_M),
+    t0=0.0,
+    g=PSINS_G0,
+    gyro_sf=GYRO_SF_ARCSEC,
+    accel_sf=ACCEL_SF_UGS,
+    offsets_s=None,
+    info="synthetic rest record, tests/data/make_samples.py",
+):
     """Write a PSINS text ``.imu`` file the way PSINS ``imufile.m`` does.
 
     ``w_b, f_b`` (n, 3) are mean rates (rad/s, m/s^2) in the RFU body frame over the sample intervals;
@@ -108,7 +144,7 @@ def write_psins(path, w_b, f_b, ts, *, att_deg=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0
     intervals = np.diff(t, prepend=t0)
     arcsec = DEG / 3600.0
     g_counts = psins_counts(np.asarray(w_b) * intervals[:, None], gyro_sf * arcsec)
-    g = float("%f" % g)  # the g the file records is what a reader scales by
+    g = float(f"{g:f}")  # the g the file records is what a reader scales by
     a_counts = psins_counts(np.asarray(f_b) * intervals[:, None], accel_sf * 1e-6 * g)
     cols = np.hstack([g_counts, a_counts])
     pad = ""
@@ -133,9 +169,9 @@ def write_psins(path, w_b, f_b, ts, *, att_deg=(0.0, 0.0, 0.0), vel=(0.0, 0.0, 0
         "%   where dt, if exists, is sampling time dither in microseconds.",
         '%   Conventionally, SIMU is mounted on vehicle with "x-Right,y-Forward,z-Up" orientations.',
         "",
-        "%f %f %f %f %f %f" % (*att_deg, *vel) + pad,
-        "%.8f %.8f %.3f %.8f %.8f %f" % (*pos, t0, ts * 1000.0, g) + pad,
-        "%f %f %f %.3f %.3f %.3f" % (*sf, *af) + pad,
+        "{:f} {:f} {:f} {:f} {:f} {:f}".format(*att_deg, *vel) + pad,
+        "{:.8f} {:.8f} {:.3f} {:.8f} {:.8f} {:f}".format(*pos, t0, ts * 1000.0, g) + pad,
+        "{:f} {:f} {:f} {:.3f} {:.3f} {:.3f}".format(*sf, *af) + pad,
         "",
     ]
     lines += [" ".join(str(int(v)) for v in row) for row in cols]
@@ -149,27 +185,63 @@ def main(outdir=None) -> list[Path]:
     out.mkdir(parents=True, exist_ok=True)
     lat = math.radians(LAT_DEG)
     dt = 1.0 / RATE_HZ
-    truth = (f"synthetic IMU at rest, WGS-84, latitude {LAT_DEG:g} deg, azimuth {AZIMUTH_DEG:g} deg, "
-             f"pitch {PITCH_DEG:g} deg, roll {ROLL_DEG:g} deg; white noise 0.01 deg/h and 1e-5 m/s^2 per sample")
-    site = {"lat_deg": LAT_DEG, "lon_deg": LON_DEG, "height_m": HEIGHT_M,
-            "azimuth_deg": AZIMUTH_DEG, "pitch_deg": PITCH_DEG, "roll_deg": ROLL_DEG}
+    truth = (
+        f"synthetic IMU at rest, WGS-84, latitude {LAT_DEG:g} deg, azimuth {AZIMUTH_DEG:g} deg, "
+        f"pitch {PITCH_DEG:g} deg, roll {ROLL_DEG:g} deg; white noise 0.01 deg/h and 1e-5 m/s^2 per sample"
+    )
+    site = {
+        "lat_deg": LAT_DEG,
+        "lon_deg": LON_DEG,
+        "height_m": HEIGHT_M,
+        "azimuth_deg": AZIMUTH_DEG,
+        "pitch_deg": PITCH_DEG,
+        "roll_deg": ROLL_DEG,
+    }
     dcm = dcm_from_euler(math.radians(AZIMUTH_DEG), math.radians(PITCH_DEG), math.radians(ROLL_DEG))
     rng = np.random.default_rng(SEED)
     w_b, f_b = rest_imu(dcm, lat, SAMPLES, rng, GYRO_NOISE, ACCEL_NOISE)
     paths = [
-        write_csv(out / "sample_rates.csv", w_b, f_b, dt, gyro_units="deg/h", accel_units="g",
-                  headers={"rate_hz": f"{RATE_HZ:g}"} | site,
-                  comments=("ins-testbed IMU log, CSV rates (format: align/logs.py)",
-                            truth, "written by tests/data/make_samples.py")),
-        write_csv(out / "sample_increments.csv", w_b, f_b, dt, increments=True, with_t=False,
-                  headers={"rate_hz": f"{RATE_HZ:g}"} | site,
-                  comments=("ins-testbed IMU log, CSV increments (format: align/logs.py)",
-                            truth, "written by tests/data/make_samples.py")),
+        write_csv(
+            out / "sample_rates.csv",
+            w_b,
+            f_b,
+            dt,
+            gyro_units="deg/h",
+            accel_units="g",
+            headers={"rate_hz": f"{RATE_HZ:g}"} | site,
+            comments=(
+                "ins-testbed IMU log, CSV rates (format: align/logs.py)",
+                truth,
+                "written by tests/data/make_samples.py",
+            ),
+        ),
+        write_csv(
+            out / "sample_increments.csv",
+            w_b,
+            f_b,
+            dt,
+            increments=True,
+            with_t=False,
+            headers={"rate_hz": f"{RATE_HZ:g}"} | site,
+            comments=(
+                "ins-testbed IMU log, CSV increments (format: align/logs.py)",
+                truth,
+                "written by tests/data/make_samples.py",
+            ),
+        ),
     ]
     cnb = psins_cnb(*np.radians(PSINS_ATT_DEG))
     w_b, f_b = rest_imu(cnb, lat, SAMPLES, rng, GYRO_NOISE, ACCEL_NOISE)
-    paths.append(write_psins(out / "sample.imu", w_b, f_b, dt, att_deg=PSINS_ATT_DEG,
-                             info="synthetic rest record (RFU, PSINS att 1.5 -2 -37 deg), tests/data/make_samples.py"))
+    paths.append(
+        write_psins(
+            out / "sample.imu",
+            w_b,
+            f_b,
+            dt,
+            att_deg=PSINS_ATT_DEG,
+            info="synthetic rest record (RFU, PSINS att 1.5 -2 -37 deg), tests/data/make_samples.py",
+        )
+    )
     return [Path(p) for p in paths]
 
 

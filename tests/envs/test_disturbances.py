@@ -3,17 +3,18 @@
 References: the engine model's firing frequency, closed forms of the suspension (static tilt under a
 seated mass, roll-mode frequency), and the scenario file rules.
 """
+
 import math
 
 import numpy as np
 import pytest
 from scipy.signal import welch
 
-from envs import disturbances as D
-from envs.scenarios import list_presets, load_scenario
-from envs.sim import Testbed as Bed
-from models import frames
-from models.scene import Site
+from ins_testbed.envs import disturbances as D
+from ins_testbed.envs.scenarios import list_presets, load_scenario
+from ins_testbed.envs.sim import ParkedVehicle
+from ins_testbed.models import frames
+from ins_testbed.models.scene import Site
 
 SUSP = ("susp_fl", "susp_fr", "susp_rl", "susp_rr")
 
@@ -36,7 +37,7 @@ def _peak(x, fs, lo, hi):
 def test_engine_idle_spectra_show_firing_order_and_harmonic():
     sc = load_scenario("engine-idle", 62.0)
     eng = sc.disturbances[0]
-    tb = Bed(Site(lat_deg=50, azimuth_deg=20), disturbances=sc.disturbances)
+    tb = ParkedVehicle(Site(lat_deg=50, azimuth_deg=20), disturbances=sc.disturbances)
     rec = tb.run(60.0, settle=2.0)
     fs = 1 / rec.dt_out
     for x in (rec.rate, rec.specific_force):
@@ -48,7 +49,7 @@ def test_engine_idle_spectra_show_firing_order_and_harmonic():
 
 def test_boarding_tilt_matches_suspension_closed_form_and_persists():
     mass, seat = 80.0, "fl"
-    tb = Bed(Site(lat_deg=45, azimuth_deg=0), disturbances=[D.Boarding(time_s=3.0, seat=seat, mass_kg=mass)])
+    tb = ParkedVehicle(Site(lat_deg=45, azimuth_deg=0), disturbances=[D.Boarding(time_s=3.0, seat=seat, mass_kg=mass)])
     before = tb.run(1.0, settle=2.0)
     tb.run(6.0)  # get in and settle on the springs
     seated = tb.run(1.0)
@@ -75,7 +76,9 @@ def test_boarding_tilt_matches_suspension_closed_form_and_persists():
 
 
 def test_wind_sway_at_roll_mode_frequency():
-    tb = Bed(Site(lat_deg=50, azimuth_deg=0), disturbances=[D.Wind(mean_speed_m_s=8, from_deg=90, gust_sigma_m_s=3)])
+    tb = ParkedVehicle(
+        Site(lat_deg=50, azimuth_deg=0), disturbances=[D.Wind(mean_speed_m_s=8, from_deg=90, gust_sigma_m_s=3)]
+    )
     rec = tb.run(240.0, settle=5.0)
     k, c, a, b, z_axle = _suspension(tb)
     m = tb.model
@@ -90,14 +93,17 @@ def test_wind_sway_at_roll_mode_frequency():
 
 def test_gyro_sees_the_disturbance_motion_itself():
     """No noise is added: with an ideal IMU the integrated gyro equals the true attitude change."""
-    tb = Bed(Site(lat_deg=30, azimuth_deg=0), disturbances=[D.Slam(time_s=1.0, where="door_fr"),
-                                                             D.CargoLoad(time_s=2.0, mass_kg=40)])
+    tb = ParkedVehicle(
+        Site(lat_deg=30, azimuth_deg=0),
+        disturbances=[D.Slam(time_s=1.0, where="door_fr"), D.CargoLoad(time_s=2.0, mass_kg=40)],
+    )
     rec = tb.run(4.0, settle=0.5)
     r0, r1 = (frames.quat_to_dcm(q) for q in (rec.q_ns[0], rec.q_ns[-1]))
     # Small rotation in the IMU frame, with the Earth's own turn removed.
     rel = r0.T @ r1
     angle_true = np.array([rel[2, 1] - rel[1, 2], rel[0, 2] - rel[2, 0], rel[1, 0] - rel[0, 1]]) / 2
-    from models import earth
+    from ins_testbed.models import earth
+
     w_e_s = r0.T @ (earth.OMEGA_IE * np.array([0, math.cos(math.radians(30)), math.sin(math.radians(30))]))
     angle_gyro = rec.dtheta[1:].sum(axis=0) - w_e_s * (rec.t[-1] - rec.t[0])
     assert np.max(np.abs(rec.rate)) > 1e-3  # it really shook
@@ -105,7 +111,7 @@ def test_gyro_sees_the_disturbance_motion_itself():
 
 
 def test_slam_and_tremor_labels():
-    tb = Bed(Site(lat_deg=10), disturbances=[D.Slam(time_s=2.0), D.Tremor(time_s=8.0, duration_s=3.0)])
+    tb = ParkedVehicle(Site(lat_deg=10), disturbances=[D.Slam(time_s=2.0), D.Tremor(time_s=8.0, duration_s=3.0)])
     rec = tb.run(14.0, settle=0.0)
     dist, still = rec.extras["disturbed"], rec.extras["still"]
     assert dist[(rec.t > 2.0) & (rec.t < 2.03)].all() and dist[(rec.t > 7.0) & (rec.t < 9.0)].all()
@@ -117,7 +123,8 @@ def test_slam_and_tremor_labels():
 def test_disturbed_runs_are_deterministic():
     def run():
         sc = load_scenario("mixed", 60.0, seed=3)
-        return Bed(Site(), seed=3, disturbances=sc.disturbances).run(60.0)
+        return ParkedVehicle(Site(), seed=3, disturbances=sc.disturbances).run(60.0)
+
     a, b = run(), run()
     assert np.array_equal(a.dtheta, b.dtheta) and np.array_equal(a.extras["still"], b.extras["still"])
 
@@ -128,17 +135,20 @@ def test_presets_load():
         load_scenario(name, 70.0, seed=1)
 
 
-@pytest.mark.parametrize("text,message", [
-    ("[[slam]]\ntime_s = 5\nwhen = 3\n", "unknown key 'when'"),
-    ("[[slam]]\ntime_s = 500\n", "time_s = 500 s is outside the run"),
-    ("[random.slam]\nrate_per_min = -1\n", "rate_per_min = -1 must be >= 0"),
-    ("[random.slam]\nrate_per_min = 1\nwhere = 'door_fl'\nspeed = 2\n", "unknown key 'speed'"),
-    ("[[board]]\ntime_s = 5\nseat = 'boot'\n", "seat 'boot' is not one of"),
-    ("[[engine]]\nstart_s = 5\nend_s = 2\n", "must come after"),
-    ("[wind]\nmean_speed_m_s = nan\n", "is not finite"),
-    ("banana = 1\n", "unknown key 'banana'"),
-    ("[[slam\n", "not valid TOML"),
-])
+@pytest.mark.parametrize(
+    "text,message",
+    [
+        ("[[slam]]\ntime_s = 5\nwhen = 3\n", "unknown key 'when'"),
+        ("[[slam]]\ntime_s = 500\n", "time_s = 500 s is outside the run"),
+        ("[random.slam]\nrate_per_min = -1\n", "rate_per_min = -1 must be >= 0"),
+        ("[random.slam]\nrate_per_min = 1\nwhere = 'door_fl'\nspeed = 2\n", "unknown key 'speed'"),
+        ("[[board]]\ntime_s = 5\nseat = 'boot'\n", "seat 'boot' is not one of"),
+        ("[[engine]]\nstart_s = 5\nend_s = 2\n", "must come after"),
+        ("[wind]\nmean_speed_m_s = nan\n", "is not finite"),
+        ("banana = 1\n", "unknown key 'banana'"),
+        ("[[slam\n", "not valid TOML"),
+    ],
+)
 def test_bad_scenario_files_refused(tmp_path, text, message):
     p = tmp_path / "s.toml"
     p.write_text(text)
@@ -153,7 +163,7 @@ def test_unknown_preset_refused():
 
 
 def test_reset_empties_the_payload():
-    tb = Bed(Site(), disturbances=[D.CargoLoad(time_s=0.5, mass_kg=40), D.Boarding(time_s=0.5, seat="rr")])
+    tb = ParkedVehicle(Site(), disturbances=[D.CargoLoad(time_s=0.5, mass_kg=40), D.Boarding(time_s=0.5, seat="rr")])
     first = tb.run(4.0)
     boot, seat = tb.model.body("boot").id, tb.model.body("seat_rr").id
     assert tb.model.body_mass[boot] == 40 and tb.model.body_mass[seat] == 80

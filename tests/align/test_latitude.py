@@ -1,12 +1,14 @@
 """Latitude from one IMU at rest: formula (4), its invariance, the gyrocompass latitude, bad inputs."""
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from align import gyrocompass_latitude, latitude
-from models.earth import DEG_PER_H, OMEGA_IE, PAPER_OMEGA, earth_rate_n, normal_gravity
-from models.frames import dcm_from_euler, quat_to_dcm
+from ins_testbed.align import gyrocompass_latitude, latitude
+from ins_testbed.models.earth import OMEGA_IE, PAPER_OMEGA, earth_rate_n, normal_gravity
+from ins_testbed.models.frames import dcm_from_euler, quat_to_dcm
+from ins_testbed.models.units import DEG_PER_H
 
 D = np.deg2rad
 
@@ -21,9 +23,13 @@ def rest_readings(lat, dcm_nb):
 
 
 def attitude_grid():
-    lat, az, pitch, roll = np.meshgrid(D(np.arange(-85.0, 86.0, 17.0)), D(np.arange(0.0, 360.0, 45.0)),
-                                       D([-60.0, -20.0, 0.0, 35.0, 60.0]), D([-170.0, -45.0, 0.0, 30.0, 179.0]),
-                                       indexing="ij")
+    lat, az, pitch, roll = np.meshgrid(
+        D(np.arange(-85.0, 86.0, 17.0)),
+        D(np.arange(0.0, 360.0, 45.0)),
+        D([-60.0, -20.0, 0.0, 35.0, 60.0]),
+        D([-170.0, -45.0, 0.0, 30.0, 179.0]),
+        indexing="ij",
+    )
     return lat.ravel(), az.ravel(), pitch.ravel(), roll.ravel()
 
 
@@ -52,8 +58,10 @@ def test_latitude_keeps_precision_near_the_pole():
 
 
 @settings(max_examples=200, deadline=None)
-@given(q=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3),
-       lat_deg=st.floats(-89.0, 89.0))
+@given(
+    q=st.lists(st.floats(-1.0, 1.0), min_size=4, max_size=4).filter(lambda v: np.linalg.norm(v) > 1e-3),
+    lat_deg=st.floats(-89.0, 89.0),
+)
 def test_latitude_invariant_under_any_rotation_of_the_imu(q, lat_deg):
     lat = D(lat_deg)
     f0, w0 = rest_readings(lat, np.eye(3))
@@ -97,15 +105,18 @@ def test_science_md_gyro_bias_figures():
         assert round(err, digits) == expect
 
 
-@pytest.mark.parametrize("f_b, w_b, message", [
-    ([0.0, np.nan, 9.8], [0.0, 5e-5, 5e-5], r"f_b = \[0.0, nan, 9.8\] m/s\^2 is not finite"),
-    ([0.0, 0.0, 9.8], [np.inf, 5e-5, 5e-5], r"w_b = \[inf, .*\] rad/s is not finite"),
-    ([0.0, 0.0, 0.0], [0.0, 5e-5, 5e-5], "f_b is the zero vector"),
-    ([0.0, 0.0, 9.8], [0.0, 0.0, 0.0], "w_b is the zero vector"),
-    ([0.0, 0.0, 9.8], [0.0, 0.0, 7e-5], "parallel .* latitude is singular"),
-    ([0.0, 0.0, 9.8], [0.0, 0.0, -7e-5], "parallel .* latitude is singular"),
-    ([0.0, 9.8], [0.0, 0.0, 7e-5], r"shape \(3,\) or \(n, 3\)"),
-])
+@pytest.mark.parametrize(
+    "f_b, w_b, message",
+    [
+        ([0.0, np.nan, 9.8], [0.0, 5e-5, 5e-5], r"f_b = \[0.0, nan, 9.8\] m/s\^2 is not finite"),
+        ([0.0, 0.0, 9.8], [np.inf, 5e-5, 5e-5], r"w_b = \[inf, .*\] rad/s is not finite"),
+        ([0.0, 0.0, 0.0], [0.0, 5e-5, 5e-5], "f_b is the zero vector"),
+        ([0.0, 0.0, 9.8], [0.0, 0.0, 0.0], "w_b is the zero vector"),
+        ([0.0, 0.0, 9.8], [0.0, 0.0, 7e-5], "parallel .* latitude is singular"),
+        ([0.0, 0.0, 9.8], [0.0, 0.0, -7e-5], "parallel .* latitude is singular"),
+        ([0.0, 9.8], [0.0, 0.0, 7e-5], r"shape \(3,\) or \(n, 3\)"),
+    ],
+)
 def test_latitude_bad_inputs_name_the_value(f_b, w_b, message):
     with pytest.raises(ValueError, match=message):
         latitude(f_b, w_b)

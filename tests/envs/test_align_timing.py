@@ -1,11 +1,11 @@
 """The gymnasium environment: API conformance, determinism, and rewards that favour still data."""
+
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-import envs  # noqa: F401  (registers the environment)
-from envs.align_timing import COLLECT, FINISH, SKIP, AlignTimingEnv
+from ins_testbed.envs.align_timing import COLLECT, FINISH, SKIP, AlignTimingEnv
 
 
 def _episode(env, seed, policy):
@@ -21,7 +21,7 @@ def _episode(env, seed, policy):
 def test_follows_the_gymnasium_api():
     env = AlignTimingEnv(scenario="mixed", max_time_s=10.0, settle_s=1.0)
     check_env(env, skip_render_check=True)
-    env = gym.make("InsTestbed/AlignTiming-v0", scenario="calm", max_time_s=5.0, settle_s=1.0)
+    env = gym.make("ins_testbed:InsTestbed/AlignTiming-v0", scenario="calm", max_time_s=5.0, settle_s=1.0)
     obs, info = env.reset(seed=0)
     assert env.observation_space.contains(obs)
 
@@ -55,7 +55,8 @@ def test_collecting_only_still_stretches_beats_collecting_everything():
     everything = [_episode(env, s, lambda o: COLLECT) for s in range(4)]
     assert np.mean([r for r, _ in shoe]) > np.mean([r for r, _ in everything]) + 3.0
     assert np.median([abs(i["azimuth_error_arcsec"]) for _, i in shoe]) < 0.05 * np.median(
-        [abs(i["azimuth_error_arcsec"]) for _, i in everything])
+        [abs(i["azimuth_error_arcsec"]) for _, i in everything]
+    )
 
 
 def test_bad_arguments_refused():
@@ -69,12 +70,9 @@ def test_bad_arguments_refused():
         env.step(5)
 
 
-def test_rerun_render_mode_records_the_episode_and_the_decisions(tmp_path):
-    import subprocess
-    import sys
-    from pathlib import Path
+def test_rerun_render_mode_records_the_episode_and_the_decisions(verify_rrd, tmp_path):
 
-    from envs.recording import summarize
+    from ins_testbed.envs.recording import summarize
 
     path = tmp_path / "episode.rrd"
     env = AlignTimingEnv(scenario="calm", max_time_s=3.0, settle_s=1.0, render_mode="rerun", rrd_path=str(path))
@@ -83,8 +81,7 @@ def test_rerun_render_mode_records_the_episode_and_the_decisions(tmp_path):
         _, _, term, _, _ = env.step(a)
     assert term
     env.close()
-    rerun = Path(sys.executable).with_name("rerun")
-    subprocess.run([str(rerun), "rrd", "verify", str(path)], check=True, capture_output=True)
+    verify_rrd(path)
     s = summarize(path)
     texts = [t for _, _, t in s["events"]]
     assert texts.count("agent: collect") == 2 and texts.count("agent: skip") == 1 and "agent: finish" in texts

@@ -4,14 +4,13 @@ Monte Carlo over 50 seeds of the ``busy`` preset with a tactical-FOG IMU (the RE
 test): each seed draws the IMU's errors afresh; the same record is aligned twice, on all samples
 after settling and on the samples ``--window auto`` (SHOE) accepts.
 """
-import math
 
 import numpy as np
 import pytest
 
-from envs.experiment import Experiment, align_record
-from envs.scenarios import load_scenario
-from envs.sim import Testbed as Bed
+from ins_testbed.envs.experiment import Experiment, align_record
+from ins_testbed.envs.scenarios import load_scenario
+from ins_testbed.envs.sim import ParkedVehicle
 
 SEEDS = range(50)
 
@@ -19,7 +18,9 @@ SEEDS = range(50)
 def _one(seed):
     exp = Experiment(imu="tactical-fog", scenario="busy", seed=seed, timestep=2.5e-3)
     sc = load_scenario("busy", exp.settle + exp.duration, seed)
-    tb = Bed(exp.site, exp.mount, exp.imu, exp.timestep, exp.imu_rate_hz, seed=seed, disturbances=sc.disturbances)
+    tb = ParkedVehicle(
+        exp.site, exp.mount, exp.imu, exp.timestep, exp.imu_rate_hz, seed=seed, disturbances=sc.disturbances
+    )
     rec = tb.run(exp.duration, settle=exp.settle)
     out = []
     for window in ("all", "auto"):
@@ -35,4 +36,7 @@ def test_detector_window_reduces_azimuth_error_on_busy_preset():
     assert rms_auto < 0.25 * rms_all
     # Not just on average: in most runs the detector window is the better one.
     assert np.mean(np.abs(err[:, 1]) < np.abs(err[:, 0])) > 0.8
-    print(f"busy, tactical-fog, {len(SEEDS)} seeds: azimuth RMS all {rms_all / 3600:.2f} deg, auto {rms_auto / 3600:.2f} deg")
+    print(
+        f"busy, tactical-fog, {len(SEEDS)} seeds: azimuth RMS all {rms_all / 3600:.2f} deg, "
+        f"auto {rms_auto / 3600:.2f} deg"
+    )

@@ -1,16 +1,24 @@
 """Rhumb-line longitude (7)-(10) and its error (11) against quadrature of the ODE and series."""
+
 import numpy as np
 import pytest
 
-from align import isometric_latitude, longitude_error, rhumb_longitude
-from models.earth import E2_WGS84
+from ins_testbed.align import isometric_latitude, longitude_error, rhumb_longitude
+from ins_testbed.models.earth import E2_WGS84
 
 D = np.deg2rad
 NODES, WEIGHTS = np.polynomial.legendre.leggauss(64)
 
 #: (lat0, lat, azimuth), deg: short and long legs, both hemispheres, crossing the equator.
-LEGS = [(50.0, 48.0, -58.0), (50.0, 46.0, 30.0), (-60.0, 75.0, 10.0), (0.0, -40.0, 135.0),
-        (20.0, 21.0, 89.0), (-80.0, -70.0, -170.0), (35.0, 35.5, 200.0)]
+LEGS = [
+    (50.0, 48.0, -58.0),
+    (50.0, 46.0, 30.0),
+    (-60.0, 75.0, 10.0),
+    (0.0, -40.0, 135.0),
+    (20.0, 21.0, 89.0),
+    (-80.0, -70.0, -170.0),
+    (35.0, 35.5, 200.0),
+]
 
 
 def quadrature(integrand, a, b):
@@ -32,8 +40,7 @@ def test_ellipsoid_rhumb_equals_quadrature_of_its_ode(leg):
     """WGS-84: d(lambda)/d(phi) = tan(A) (1 - e^2) / ((1 - e^2 sin^2 phi) cos phi), geodetic phi."""
     lat0, lat, az = D(leg)
     dpsi = quadrature(lambda p: (1 - E2_WGS84) / ((1 - E2_WGS84 * np.sin(p) ** 2) * np.cos(p)), lat0, lat)
-    assert rhumb_longitude(lat0, -1.0, lat, az, method="ellipsoid") == pytest.approx(-1.0 + np.tan(az) * dpsi,
-                                                                                    abs=1e-9)
+    assert rhumb_longitude(lat0, -1.0, lat, az, method="ellipsoid") == pytest.approx(-1.0 + np.tan(az) * dpsi, abs=1e-9)
 
 
 def test_isometric_latitude_on_a_sphere_is_the_mercator_ordinate():
@@ -80,19 +87,22 @@ def test_rhumb_is_vectorised_and_unwrapped():
     lon = rhumb_longitude(D(50.0), D(179.0), lat, az)
     assert lon.shape == (3, 3)
     assert np.all(lon[:, 1] == D(179.0))
-    assert np.all(lon[:, 0] > np.pi)   # south-west of a point at 179 deg E on course -60 deg: beyond 180 deg
+    assert np.all(lon[:, 0] > np.pi)  # south-west of a point at 179 deg E on course -60 deg: beyond 180 deg
 
 
-@pytest.mark.parametrize("kwargs, message", [
-    (dict(lat0=D(91.0)), "lat0 91 deg must lie strictly within"),
-    (dict(lat=D(-90.0)), "lat -90 deg must lie strictly within"),
-    (dict(azimuth=D(90.0)), "azimuth 90 deg: a course along a parallel leaves the rhumb formula undefined"),
-    (dict(azimuth=D(-90.0)), "azimuth -90 deg: a course along a parallel"),
-    (dict(azimuth=D(270.0)), "azimuth 270 deg: a course along a parallel"),
-    (dict(lon0=np.nan), "lon0 = nan rad is not finite"),
-    (dict(lat=np.inf), "lat = inf rad is not finite"),
-    (dict(method="vincenty"), "method 'vincenty' is not one of exact, taylor, mean, ellipsoid"),
-])
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        (dict(lat0=D(91.0)), "lat0 91 deg must lie strictly within"),
+        (dict(lat=D(-90.0)), "lat -90 deg must lie strictly within"),
+        (dict(azimuth=D(90.0)), "azimuth 90 deg: a course along a parallel leaves the rhumb formula undefined"),
+        (dict(azimuth=D(-90.0)), "azimuth -90 deg: a course along a parallel"),
+        (dict(azimuth=D(270.0)), "azimuth 270 deg: a course along a parallel"),
+        (dict(lon0=np.nan), "lon0 = nan rad is not finite"),
+        (dict(lat=np.inf), "lat = inf rad is not finite"),
+        (dict(method="vincenty"), "method 'vincenty' is not one of exact, taylor, mean, ellipsoid"),
+    ],
+)
 def test_rhumb_bad_inputs(kwargs, message):
     args = dict(lat0=D(50.0), lon0=D(30.0), lat=D(48.0), azimuth=D(-58.0)) | kwargs
     with pytest.raises(ValueError, match=message):

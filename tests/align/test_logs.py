@@ -1,4 +1,5 @@
 """Recorded IMU logs: CSV (rates, increments) and PSINS .imu read into SI, aligned, refused clearly."""
+
 import importlib.util
 import json
 import math
@@ -7,12 +8,13 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from align.logs import ImuLog, align_log, read_log
-from envs.cli import main
-from models.earth import ARCSEC, DEG_PER_H, OMEGA_IE, normal_gravity
-from models.frames import dcm_from_euler, euler_from_dcm
+from ins_testbed.align.logs import ImuLog, align_log, read_log
+from ins_testbed.envs.cli import main
+from ins_testbed.models.earth import OMEGA_IE, normal_gravity
+from ins_testbed.models.frames import dcm_from_euler, euler_from_dcm
+from ins_testbed.models.units import ARCSEC, DEG_PER_H
 
-DATA = Path(__file__).parent / "data"
+DATA = Path(__file__).parents[1] / "data"
 _spec = importlib.util.spec_from_file_location("make_samples", DATA / "make_samples.py")
 ms = importlib.util.module_from_spec(_spec)
 _spec.loader.exec_module(ms)
@@ -52,9 +54,9 @@ def assert_estimate(out, lat, az, pitch, roll, tol):
     assert abs(wrap_deg(e["roll_deg"] - math.degrees(roll))) < tilt_tol
 
 
-ATT = (D(123.0), D(2.5), D(-4.0))   # azimuth, pitch, roll of the IMU frame (models.frames)
-GYRO_SIGMA = 0.002 * DEG_PER_H      # per-sample white noise, rad/s
-ACCEL_SIGMA = 2e-6                  # per-sample white noise, m/s^2
+ATT = (D(123.0), D(2.5), D(-4.0))  # azimuth, pitch, roll of the IMU frame (models.frames)
+GYRO_SIGMA = 0.002 * DEG_PER_H  # per-sample white noise, rad/s
+ACCEL_SIGMA = 2e-6  # per-sample white noise, m/s^2
 
 
 def noisy_rest(dcm=None, n=N, seed=7):
@@ -67,10 +69,12 @@ NOISE_TOL = tolerance(LAT, gyro_sigma=GYRO_SIGMA, accel_sigma=ACCEL_SIGMA)
 
 # ---- CSV ---------------------------------------------------------------------------------------
 
+
 def test_csv_rates_in_deg_h_and_g_with_t(tmp_path):
     w_b, f_b = noisy_rest()
-    p = ms.write_csv(tmp_path / "r.csv", w_b, f_b, DT, gyro_units="deg/h", accel_units="g",
-                     headers={"rate_hz": 100, "lat_deg": 47.0})
+    p = ms.write_csv(
+        tmp_path / "r.csv", w_b, f_b, DT, gyro_units="deg/h", accel_units="g", headers={"rate_hz": 100, "lat_deg": 47.0}
+    )
     log = read_log(p)
     assert isinstance(log, ImuLog) and log.format == "csv-rates" and log.samples == N
     np.testing.assert_allclose(log.w_b, w_b, rtol=1e-9, atol=1e-9 * OMEGA_IE)
@@ -83,8 +87,7 @@ def test_csv_rates_in_deg_h_and_g_with_t(tmp_path):
     assert out["log"]["rate_hz"] == pytest.approx(RATE_HZ) and out["log"]["duration_s"] == pytest.approx(20.0)
     assert out["log_position"] == {"latitude_deg": 47.0, "longitude_deg": None, "height_m": None}
     assert out["log_attitude"] is None and out["psins"] is None
-    assert out["difference"]["latitude_arcsec"] == pytest.approx(
-        (out["estimate"]["latitude_deg"] - 47.0) * 3600.0)
+    assert out["difference"]["latitude_arcsec"] == pytest.approx((out["estimate"]["latitude_deg"] - 47.0) * 3600.0)
     # the mean |w| a user checks against the Earth rate: unit mistakes show here first
     assert out["log"]["mean_rate_deg_h"] == pytest.approx(OMEGA_IE / DEG_PER_H, rel=1e-4)
 
@@ -102,7 +105,7 @@ def test_csv_increments_without_t_use_the_header_rate(tmp_path):
 def test_csv_increments_in_deg_over_uneven_intervals_are_divided_by_each_interval(tmp_path):
     rng = np.random.default_rng(3)
     n = 500
-    dts = np.round(DT * (1.0 + 0.2 * rng.uniform(-1, 1, n)), 6)    # jittered, whole microseconds
+    dts = np.round(DT * (1.0 + 0.2 * rng.uniform(-1, 1, n)), 6)  # jittered, whole microseconds
     w_b, f_b = noisy_rest(n=n)
     p = ms.write_csv(tmp_path / "j.csv", w_b, f_b, dts, increments=True, gyro_units="deg", t0=5.0)
     log = read_log(p)
@@ -117,8 +120,16 @@ def test_csv_increments_in_deg_over_uneven_intervals_are_divided_by_each_interva
 
 def test_units_option_overrides_the_headers(tmp_path):
     w_b, f_b = noisy_rest()
-    p = ms.write_csv(tmp_path / "u.csv", w_b, f_b, DT, gyro_units="deg/h", accel_units="g", units_in_header=False,
-                     headers={"rate_hz": 100, "gyro_units": "rad/s", "accel_units": "m/s^2"})
+    p = ms.write_csv(
+        tmp_path / "u.csv",
+        w_b,
+        f_b,
+        DT,
+        gyro_units="deg/h",
+        accel_units="g",
+        units_in_header=False,
+        headers={"rate_hz": 100, "gyro_units": "rad/s", "accel_units": "m/s^2"},
+    )
     wrong = align_log(p)
     assert wrong["log"]["mean_rate_deg_h"] == pytest.approx(OMEGA_IE / DEG_PER_H / DEG_PER_H, rel=1e-3)
     right = align_log(p, units="deg/h, g")
@@ -139,8 +150,15 @@ def test_rate_option_when_the_file_has_neither_t_nor_a_rate(tmp_path):
 def test_columns_in_any_order_and_case(tmp_path):
     w_b, f_b = noisy_rest(n=50)
     cols = ["FZ", "wy", "T", "fx", "Wz", "wx", "fy"]
-    src = {"t": DT * np.arange(1, 51), "wx": w_b[:, 0], "wy": w_b[:, 1], "wz": w_b[:, 2],
-           "fx": f_b[:, 0], "fy": f_b[:, 1], "fz": f_b[:, 2]}
+    src = {
+        "t": DT * np.arange(1, 51),
+        "wx": w_b[:, 0],
+        "wy": w_b[:, 1],
+        "wz": w_b[:, 2],
+        "fx": f_b[:, 0],
+        "fy": f_b[:, 1],
+        "fz": f_b[:, 2],
+    }
     lines = [",".join(cols)] + [",".join(repr(float(src[c.lower()][k])) for c in cols) for k in range(50)]
     p = tmp_path / "o.csv"
     p.write_text("\n".join(lines) + "\n")
@@ -153,13 +171,25 @@ def test_difference_is_estimate_minus_log_and_angles_wrap(tmp_path):
     """Header latitude 36 arcsec south, azimuth 0.02 deg west of the truth (across north)."""
     dcm = dcm_from_euler(D(0.01), 0.0, 0.0)
     w_b, f_b = ms.rest_imu(dcm, LAT, 100)
-    p = ms.write_csv(tmp_path / "d.csv", w_b, f_b, DT, headers={
-        "rate_hz": 100, "lat_deg": 47.0 - 0.01, "lon_deg": 8.5, "height_m": 400,
-        "azimuth_deg": -0.01, "pitch_deg": 0.0, "roll_deg": 0.0})
+    p = ms.write_csv(
+        tmp_path / "d.csv",
+        w_b,
+        f_b,
+        DT,
+        headers={
+            "rate_hz": 100,
+            "lat_deg": 47.0 - 0.01,
+            "lon_deg": 8.5,
+            "height_m": 400,
+            "azimuth_deg": -0.01,
+            "pitch_deg": 0.0,
+            "roll_deg": 0.0,
+        },
+    )
     out = align_log(p)
     d = out["difference"]
     assert d["latitude_arcsec"] == pytest.approx(36.0, abs=1e-4)
-    assert d["azimuth_arcsec"] == pytest.approx(72.0, abs=1e-4)        # not -1295928
+    assert d["azimuth_arcsec"] == pytest.approx(72.0, abs=1e-4)  # not -1295928
     assert abs(d["pitch_arcsec"]) < 1e-4 and abs(d["roll_arcsec"]) < 1e-4
     assert out["log_attitude"]["azimuth_deg"] == pytest.approx(359.99)
     assert out["log_position"] == {"latitude_deg": 46.99, "longitude_deg": 8.5, "height_m": 400.0}
@@ -167,7 +197,7 @@ def test_difference_is_estimate_minus_log_and_angles_wrap(tmp_path):
 
 # ---- PSINS -------------------------------------------------------------------------------------
 
-GYRO_SF, ACCEL_SF = 0.002, 2.0    # arcsec and ug*s per count
+GYRO_SF, ACCEL_SF = 0.002, 2.0  # arcsec and ug*s per count
 
 
 def psins_tolerance(n=N, g=ms.PSINS_G0):
@@ -175,11 +205,20 @@ def psins_tolerance(n=N, g=ms.PSINS_G0):
 
 
 def test_psins_counts_give_the_attitude_and_latitude_within_the_quantum(tmp_path):
-    att = (1.0, -3.0, 50.0)                       # PSINS pitch, roll, yaw, deg
+    att = (1.0, -3.0, 50.0)  # PSINS pitch, roll, yaw, deg
     cnb = ms.psins_cnb(*D(att))
-    w_b, f_b = ms.rest_imu(cnb, LAT, N)            # noise-free: only the counts' quantum is left
-    p = ms.write_psins(tmp_path / "a.imu", w_b, f_b, DT, att_deg=att, pos=(47.0, 8.5, 400.0),
-                       gyro_sf=GYRO_SF, accel_sf=ACCEL_SF, t0=100.0)
+    w_b, f_b = ms.rest_imu(cnb, LAT, N)  # noise-free: only the counts' quantum is left
+    p = ms.write_psins(
+        tmp_path / "a.imu",
+        w_b,
+        f_b,
+        DT,
+        att_deg=att,
+        pos=(47.0, 8.5, 400.0),
+        gyro_sf=GYRO_SF,
+        accel_sf=ACCEL_SF,
+        t0=100.0,
+    )
     log = read_log(p)
     assert log.format == "psins-imu" and log.samples == N and log.dt == pytest.approx(DT)
     np.testing.assert_allclose(log.t, 100.0 + DT * np.arange(1, N + 1))
@@ -193,19 +232,23 @@ def test_psins_counts_give_the_attitude_and_latitude_within_the_quantum(tmp_path
     assert out["log_position"] == {"latitude_deg": 47.0, "longitude_deg": 8.5, "height_m": 400.0}
     la = out["log_attitude"]
     assert [la["azimuth_deg"], la["pitch_deg"], la["roll_deg"]] == pytest.approx(
-        [math.degrees(az), math.degrees(pitch), math.degrees(roll)], abs=1e-9)
+        [math.degrees(az), math.degrees(pitch), math.degrees(roll)], abs=1e-9
+    )
     ps = out["psins"]
     assert ps["log"] == {"pitch_deg": 1.0, "roll_deg": -3.0, "yaw_deg": 50.0}
     est = [ps["estimate"][k] for k in ("pitch_deg", "roll_deg", "yaw_deg")]
     assert np.max(np.abs(np.subtract(est, att))) < math.degrees(az_tol)
 
 
-@pytest.mark.parametrize("psins_att, ours", [
-    ((0.0, 0.0, 30.0), (60.0, 0.0, 0.0)),     # yaw 30 deg counter-clockwise: forward axis at 330, right axis at 60
-    ((0.0, 0.0, -37.0), (127.0, 0.0, 0.0)),   # forward axis at 37 deg clockwise, right axis at 127
-    ((10.0, 0.0, 0.0), (90.0, 0.0, 10.0)),    # nose up: a roll of the RFU frame about its x (right) axis
-    ((0.0, 10.0, 0.0), (90.0, -10.0, 0.0)),   # right side down: the x (right) axis dips below the horizon
-])
+@pytest.mark.parametrize(
+    "psins_att, ours",
+    [
+        ((0.0, 0.0, 30.0), (60.0, 0.0, 0.0)),  # yaw 30 deg counter-clockwise: forward axis at 330, right axis at 60
+        ((0.0, 0.0, -37.0), (127.0, 0.0, 0.0)),  # forward axis at 37 deg clockwise, right axis at 127
+        ((10.0, 0.0, 0.0), (90.0, 0.0, 10.0)),  # nose up: a roll of the RFU frame about its x (right) axis
+        ((0.0, 10.0, 0.0), (90.0, -10.0, 0.0)),  # right side down: the x (right) axis dips below the horizon
+    ],
+)
 def test_psins_yaw_is_counter_clockwise_and_converts_to_our_azimuth(tmp_path, psins_att, ours):
     """Closed forms: RFU at PSINS yaw 0 has its right (x) axis east; PSINS yaw turns it counter-clockwise."""
     w_b, f_b = ms.rest_imu(ms.psins_cnb(*D(psins_att)), LAT, 400)
@@ -226,10 +269,19 @@ def test_psins_yaw_is_counter_clockwise_and_converts_to_our_azimuth(tmp_path, ps
 def test_psins_dither_column_times_and_intervals(tmp_path):
     rng = np.random.default_rng(5)
     n = 400
-    offsets = np.round(rng.uniform(-2e-3, 2e-3, n), 6)      # whole microseconds
+    offsets = np.round(rng.uniform(-2e-3, 2e-3, n), 6)  # whole microseconds
     w_b, f_b = ms.rest_imu(ms.psins_cnb(*D((0.5, 0.5, 10.0))), LAT, n)
-    p = ms.write_psins(tmp_path / "t.imu", w_b, f_b, DT, att_deg=(0.5, 0.5, 10.0), offsets_s=offsets,
-                       gyro_sf=1e-4, accel_sf=0.1, t0=3.0)
+    p = ms.write_psins(
+        tmp_path / "t.imu",
+        w_b,
+        f_b,
+        DT,
+        att_deg=(0.5, 0.5, 10.0),
+        offsets_s=offsets,
+        gyro_sf=1e-4,
+        accel_sf=0.1,
+        t0=3.0,
+    )
     log = read_log(p)
     assert log.meta["time_dither"] is True
     np.testing.assert_allclose(log.t, 3.0 + DT * np.arange(1, n + 1) + offsets, atol=1e-9)
@@ -251,14 +303,21 @@ def test_psins_zero_attitude_row_means_no_attitude_and_any_extension_with_percen
 
 # ---- the shipped samples -----------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", ["sample_rates.csv", "sample_increments.csv", "sample.imu"])
 def test_shipped_samples_align_to_their_recorded_site_and_are_reproducible(tmp_path, name):
     out = align_log(DATA / name)
     assert out["log"]["samples"] == ms.SAMPLES
     lat = D(ms.LAT_DEG)
     if name.endswith(".imu"):
-        tol = tolerance(lat, n=ms.SAMPLES, gyro_q=ms.GYRO_SF_ARCSEC * ARCSEC, accel_q=ms.ACCEL_SF_UGS * 1e-5,
-                        gyro_sigma=ms.GYRO_NOISE, accel_sigma=ms.ACCEL_NOISE)
+        tol = tolerance(
+            lat,
+            n=ms.SAMPLES,
+            gyro_q=ms.GYRO_SF_ARCSEC * ARCSEC,
+            accel_q=ms.ACCEL_SF_UGS * 1e-5,
+            gyro_sigma=ms.GYRO_NOISE,
+            accel_sigma=ms.ACCEL_NOISE,
+        )
     else:
         tol = tolerance(lat, n=ms.SAMPLES, gyro_sigma=ms.GYRO_NOISE, accel_sigma=ms.ACCEL_NOISE)
     la = out["log_attitude"]
@@ -275,9 +334,15 @@ def test_shipped_samples_align_to_their_recorded_site_and_are_reproducible(tmp_p
 # ---- errors ------------------------------------------------------------------------------------
 
 GOOD_ROWS = [f"{0.01 * k:.2f},1e-5,2e-5,5e-5,0.1,0.2,9.8" for k in range(1, 6)]
-CSV = ["# rate_hz: 100", "t,wx,wy,wz,fx,fy,fz"] + GOOD_ROWS          # data on lines 3..7
-PSINS = ["% PSINS-format SIMU log file", "0 0 10 0 0 0", "47 8 400 0 10 9.8", "0.01 0.01 0.01 1 1 1",
-         "-54 80 115 349 262 10021", "-54 80 115 350 263 10022"]         # data on lines 5..6
+CSV = ["# rate_hz: 100", "t,wx,wy,wz,fx,fy,fz"] + GOOD_ROWS  # data on lines 3..7
+PSINS = [
+    "% PSINS-format SIMU log file",
+    "0 0 10 0 0 0",
+    "47 8 400 0 10 9.8",
+    "0.01 0.01 0.01 1 1 1",
+    "-54 80 115 349 262 10021",
+    "-54 80 115 350 263 10022",
+]  # data on lines 5..6
 
 
 def edit(lines, i, text):
@@ -300,24 +365,53 @@ ERRORS = [
     ("empty field", "e.csv", edit(CSV, 4, "0.03,1e-5,,5e-5,0.1,0.2,9.8"), {}, r"line 5: wy '' is not a number"),
     ("NaN", "e.csv", edit(CSV, 5, "0.04,1e-5,2e-5,5e-5,0.1,0.2,nan"), {}, r"line 6: fz = nan is not finite"),
     ("inf", "e.csv", edit(CSV, 5, "0.04,inf,2e-5,5e-5,0.1,0.2,9.8"), {}, r"line 6: wx = inf is not finite"),
-    ("unknown gyro unit", "e.csv", ["# gyro_units: furlong/s"] + CSV, {},
-     r"line 1: header gyro_units: unknown gyro unit 'furlong/s' .*allowed: rad/s, deg/s, deg/h"),
-    ("rate unit on increments", "e.csv",
-     ["# rate_hz: 100", "# gyro_units: deg/h", "dthx,dthy,dthz,dvx,dvy,dvz", "1e-7,1e-7,1e-7,0.1,0.1,0.1"], {},
-     r"unknown gyro unit 'deg/h' for increment columns .*is a unit of rate columns.*allowed: rad, deg"),
-    ("unknown accel unit option", "e.csv", CSV, {"units": "deg/h,kg"},
-     r"units option 'deg/h,kg': unknown accel unit 'kg' .*allowed: m/s\^2, m/s2, g"),
+    (
+        "unknown gyro unit",
+        "e.csv",
+        ["# gyro_units: furlong/s"] + CSV,
+        {},
+        r"line 1: header gyro_units: unknown gyro unit 'furlong/s' .*allowed: rad/s, deg/s, deg/h",
+    ),
+    (
+        "rate unit on increments",
+        "e.csv",
+        ["# rate_hz: 100", "# gyro_units: deg/h", "dthx,dthy,dthz,dvx,dvy,dvz", "1e-7,1e-7,1e-7,0.1,0.1,0.1"],
+        {},
+        r"unknown gyro unit 'deg/h' for increment columns .*is a unit of rate columns.*allowed: rad, deg",
+    ),
+    (
+        "unknown accel unit option",
+        "e.csv",
+        CSV,
+        {"units": "deg/h,kg"},
+        r"units option 'deg/h,kg': unknown accel unit 'kg' .*allowed: m/s\^2, m/s2, g",
+    ),
     ("units option not two", "e.csv", CSV, {"units": "deg/h"}, r"units option 'deg/h' must be 'GYRO,ACCEL'"),
-    ("no rate", "e.csv", ["wx,wy,wz,fx,fy,fz", "1e-5,2e-5,5e-5,0.1,0.2,9.8"], {},
-     r"no sample rate: .*--log-rate"),
+    ("no rate", "e.csv", ["wx,wy,wz,fx,fy,fz", "1e-5,2e-5,5e-5,0.1,0.2,9.8"], {}, r"no sample rate: .*--log-rate"),
     ("one row with t and no rate", "e.csv", [CSV[1], GOOD_ROWS[0]], {}, r"one sample with t but no rate"),
-    ("rate header text", "e.csv", edit(CSV, 0, "# rate_hz: fast"), {}, r"line 1: header rate_hz 'fast' is not a number"),
+    (
+        "rate header text",
+        "e.csv",
+        edit(CSV, 0, "# rate_hz: fast"),
+        {},
+        r"line 1: header rate_hz 'fast' is not a number",
+    ),
     ("rate header negative", "e.csv", edit(CSV, 0, "# rate_hz: -5"), {}, r"line 1: header rate_hz '-5' is not allowed"),
     ("rate option zero", "e.csv", CSV, {"rate_hz": 0.0}, r"rate_hz 0 must be a finite number > 0"),
-    ("rate disagrees with t", "e.csv", edit(CSV, 0, "# rate_hz: 1000"), {},
-     r"line 1: header rate_hz 1000 Hz disagrees with the t column.* 100 Hz"),
-    ("t not increasing", "e.csv", edit(CSV, 5, "0.03,1e-5,2e-5,5e-5,0.1,0.2,9.8"), {},
-     r"line 6: t = 0.03 s does not increase \(previous row t = 0.03 s\)"),
+    (
+        "rate disagrees with t",
+        "e.csv",
+        edit(CSV, 0, "# rate_hz: 1000"),
+        {},
+        r"line 1: header rate_hz 1000 Hz disagrees with the t column.* 100 Hz",
+    ),
+    (
+        "t not increasing",
+        "e.csv",
+        edit(CSV, 5, "0.03,1e-5,2e-5,5e-5,0.1,0.2,9.8"),
+        {},
+        r"line 6: t = 0.03 s does not increase \(previous row t = 0.03 s\)",
+    ),
     ("latitude out of range", "e.csv", ["# lat_deg: 91"] + CSV, {}, r"line 1: header lat_deg '91'.*\[-90, 90\]"),
     ("longitude without latitude", "e.csv", ["# lon_deg: 30"] + CSV, {}, r"line 1: header lon_deg without lat_deg"),
     ("partial attitude", "e.csv", ["# azimuth_deg: 30"] + CSV, {}, r"missing pitch_deg, roll_deg"),
@@ -325,8 +419,13 @@ ERRORS = [
     ("binary", "e.csv", b"\xff\xfe\x00\x01\x80", {}, r"not a text file"),
     ("psins no header", "e.imu", PSINS[:3], {}, r"needs 3 header rows .* found 2"),
     ("psins no data", "e.imu", PSINS[:4], {}, r"no data rows after the 3 PSINS header rows"),
-    ("psins short header row", "e.imu", edit(PSINS, 2, "47 8 400 0 10"), {},
-     r"line 3: 5 fields, expected 6 \(lat0 \[deg\], lon0 \[deg\], h0 \[m\], t0 \[s\], ts \[ms\], g \[m/s\^2\]\)"),
+    (
+        "psins short header row",
+        "e.imu",
+        edit(PSINS, 2, "47 8 400 0 10"),
+        {},
+        r"line 3: 5 fields, expected 6 \(lat0 \[deg\], lon0 \[deg\], h0 \[m\], t0 \[s\], ts \[ms\], g \[m/s\^2\]\)",
+    ),
     ("psins data columns", "e.imu", edit(PSINS, 4, "1 2 3 4 5"), {}, r"line 5: 5 fields, expected 6 .* or 7"),
     ("psins ragged data", "e.imu", edit(PSINS, 5, "1 2 3 4 5 6 7"), {}, r"line 6: 7 fields, expected 6"),
     ("psins text count", "e.imu", edit(PSINS, 5, "-54 x80 115 350 263 10022"), {}, r"line 6: gy 'x80' is not a number"),
@@ -335,11 +434,22 @@ ERRORS = [
     ("psins ts zero", "e.imu", edit(PSINS, 2, "47 8 400 0 0 9.8"), {}, r"line 3: ts = 0 ms must be > 0"),
     ("psins g zero", "e.imu", edit(PSINS, 2, "47 8 400 0 10 0"), {}, r"line 3: g = 0 m/s\^2 must be > 0"),
     ("psins lat", "e.imu", edit(PSINS, 2, "147 8 400 0 10 9.8"), {}, r"line 3: lat0 = 147 deg is outside"),
-    ("psins zero scale", "e.imu", edit(PSINS, 3, "0.01 0 0.01 1 1 1"), {}, r"line 4: scale factor gy_sf \[arcsec\] is 0"),
+    (
+        "psins zero scale",
+        "e.imu",
+        edit(PSINS, 3, "0.01 0 0.01 1 1 1"),
+        {},
+        r"line 4: scale factor gy_sf \[arcsec\] is 0",
+    ),
     ("psins units option", "e.imu", PSINS, {"units": "deg/h,g"}, r"units option \(deg/h,g\) applies to CSV logs only"),
     ("psins rate option", "e.imu", PSINS, {"rate_hz": 100}, r"rate_hz option \(100.0\) applies to CSV logs only"),
-    ("zero rate cannot be aligned", "e.csv", ["# rate_hz: 10", "wx,wy,wz,fx,fy,fz", "0,0,0,0.1,0.2,9.8"], {},
-     r"cannot align the mean of 1 samples: w_b is the zero vector"),
+    (
+        "zero rate cannot be aligned",
+        "e.csv",
+        ["# rate_hz: 10", "wx,wy,wz,fx,fy,fz", "0,0,0,0.1,0.2,9.8"],
+        {},
+        r"cannot align the mean of 1 samples: w_b is the zero vector",
+    ),
 ]
 
 
@@ -364,6 +474,7 @@ def test_unreadable_path(tmp_path, make):
 
 # ---- CLI ---------------------------------------------------------------------------------------
 
+
 @pytest.mark.parametrize("name", ["sample_rates.csv", "sample_increments.csv", "sample.imu"])
 def test_cli_align_log_table_and_json(capsys, name):
     path = str(DATA / name)
@@ -379,8 +490,9 @@ def test_cli_align_log_table_and_json(capsys, name):
 
 def test_cli_log_options_reach_the_reader(tmp_path, capsys):
     w_b, f_b = noisy_rest(n=200)
-    p = ms.write_csv(tmp_path / "c.csv", w_b, f_b, DT, gyro_units="deg/h", accel_units="g",
-                     units_in_header=False, with_t=False)
+    p = ms.write_csv(
+        tmp_path / "c.csv", w_b, f_b, DT, gyro_units="deg/h", accel_units="g", units_in_header=False, with_t=False
+    )
     assert main(["align", "--log", str(p), "--log-rate", "100", "--log-units", "deg/h,g", "--json"]) == 0
     out = json.loads(capsys.readouterr().out)
     assert out["log"]["rate_hz"] == pytest.approx(100.0)

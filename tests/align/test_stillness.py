@@ -1,4 +1,5 @@
 """Stillness detectors: closed-form expectations and false-alarm rates at rest, vibration, streaming, scoring."""
+
 import math
 import subprocess
 import sys
@@ -6,7 +7,7 @@ import sys
 import numpy as np
 import pytest
 
-from align.stillness import (
+from ins_testbed.align.stillness import (
     DETECTORS,
     SIGMA_A_FLOOR,
     StillnessDetector,
@@ -18,8 +19,8 @@ from align.stillness import (
     threshold_for_false_alarm,
     window_samples,
 )
-from models.earth import OMEGA_IE, earth_rate_n, normal_gravity
-from models.frames import dcm_from_euler
+from ins_testbed.models.earth import OMEGA_IE, earth_rate_n, normal_gravity
+from ins_testbed.models.frames import dcm_from_euler
 
 LAT = np.deg2rad(47.0)
 G = float(normal_gravity(LAT))
@@ -33,13 +34,13 @@ W_EARTH = DCM_NB.T @ earth_rate_n(LAT)  # Earth rate, body frame
 DOF = {"shoe": lambda W: 6 * W - 2, "mv": lambda W: 3 * (W - 1), "mag": lambda W: W, "are": lambda W: 3 * W}
 
 
-def rest(n, rng, rate=np.zeros(3), sigma_a=SIGMA_A, sigma_w=SIGMA_W):
+def rest(n, rng, rate=(0.0, 0.0, 0.0), sigma_a=SIGMA_A, sigma_w=SIGMA_W):
     return (F_REST + sigma_a * rng.standard_normal((n, 3)), rate + sigma_w * rng.standard_normal((n, 3)))
 
 
 def independent_windows(stat, W):
     """Statistics of non-overlapping windows (independent under white noise)."""
-    return stat[W - 1::W]
+    return stat[W - 1 :: W]
 
 
 @pytest.fixture(scope="module")
@@ -47,9 +48,10 @@ def still_record():
     """10-sample windows of white noise at rest, and the statistics of 40000 independent ones."""
     W, M = 10, 40_000
     f, w = rest(W * M, np.random.default_rng(5))
-    stats = {name: independent_windows(detector_statistic(name, f, w, W, SIGMA_A, SIGMA_W, g=G), W)
-             for name in DETECTORS}
-    return W, f[:W * 2000], w[:W * 2000], stats
+    stats = {
+        name: independent_windows(detector_statistic(name, f, w, W, SIGMA_A, SIGMA_W, g=G), W) for name in DETECTORS
+    }
+    return W, f[: W * 2000], w[: W * 2000], stats
 
 
 @pytest.mark.parametrize("name", DETECTORS)
@@ -73,7 +75,7 @@ def test_false_alarm_rate_at_chi_square_threshold(name, p, still_record):
     assert abs(moving.mean() - p) < 4.5 * sd, (moving.mean(), p)
     # detect() is the same decision
     still = independent_windows(detect(name, f, w, W, SIGMA_A, SIGMA_W, gamma, g=G), W)
-    np.testing.assert_array_equal(still, ~moving[:still.size])
+    np.testing.assert_array_equal(still, ~moving[: still.size])
 
 
 @pytest.mark.parametrize("name", ["are", "shoe"])
@@ -128,8 +130,12 @@ def test_vibration_is_detected_as_moving_by_all_four():
     w[vib] += amp_w * np.sin(2 * np.pi * hz * t + 1.1)[:, None] * np.array([0.0, 0.6, 0.8])
     # E[T] over whole periods: a sinusoid of amplitude A adds A^2 / 2 of variance along its axis
     add_a, add_w = amp_a**2 / (2 * SIGMA_A**2), amp_w**2 / (2 * SIGMA_W**2)  # 50 each
-    expected = {"shoe": 6 - 2 / W + add_a + add_w, "mv": 3 * (W - 1) / W + add_a,
-                "mag": 1 + add_a * float(u @ v) ** 2, "are": 3 + add_w}
+    expected = {
+        "shoe": 6 - 2 / W + add_a + add_w,
+        "mv": 3 * (W - 1) / W + add_a,
+        "mag": 1 + add_a * float(u @ v) ** 2,
+        "are": 3 + add_w,
+    }
     inside = np.arange(n_still + W - 1, n_still + n_vib)  # windows wholly in the vibration
     quiet = np.r_[np.arange(W - 1, n_still), np.arange(n_still + n_vib + W - 1, f.shape[0])]
     p = 0.01
@@ -146,12 +152,13 @@ def direct(name, f, w, W, sigma_a, sigma_w, g, dtype=float):
     f, w, sigma_a, sigma_w = (np.asarray(x, dtype) for x in (f, w, sigma_a, sigma_w))
     out = np.full(len(f), np.nan, dtype)
     for k in range(W - 1, len(f)):
-        a, r = f[k - W + 1:k + 1], w[k - W + 1:k + 1]
+        a, r = f[k - W + 1 : k + 1], w[k - W + 1 : k + 1]
         ab = a.mean(axis=0)
-        gk = np.sqrt(np.sum(f[:k + 1] ** 2, axis=1)).mean() if g is None else dtype(g)
+        gk = np.sqrt(np.sum(f[: k + 1] ** 2, axis=1)).mean() if g is None else dtype(g)
         out[k] = {
-            "shoe": lambda: np.mean(np.sum((a - gk * ab / np.sqrt(np.sum(ab**2))) ** 2, 1) / sigma_a**2
-                                    + np.sum(r**2, 1) / sigma_w**2),
+            "shoe": lambda: np.mean(
+                np.sum((a - gk * ab / np.sqrt(np.sum(ab**2))) ** 2, 1) / sigma_a**2 + np.sum(r**2, 1) / sigma_w**2
+            ),
             "mv": lambda: np.sum((a - ab) ** 2) / (sigma_a**2 * W),
             "mag": lambda: np.sum((np.sqrt(np.sum(a**2, axis=1)) - gk) ** 2) / (sigma_a**2 * W),
             "are": lambda: np.sum(r**2) / (sigma_w**2 * W),
@@ -162,9 +169,9 @@ def direct(name, f, w, W, sigma_a, sigma_w, g, dtype=float):
 def mixed_record(n, rng):
     """Rest with bursts of strong motion and a tilt step: the kind of record a detector scores."""
     f, w = rest(n, rng)
-    f[n // 4:n // 2] += 3.0 * np.sin(0.9 * np.arange(n // 2 - n // 4))[:, None] * np.array([0.2, 1.0, -0.4])
-    w[n // 4:n // 2] += 0.2 * rng.standard_normal((n // 2 - n // 4, 3))
-    f[3 * n // 4:] = DCM_NB.T @ np.array([0.05, 0.0, G]) + SIGMA_A * rng.standard_normal((n - 3 * n // 4, 3))
+    f[n // 4 : n // 2] += 3.0 * np.sin(0.9 * np.arange(n // 2 - n // 4))[:, None] * np.array([0.2, 1.0, -0.4])
+    w[n // 4 : n // 2] += 0.2 * rng.standard_normal((n // 2 - n // 4, 3))
+    f[3 * n // 4 :] = DCM_NB.T @ np.array([0.05, 0.0, G]) + SIGMA_A * rng.standard_normal((n - 3 * n // 4, 3))
     return f, w
 
 
@@ -216,8 +223,9 @@ def test_streaming_in_random_chunks_is_bit_identical_to_batch(name, gravity):
         np.testing.assert_array_equal(np.concatenate([o[0] for o in outs]), stat)
         np.testing.assert_array_equal(np.concatenate([o[1] for o in outs]), still)
     det.reset()
-    np.testing.assert_array_equal(np.concatenate([det.update(f[i:i + 1], w[i:i + 1])[0] for i in range(300)]),
-                                  stat[:300])
+    np.testing.assert_array_equal(
+        np.concatenate([det.update(f[i : i + 1], w[i : i + 1])[0] for i in range(300)]), stat[:300]
+    )
 
 
 def test_gravity_options():

@@ -1,13 +1,14 @@
 """``ins-testbed detect`` and the detector scoring on simulated truth."""
+
 import json
 
 import numpy as np
 
-from envs.cli import main
-from envs.detect import score_detectors
-from envs.scenarios import load_scenario
-from envs.sim import Testbed as Bed
-from models.scene import Site
+from ins_testbed.envs.cli import main
+from ins_testbed.envs.detect import score_detectors
+from ins_testbed.envs.scenarios import load_scenario
+from ins_testbed.envs.sim import ParkedVehicle
+from ins_testbed.models.scene import Site
 
 
 def test_detect_command_is_reproducible_bit_for_bit(tmp_path, capsys):
@@ -27,7 +28,7 @@ def test_detectors_find_the_still_stretches_of_the_busy_preset():
     """With a tactical-FOG IMU the rate-based detectors (SHOE, ARE) are precise: what they call still
     is still; every detector catches most of the truly still samples."""
     sc = load_scenario("busy", 70.0, seed=2)
-    tb = Bed(Site(lat_deg=50, azimuth_deg=37), imu="tactical-fog", seed=2, disturbances=sc.disturbances)
+    tb = ParkedVehicle(Site(lat_deg=50, azimuth_deg=37), imu="tactical-fog", seed=2, disturbances=sc.disturbances)
     rec = tb.run(60.0, settle=10.0)
     scores = score_detectors(rec, tb.imu_spec)
     assert 0.3 < rec.extras["still"].mean() < 0.7
@@ -39,7 +40,7 @@ def test_detectors_find_the_still_stretches_of_the_busy_preset():
 
 
 def test_calm_is_still_throughout():
-    tb = Bed(Site(lat_deg=10), imu="navigation", seed=1)
+    tb = ParkedVehicle(Site(lat_deg=10), imu="navigation", seed=1)
     rec = tb.run(20.0, settle=10.0)
     assert rec.extras["still"].all() and not rec.extras["disturbed"].any()
     scores = score_detectors(rec, tb.imu_spec)

@@ -8,17 +8,17 @@ by run (the std of error / predicted sigma against 1).  The relative standard er
 check; the pooled std of longitude mixes runs whose sigma differs tenfold (sec^2 of latitude), so
 its own sampling error is wider and it gets 20%.
 """
+
 import dataclasses
 import json
 import math
 
-import numpy as np
 import pytest
 
-from envs.cli import main
-from envs.montecarlo import MonteCarlo, grade_comparison, run_monte_carlo, statistics
-from models import earth
-from models.imu import load_imu
+from ins_testbed.envs.cli import main
+from ins_testbed.envs.montecarlo import MonteCarlo, grade_comparison, run_monte_carlo, statistics
+from ins_testbed.models import earth
+from ins_testbed.models.imu import load_imu
 
 
 @pytest.mark.slow
@@ -35,11 +35,25 @@ def test_error_statistics_match_the_error_models(imu):
 def test_white_noise_azimuth_bound(tmp_path):
     """Biases, scale and misalignment off: the azimuth spread is N / (Omega cos(lat) sqrt(T))."""
     nav = load_imu("navigation")
-    zero = {"bias_instability_deg_h": 0.0, "bias_deg_h": 0.0, "rrw_deg_h_rth": 0.0, "scale_ppm": 0.0,
-            "misalign_arcsec": 0.0, "g_sens_deg_h_per_g": 0.0, "quant_rad": 0.0}
+    zero = {
+        "bias_instability_deg_h": 0.0,
+        "bias_deg_h": 0.0,
+        "rrw_deg_h_rth": 0.0,
+        "scale_ppm": 0.0,
+        "misalign_arcsec": 0.0,
+        "g_sens_deg_h_per_g": 0.0,
+        "quant_rad": 0.0,
+    }
     gyro = dataclasses.replace(nav.gyro, **zero)
-    accel = dataclasses.replace(nav.accel, bias_ug=0.0, bias_instability_ug=0.0, rrw_ug_rts=0.0, scale_ppm=0.0,
-                                misalign_arcsec=0.0, quant_m_s=0.0)
+    accel = dataclasses.replace(
+        nav.accel,
+        bias_ug=0.0,
+        bias_instability_ug=0.0,
+        rrw_ug_rts=0.0,
+        scale_ppm=0.0,
+        misalign_arcsec=0.0,
+        quant_m_s=0.0,
+    )
     spec = dataclasses.replace(nav, name="white", gyro=gyro, accel=accel)
     path = tmp_path / "white.toml"
     path.write_text(_toml(spec))
@@ -69,8 +83,24 @@ def test_bit_identical_whatever_the_jobs():
 
 
 def test_montecarlo_cli_json(tmp_path, capsys):
-    rc = main(["montecarlo", "--imu", "tactical-fog", "--runs", "3", "--duration", "5", "--settle", "1",
-               "--jobs", "1", "--out", str(tmp_path), "--json"])
+    rc = main(
+        [
+            "montecarlo",
+            "--imu",
+            "tactical-fog",
+            "--runs",
+            "3",
+            "--duration",
+            "5",
+            "--settle",
+            "1",
+            "--jobs",
+            "1",
+            "--out",
+            str(tmp_path),
+            "--json",
+        ]
+    )
     assert rc == 0
     out = json.loads(capsys.readouterr().out)
     assert out["imu"] == "tactical-fog" and out["runs"] == 3
@@ -93,12 +123,15 @@ def test_grade_table_shows_the_papers_conclusion():
     assert g["navigation"]["lat_rms"][-1] < g["navigation"]["lat_rms"][0]
 
 
-@pytest.mark.parametrize("argv,message", [
-    (["montecarlo", "--runs", "0"], "must be a positive integer"),
-    (["montecarlo", "--jobs", "-1"], "--jobs -1"),
-    (["montecarlo", "--imu", "bogus"], "bogus"),
-    (["montecarlo", "--lat-range", "-95", "10"], "latitude range"),
-])
+@pytest.mark.parametrize(
+    "argv,message",
+    [
+        (["montecarlo", "--runs", "0"], "must be a positive integer"),
+        (["montecarlo", "--jobs", "-1"], "--jobs -1"),
+        (["montecarlo", "--imu", "bogus"], "bogus"),
+        (["montecarlo", "--lat-range", "-95", "10"], "latitude range"),
+    ],
+)
 def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
     with pytest.raises(SystemExit) if "--runs" in argv else _nullcontext():
         rc = main(argv + ["--out", str(tmp_path / "o")])

@@ -3,6 +3,7 @@
 Independent references: the closed-form Allan deviation of white and random-walk rates, an exact
 power-law curve for the fit, and the configured datasheet figures for the simulated records.
 """
+
 from __future__ import annotations
 
 import functools
@@ -11,9 +12,9 @@ import math
 import numpy as np
 import pytest
 
-from align.allan import allan_deviation, default_taus, fit_noise_terms
-from models.earth import DEG_PER_H
-from models.imu import FLICKER_FLOOR, MICRO_G, AccelSpec, GyroSpec, ImuSpec, load_imu, static_record
+from ins_testbed.align.allan import allan_deviation, default_taus, fit_noise_terms
+from ins_testbed.models.imu import AccelSpec, GyroSpec, ImuSpec, load_imu, static_record
+from ins_testbed.models.units import DEG_PER_H, FLICKER_FLOOR, MICRO_G
 
 
 # ------------------------------------------------------------------------------ the estimator
@@ -77,14 +78,16 @@ def test_fit_leaves_what_the_curve_does_not_show_unresolved():
 #: 4 ms to 2.4 s, so the fitted model (white + flat floor + RRW) holds over the whole tau range,
 #: and puts the shortest flicker correlation time (0.55 ms) below both physics steps.
 SYNTHETIC = ImuSpec(
-    "synthetic", "white noise, bias instability and rate random walk spread over 1000 s", "test",
+    "synthetic",
+    "white noise, bias instability and rate random walk spread over 1000 s",
+    "test",
     GyroSpec(bias_instability_deg_h=10.0, bias_corr_time_s=5.5, arw_deg_rth=0.025, rrw_deg_h_rth=1200.0),
     AccelSpec(bias_instability_ug=100.0, bias_corr_time_s=5.5, vrw_ug_rthz=15.0, rrw_ug_rts=200.0),
 )
 DURATION = 1000.0
 
 
-@functools.lru_cache(maxsize=None)
+@functools.cache
 def _record(spec_name, dt, rate_hz, duration, seed):
     spec = SYNTHETIC if spec_name == "synthetic" else load_imu(spec_name)
     rec = static_record(spec, duration, dt, rate_hz, seed=seed)
@@ -143,12 +146,15 @@ def test_allan_of_real_presets_recovers_arw_and_vrw(name):
 def test_allan_of_the_mujoco_record_recovers_the_configured_terms(dt, rate_hz):
     """The same check on what the testbed's IMU delivers: the parked car in MuJoCo, the IMU model on
     MuJoCo's per-step readings, the increments of the run loop."""
-    from envs.sim import Testbed
-    from models.scene import Site
+    from ins_testbed.envs.sim import ParkedVehicle
+    from ins_testbed.models.scene import Site
 
-    tb = Testbed(Site(lat_deg=45.0, azimuth_deg=0.0), imu=SYNTHETIC, timestep=dt, imu_rate_hz=rate_hz, seed=4)
+    tb = ParkedVehicle(Site(lat_deg=45.0, azimuth_deg=0.0), imu=SYNTHETIC, timestep=dt, imu_rate_hz=rate_hz, seed=4)
     rec = tb.run(DURATION, settle=2.0)
-    for key, y, sensor in (("gyro", rec.rate, SYNTHETIC.to_si()[0]), ("accel", rec.specific_force, SYNTHETIC.to_si()[1])):
+    for key, y, sensor in (
+        ("gyro", rec.rate, SYNTHETIC.to_si()[0]),
+        ("accel", rec.specific_force, SYNTHETIC.to_si()[1]),
+    ):
         taus, adev = allan_deviation(y, rate_hz)
         pooled = fit_noise_terms(taus, np.sqrt(np.mean(adev**2, axis=1)), DURATION)
         got = np.array([pooled.white, pooled.bias_instability, pooled.rrw])

@@ -1,12 +1,13 @@
 """The paper's Table 1 and Fig. 3 reproduced, the output files, and the ``paper`` subcommand."""
+
 import csv
 
 import numpy as np
 import pytest
 
-from align import paper
-from envs.cli import main
-from models.earth import ARCMIN
+from ins_testbed.align import paper
+from ins_testbed.envs.cli import main
+from ins_testbed.models.units import ARCMIN
 
 D = np.deg2rad
 
@@ -41,24 +42,24 @@ def test_fig3_curves_equal_the_closed_forms(method):
     lat0, az = D(50.0), D(az_deg)
     for lat_deg, curve in zip((46.0, 47.0, 48.0), curves):
         lat = D(lat_deg)
-        exact = (mercator(lat) - mercator(lat0)) * np.tan(az)                             # (7)
+        exact = (mercator(lat) - mercator(lat0)) * np.tan(az)  # (7)
         chord = 2 * np.sin((lat - lat0) / 2) if method == "taylor" else lat - lat0
-        approx = chord / np.cos((lat + lat0) / 2) * np.tan(az)                            # (8) or (9)
+        approx = chord / np.cos((lat + lat0) / 2) * np.tan(az)  # (8) or (9)
         assert curve == pytest.approx(np.abs(approx - exact) / ARCMIN, abs=1e-9)
 
 
 def test_fig3_error_grows_with_distance_from_the_reference_point():
     curves = paper.fig3_curves()
     off_meridian = np.abs(paper.FIG3_AZIMUTHS_DEG) > 0.1
-    assert np.all(curves[0, off_meridian] > curves[1, off_meridian])   # 46 deg above 47 deg
-    assert np.all(curves[1, off_meridian] > curves[2, off_meridian])   # 47 deg above 48 deg
-    assert np.all(curves[:, ~off_meridian] < 1e-9)                     # on the meridian all agree
+    assert np.all(curves[0, off_meridian] > curves[1, off_meridian])  # 46 deg above 47 deg
+    assert np.all(curves[1, off_meridian] > curves[2, off_meridian])  # 47 deg above 48 deg
+    assert np.all(curves[:, ~off_meridian] < 1e-9)  # on the meridian all agree
 
 
 def test_sphere_vs_ellipsoid_for_the_table1_case():
     s = paper.sphere_vs_ellipsoid()
     assert s["diff_arcmin"] == pytest.approx((s["sphere_deg"] - s["ellipsoid_deg"]) * 60.0, rel=1e-12)
-    assert s["diff_arcmin"] == pytest.approx(0.847, abs=0.001)   # the figure quoted in align.rhumb
+    assert s["diff_arcmin"] == pytest.approx(0.847, abs=0.001)  # the figure quoted in align.rhumb
 
 
 def test_write_paper_outputs(tmp_path):

@@ -1,30 +1,28 @@
 """Rerun recordings of ``detect --rrd`` and ``montecarlo --rrd``, and the scenario's named events in
 ``align --rrd``: ``rerun rrd verify``, read back with Rerun's own reader and compared with an
 independent re-run of the same seed."""
+
 from __future__ import annotations
 
 import contextlib
 import io
 import json
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from envs import sim
-from envs.cli import main
-from envs.detect import score_detectors, summary_rows
-from envs.experiment import Experiment, run_experiment
-from envs.montecarlo import MonteCarlo
-from envs.recording import load_recording, summarize
-from envs.scenarios import load_scenario
-from models.scene import Site
+from ins_testbed.envs import sim
+from ins_testbed.envs.cli import main
+from ins_testbed.envs.detect import score_detectors, summary_rows
+from ins_testbed.envs.experiment import Experiment, run_experiment
+from ins_testbed.envs.montecarlo import MonteCarlo
+from ins_testbed.envs.recording import load_recording, summarize
+from ins_testbed.envs.scenarios import load_scenario
+from ins_testbed.models.scene import Site
 
 DURATION, SETTLE, RATE = 5.0, 1.0, 200.0
 DETECTORS = ("shoe", "mv", "mag", "are")
-RERUN = Path(sys.executable).parent / "rerun"
 #: Two slams: one inside every run below, one after the interruption of the Ctrl-C test.
 SCENARIO_TOML = """description = "a door slam at 2 s and the boot lid at 4.5 s"
 [[slam]]
@@ -34,13 +32,6 @@ where = "door_fl"
 time_s = 4.5
 where = "boot_lid"
 """
-
-
-def _verify(path) -> None:
-    if not RERUN.is_file():
-        pytest.skip(f"no rerun CLI next to {sys.executable}")
-    out = subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stdout + out.stderr
 
 
 def _json(argv) -> dict:
@@ -63,8 +54,22 @@ def detect_run(tmp_path_factory, scenario):
     """``detect --rrd``: the file, its --json output, and the --out folder."""
     d = tmp_path_factory.mktemp("detect")
     path = d / "detect.rrd"
-    out = _json(["detect", "--scenario", str(scenario), "--duration", str(DURATION), "--settle", str(SETTLE),
-                 "--json", "--out", str(d / "out"), "--rrd", str(path)])
+    out = _json(
+        [
+            "detect",
+            "--scenario",
+            str(scenario),
+            "--duration",
+            str(DURATION),
+            "--settle",
+            str(SETTLE),
+            "--json",
+            "--out",
+            str(d / "out"),
+            "--rrd",
+            str(path),
+        ]
+    )
     return path, out, d / "out"
 
 
@@ -72,7 +77,7 @@ def detect_run(tmp_path_factory, scenario):
 def detect_rerun(scenario):
     """The same run without recording, as ``detect`` without --rrd makes it: the record and the scores."""
     sc = load_scenario(str(scenario), SETTLE + DURATION, 0)
-    tb = sim.Testbed(Site(50.0, 0.0, 37.0), imu="tactical-fog", seed=0, disturbances=sc.disturbances)
+    tb = sim.ParkedVehicle(Site(50.0, 0.0, 37.0), imu="tactical-fog", seed=0, disturbances=sc.disturbances)
     rec = tb.run(DURATION, settle=SETTLE)
     return rec, score_detectors(rec, tb.imu_spec)
 
@@ -82,16 +87,24 @@ def detect_recording(detect_run):
     return load_recording(detect_run[0])
 
 
-def test_detect_rrd_verify_passes(detect_run):
-    _verify(detect_run[0])
+def test_detect_rrd_verify_passes(verify_rrd, detect_run):
+    verify_rrd(detect_run[0])
     assert str(detect_run[0]) in detect_run[1]["files"]
 
 
 def test_detect_entity_tree(detect_recording):
     expected = {
-        "/world/earth/ground", "/world/vehicle/chassis", "/world/vehicle/chassis/imu/axes",
-        "/imu/rate_rad_s", "/imu/specific_force_m_s2", "/truth/energy_j", "/truth/still", "/truth/disturbed",
-        "/events", "/meta/scenario", "/__properties/ins_testbed",
+        "/world/earth/ground",
+        "/world/vehicle/chassis",
+        "/world/vehicle/chassis/imu/axes",
+        "/imu/rate_rad_s",
+        "/imu/specific_force_m_s2",
+        "/truth/energy_j",
+        "/truth/still",
+        "/truth/disturbed",
+        "/events",
+        "/meta/scenario",
+        "/__properties/ins_testbed",
         *(f"/detect/{n}/{k}" for n in DETECTORS for k in ("statistic", "threshold", "still", "log10", "score")),
     }
     assert expected <= set(detect_recording.entity_paths)
@@ -114,7 +127,7 @@ def test_detect_sample_counts(detect_recording):
 
 def test_detect_statistics_match_a_rerun(detect_recording, detect_rerun):
     """The recorded statistic, threshold and decisions are those score_detectors computes on a re-run
-    with the same seed (bit for bit: the chunks streamed are the same as Testbed.run's)."""
+    with the same seed (bit for bit: the chunks streamed are the same as ParkedVehicle.run's)."""
     rec, scores = detect_rerun
     for n in DETECTORS:
         t, stat = detect_recording.temporal(f"detect/{n}/statistic", "Scalars:scalars")
@@ -183,10 +196,10 @@ def test_detect_review_prints_scores(detect_run, capsys):
     assert "did not finish" not in text
 
 
-def test_detect_keyboard_interrupt_leaves_readable_rrd(tmp_path, monkeypatch, scenario):
+def test_detect_keyboard_interrupt_leaves_readable_rrd(verify_rrd, tmp_path, monkeypatch, scenario):
     """Ctrl-C in ``detect --rrd``: exit 130, and the file holds what was simulated, with the named
     events reached so far (the 2 s slam) and not those after (the 4.5 s one)."""
-    original = sim.Testbed.stream
+    original = sim.ParkedVehicle.stream
     seen = []
 
     def stream(self, duration, progress=None):
@@ -196,11 +209,27 @@ def test_detect_keyboard_interrupt_leaves_readable_rrd(tmp_path, monkeypatch, sc
             seen.append(len(chunk))
             yield chunk
 
-    monkeypatch.setattr(sim.Testbed, "stream", stream)
+    monkeypatch.setattr(sim.ParkedVehicle, "stream", stream)
     path = tmp_path / "ctrl_c.rrd"
-    assert main(["detect", "--scenario", str(scenario), "--duration", "20", "--settle", "1",
-                 "--out", str(tmp_path / "out"), "--rrd", str(path)]) == 130
-    _verify(path)
+    assert (
+        main(
+            [
+                "detect",
+                "--scenario",
+                str(scenario),
+                "--duration",
+                "20",
+                "--settle",
+                "1",
+                "--out",
+                str(tmp_path / "out"),
+                "--rrd",
+                str(path),
+            ]
+        )
+        == 130
+    )
+    verify_rrd(path)
     s = summarize(path)
     assert s["samples"] == sum(seen) and s["detectors"] == {}
     texts = [e[2] for e in s["events"]]
@@ -229,11 +258,11 @@ def test_montecarlo_results_identical_with_rrd(mc_runs):
         assert (d / "plain" / name).read_bytes() == (d / "rec" / name).read_bytes()
 
 
-def test_montecarlo_rrd_is_the_chosen_run(mc_runs):
+def test_montecarlo_rrd_is_the_chosen_run(verify_rrd, mc_runs):
     """The recording is run 1 of the Monte Carlo: its scenario, its samples and its final errors (those
     of runs.csv row 1, bit for bit)."""
     d, _, _, path = mc_runs
-    _verify(path)
+    verify_rrd(path)
     r = load_recording(path)
     mc = MonteCarlo(imu="navigation", runs=2, duration=DURATION, settle=SETTLE)
     exp = mc.experiment(1)
@@ -249,13 +278,16 @@ def test_montecarlo_rrd_is_the_chosen_run(mc_runs):
         assert r.static("align/final", f"error_{q}_arcsec") == float(row1[head.index(f"error_{q}_arcsec")])
 
 
-@pytest.mark.parametrize("extra, needle", [
-    (["--imu", "all", "--rrd", "x.rrd"], "--imu all"),
-    (["--rrd", "x.rrd", "--rrd-run", "2"], "--rrd-run 2"),
-    (["--rrd", "x.rrd", "--rrd-run", "-1"], "--rrd-run -1"),
-    (["--rrd-run", "1"], "--rrd PATH"),
-    (["--rrd", "no/such/folder/x.rrd"], "does not exist"),
-])
+@pytest.mark.parametrize(
+    "extra, needle",
+    [
+        (["--imu", "all", "--rrd", "x.rrd"], "--imu all"),
+        (["--rrd", "x.rrd", "--rrd-run", "2"], "--rrd-run 2"),
+        (["--rrd", "x.rrd", "--rrd-run", "-1"], "--rrd-run -1"),
+        (["--rrd-run", "1"], "--rrd PATH"),
+        (["--rrd", "no/such/folder/x.rrd"], "does not exist"),
+    ],
+)
 def test_montecarlo_rrd_refusals(tmp_path, monkeypatch, capsys, extra, needle):
     monkeypatch.chdir(tmp_path)
     assert main(["montecarlo", "--runs", "2", "--duration", "1", "--settle", "0", *extra]) == 2
@@ -265,13 +297,14 @@ def test_montecarlo_rrd_refusals(tmp_path, monkeypatch, capsys, extra, needle):
 
 
 # ---------------------------------------------------------------------------- align --rrd --scenario
-def test_align_rrd_logs_the_named_events(tmp_path, scenario):
+def test_align_rrd_logs_the_named_events(verify_rrd, tmp_path, scenario):
     """align --scenario FILE --rrd: the scenario's slams by name in the events, and the same result as the
     unrecorded run (record_experiment loads the scenario as run_experiment does)."""
     path = tmp_path / "align.rrd"
-    result = _json(["align", "--scenario", str(scenario), "--duration", "4", "--settle", str(SETTLE), "--json",
-                    "--rrd", str(path)])
-    _verify(path)
+    result = _json(
+        ["align", "--scenario", str(scenario), "--duration", "4", "--settle", str(SETTLE), "--json", "--rrd", str(path)]
+    )
+    verify_rrd(path)
     ref, _ = run_experiment(Experiment(duration=4.0, settle=SETTLE, scenario=str(scenario)))
     assert result == json.loads(json.dumps(ref))
     t, text = load_recording(path, ["/events"]).temporal("events", "TextLog:text")

@@ -3,16 +3,17 @@
 Independent references: the WGS-84 Earth rate and Somigliana's normal gravity (models.earth), the
 scenario's true latitude and the truth sensors' attitude, and closed forms of the suspension.
 """
+
 import math
 
 import numpy as np
 import pytest
 
-import align
-from envs.experiment import Experiment, run_experiment
-from envs.sim import Testbed as Bed
-from models import earth, frames
-from models.scene import MAX_SLOPE_DEG, ImuMount, Site, build_scene
+from ins_testbed import align
+from ins_testbed.envs.experiment import Experiment, run_experiment
+from ins_testbed.envs.sim import ParkedVehicle
+from ins_testbed.models import earth, frames
+from ins_testbed.models.scene import MAX_SLOPE_DEG, ImuMount, Site, build_scene
 
 ARCSEC = math.radians(1 / 3600)
 LATS = (-75, -45, -10, 0, 10, 35, 50, 75)
@@ -56,25 +57,27 @@ def test_parked_ideal_imu_sweep(lat, az, slope, mount):
 def test_increments_integrate_every_physics_step():
     """A 200 Hz increment is the sum of the five 1 kHz increments over the same interval."""
     site = Site(lat_deg=35, azimuth_deg=10)
-    fast = Bed(site, imu_rate_hz=1000.0).run(2.0)
-    slow = Bed(site, imu_rate_hz=200.0).run(2.0)
+    fast = ParkedVehicle(site, imu_rate_hz=1000.0).run(2.0)
+    slow = ParkedVehicle(site, imu_rate_hz=200.0).run(2.0)
     np.testing.assert_allclose(fast.dtheta.reshape(-1, 5, 3).sum(axis=1), slow.dtheta, rtol=0, atol=1e-15)
     np.testing.assert_allclose(fast.dvel.reshape(-1, 5, 3).sum(axis=1), slow.dvel, rtol=0, atol=1e-12)
     np.testing.assert_allclose(slow.t[:3], [0.005, 0.010, 0.015])
 
 
 def test_deterministic():
-    a = Bed(Site(lat_deg=20, azimuth_deg=200)).run(3.0)
-    b = Bed(Site(lat_deg=20, azimuth_deg=200)).run(3.0)
+    a = ParkedVehicle(Site(lat_deg=20, azimuth_deg=200)).run(3.0)
+    b = ParkedVehicle(Site(lat_deg=20, azimuth_deg=200)).run(3.0)
     assert np.array_equal(a.dtheta, b.dtheta) and np.array_equal(a.dvel, b.dvel)
 
 
 @pytest.mark.slow
 def test_24_hours_earth_rate_exact_and_vehicle_stays_parked():
-    tb = Bed(Site(lat_deg=50, azimuth_deg=37, slope_pitch_deg=5), timestep=0.02, imu_rate_hz=50.0, chunk_s=10.0)
+    tb = ParkedVehicle(
+        Site(lat_deg=50, azimuth_deg=37, slope_pitch_deg=5), timestep=0.02, imu_rate_hz=50.0, chunk_s=10.0
+    )
     settled = tb.run(60.0, settle=60.0)
     park = settled.pos_n.mean(axis=0)
-    for chunk in tb.stream(24 * 3600.0 - 120.0 - 3600.0):
+    for _chunk in tb.stream(24 * 3600.0 - 120.0 - 3600.0):
         pass
     last = tb.run(3600.0)
     assert tb.time == pytest.approx(24 * 3600.0, abs=1.0)
@@ -105,7 +108,7 @@ def _extrema(x):
 def test_body_bounce_frequency_and_damping_match_the_suspension():
     """Pushed down and let go, the body bounces near 1.2 Hz at a damping ratio near 0.3 (closed form
     from the MJCF spring, damper and sprung mass), then comes back to where it was parked."""
-    tb = Bed(Site(lat_deg=45), imu_rate_hz=1000.0, disturbances=[Push(2.0, 0.3, 4000.0)])
+    tb = ParkedVehicle(Site(lat_deg=45), imu_rate_hz=1000.0, disturbances=[Push(2.0, 0.3, 4000.0)])
     rec = tb.run(8.0)
     m = tb.model
     k = sum(m.jnt_stiffness[m.joint(n).id] for n in ("susp_fl", "susp_fr", "susp_rl", "susp_rr"))
@@ -132,38 +135,44 @@ def test_body_bounce_frequency_and_damping_match_the_suspension():
 
 
 def test_hold_on_steepest_rated_slope_without_creep():
-    tb = Bed(Site(lat_deg=50, slope_pitch_deg=MAX_SLOPE_DEG), timestep=0.005, imu_rate_hz=200.0, chunk_s=5.0)
+    tb = ParkedVehicle(Site(lat_deg=50, slope_pitch_deg=MAX_SLOPE_DEG), timestep=0.005, imu_rate_hz=200.0, chunk_s=5.0)
     a = tb.run(10.0, settle=20.0)
     b = tb.run(10.0, settle=600.0)
     assert np.linalg.norm(b.pos_n.mean(axis=0) - a.pos_n.mean(axis=0)) < 1e-6
 
 
-@pytest.mark.parametrize("kwargs,message", [
-    (dict(lat_deg=91.0), "latitude 91"),
-    (dict(lat_deg=float("nan")), "latitude nan"),
-    (dict(slope_pitch_deg=16.0), "beyond the 15 deg"),
-    (dict(slope_pitch_deg=11.0, slope_roll_deg=11.0), "beyond the 15 deg"),
-    (dict(lon_deg=400.0), "longitude 400"),
-])
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        (dict(lat_deg=91.0), "latitude 91"),
+        (dict(lat_deg=float("nan")), "latitude nan"),
+        (dict(slope_pitch_deg=16.0), "beyond the 15 deg"),
+        (dict(slope_pitch_deg=11.0, slope_roll_deg=11.0), "beyond the 15 deg"),
+        (dict(lon_deg=400.0), "longitude 400"),
+    ],
+)
 def test_bad_site_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
         Site(**kwargs)
 
 
-@pytest.mark.parametrize("kwargs,message", [
-    (dict(timestep=0.0), "timestep 0"),
-    (dict(timestep=-1e-3), "timestep -0.001"),
-    (dict(imu_rate_hz=300.0), "IMU rate 300 Hz must divide"),
-    (dict(imu_rate_hz=-5.0), "IMU rate -5"),
-])
+@pytest.mark.parametrize(
+    "kwargs,message",
+    [
+        (dict(timestep=0.0), "timestep 0"),
+        (dict(timestep=-1e-3), "timestep -0.001"),
+        (dict(imu_rate_hz=300.0), "IMU rate 300 Hz must divide"),
+        (dict(imu_rate_hz=-5.0), "IMU rate -5"),
+    ],
+)
 def test_bad_run_settings_refused(kwargs, message):
     with pytest.raises(ValueError, match=message):
-        Bed(**kwargs)
+        ParkedVehicle(**kwargs)
 
 
 def test_negative_duration_refused():
     with pytest.raises(ValueError, match="duration -1"):
-        next(Bed().stream(-1.0))
+        next(ParkedVehicle().stream(-1.0))
 
 
 def test_scene_is_what_the_readme_says():

@@ -1,4 +1,5 @@
 """The command line: help works, good runs print what the README says, bad input is one line and exit 2."""
+
 import json
 import subprocess
 import sys
@@ -6,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from envs.cli import main
+from ins_testbed.envs.cli import main
 
 EXE = str(Path(sys.executable).with_name("ins-testbed"))
 
@@ -25,27 +26,33 @@ def test_scenarios_lists_the_presets_and_their_events(capsys):
     assert "door fl slam, 37.5 N s" in out and "80 kg person boards, seat fl" in out
 
 
-@pytest.mark.parametrize("argv,needle", [
-    (["align", "--lat", "91"], "latitude 91 deg is outside [-90, 90] deg"),
-    (["align", "--lat", "-90.5"], "latitude -90.5 deg"),
-    (["align", "--lat", "nan"], "'nan' is not finite"),
-    (["align", "--azimuth", "inf"], "'inf' is not finite"),
-    (["align", "--duration", "-5"], "'-5' must be > 0"),
-    (["align", "--settle", "-1"], "'-1' must be >= 0"),
-    (["align", "--timestep", "0"], "'0' must be > 0"),
-    (["align", "--timestep", "-0.001"], "'-0.001' must be > 0"),
-    (["align", "--slope-pitch", "16"], "beyond the 15 deg the parking hold supports"),
-    (["align", "--imu-rate", "300"], "IMU rate 300 Hz must divide the physics rate 1000 Hz"),
-    (["align", "--imu", "no-such-imu"], "no-such-imu"),
-    (["align", "--scenario", "stormy"], "scenario 'stormy' is neither a preset"),
-    (["align", "--lat", "89.95"], "azimuth undefined near the pole"),
-    (["align", "--log", "/nonexistent/file.csv"], "/nonexistent/file.csv"),
-    (["align", "--ref-lat", "40"], "give both --ref-lat and --ref-lon"),
-    (["align", "--seed", "-3"], "'-3' must be >= 0"),
-])
+@pytest.mark.parametrize(
+    "argv,needle",
+    [
+        (["align", "--lat", "91"], "latitude 91 deg is outside [-90, 90] deg"),
+        (["align", "--lat", "-90.5"], "latitude -90.5 deg"),
+        (["align", "--lat", "nan"], "'nan' is not finite"),
+        (["align", "--azimuth", "inf"], "'inf' is not finite"),
+        (["align", "--duration", "-5"], "'-5' must be > 0"),
+        (["align", "--settle", "-1"], "'-1' must be >= 0"),
+        (["align", "--timestep", "0"], "'0' must be > 0"),
+        (["align", "--timestep", "-0.001"], "'-0.001' must be > 0"),
+        (["align", "--slope-pitch", "16"], "beyond the 15 deg the parking hold supports"),
+        (["align", "--imu-rate", "300"], "IMU rate 300 Hz must divide the physics rate 1000 Hz"),
+        (["align", "--imu", "no-such-imu"], "no-such-imu"),
+        (["align", "--scenario", "stormy"], "unknown scenario 'stormy': neither a preset"),
+        (["align", "--lat", "89.95"], "azimuth undefined near the pole"),
+        (["align", "--log", "/nonexistent/file.csv"], "/nonexistent/file.csv"),
+        (["align", "--ref-lat", "40"], "give both --ref-lat and --ref-lon"),
+        (["align", "--seed", "-3"], "'-3' must be >= 0"),
+    ],
+)
 def test_bad_input_is_one_line_and_exit_2(argv, needle):
-    p = subprocess.run([EXE, *argv, "--duration", "1", "--settle", "0"] if "--duration" not in argv else [EXE, *argv],
-                       capture_output=True, text=True)
+    p = subprocess.run(
+        [EXE, *argv, "--duration", "1", "--settle", "0"] if "--duration" not in argv else [EXE, *argv],
+        capture_output=True,
+        text=True,
+    )
     assert p.returncode == 2, p.stderr
     assert needle in p.stderr
     assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
@@ -64,8 +71,29 @@ def test_align_json_has_the_documented_shape(capsys):
 def test_align_ideal_imu_over_a_sweep_point_with_longitude(capsys):
     """Ideal IMU: latitude < 0.1 arcsec, azimuth < 2 arcsec, longitude from a point 200 km away of
     the same order, through the whole command."""
-    assert main(["align", "--lat", "-45", "--azimuth", "271", "--slope-roll", "8", "--mount", "3", "-5", "20",
-                 "--lever-arm", "0.5", "0.3", "0.9", "--json"]) == 0
+    assert (
+        main(
+            [
+                "align",
+                "--lat",
+                "-45",
+                "--azimuth",
+                "271",
+                "--slope-roll",
+                "8",
+                "--mount",
+                "3",
+                "-5",
+                "20",
+                "--lever-arm",
+                "0.5",
+                "0.3",
+                "0.9",
+                "--json",
+            ]
+        )
+        == 0
+    )
     err = json.loads(capsys.readouterr().out)["error"]
     assert abs(err["latitude_arcsec"]) < 0.1 and abs(err["azimuth_arcsec"]) < 2
     assert abs(err["longitude_arcsec"]) < 2 and abs(err["roll_arcsec"]) < 2 and abs(err["pitch_arcsec"]) < 2
@@ -88,8 +116,10 @@ def test_along_a_parallel_is_refused(capsys):
 
 def test_saturation_is_flagged_in_the_report(capsys):
     """A door slam exceeds a 0.5 deg/s gyro: the clipped samples are counted and the table warns."""
-    data = Path(__file__).parent / "data" / "tiny_range_imu.toml"
-    assert main(["align", "--imu", str(data), "--scenario", "busy", "--duration", "40", "--settle", "10", "--json"]) == 0
+    data = Path(__file__).parents[1] / "data" / "tiny_range_imu.toml"
+    assert (
+        main(["align", "--imu", str(data), "--scenario", "busy", "--duration", "40", "--settle", "10", "--json"]) == 0
+    )
     out = json.loads(capsys.readouterr().out)
     assert out["window"]["saturated_samples"] > 0
     assert main(["align", "--duration", "5", "--settle", "1", "--json"]) == 0

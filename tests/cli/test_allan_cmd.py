@@ -1,8 +1,9 @@
 """Tests of the ``ins-testbed allan`` and ``ins-testbed imus`` subcommands."""
+
 from __future__ import annotations
 
-from envs.cli import main
-from models.imu import list_presets, load_imu
+from ins_testbed.envs.cli import main
+from ins_testbed.models.imu import list_presets, load_imu
 
 
 def test_imus_lists_every_preset_with_its_source(capsys):

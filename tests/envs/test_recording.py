@@ -1,43 +1,33 @@
 """Rerun recordings of runs: written by ``align --rrd``, verified by ``rerun rrd verify``, read back with
 Rerun's own reader and compared with the run; quaternion order end to end; Ctrl-C; ``review``."""
+
 from __future__ import annotations
 
 import contextlib
 import io
 import json
 import math
-import subprocess
-import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-import align
-from envs.cli import main
-from envs.experiment import Experiment, run_experiment
-from envs.recording import (
+from ins_testbed import align
+from ins_testbed.envs import sim
+from ins_testbed.envs.cli import main
+from ins_testbed.envs.experiment import Experiment, run_experiment
+from ins_testbed.envs.recording import (
     RunRecorder,
     growing_window_estimates,
     load_recording,
     record_run,
     summarize,
 )
-from envs.sim import ImuRecord
-from envs import sim
-from models import frames
-from models.scene import Site
+from ins_testbed.envs.sim import ImuRecord
+from ins_testbed.models import frames
+from ins_testbed.models.scene import Site
 
 DURATION, SETTLE, RATE = 5.0, 1.0, 200.0
 IMU = "navigation"
-RERUN = Path(sys.executable).parent / "rerun"
-
-
-def _verify(path) -> None:
-    if not RERUN.is_file():
-        pytest.skip(f"no rerun CLI next to {sys.executable}")
-    out = subprocess.run([str(RERUN), "rrd", "verify", str(path)], capture_output=True, text=True, timeout=120)
-    assert out.returncode == 0, out.stdout + out.stderr
 
 
 @pytest.fixture(scope="module")
@@ -46,8 +36,9 @@ def run_rrd(tmp_path_factory):
     path = tmp_path_factory.mktemp("rrd") / "run.rrd"
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        rc = main(["align", "--duration", str(DURATION), "--settle", str(SETTLE), "--imu", IMU, "--json",
-                   "--rrd", str(path)])
+        rc = main(
+            ["align", "--duration", str(DURATION), "--settle", str(SETTLE), "--imu", IMU, "--json", "--rrd", str(path)]
+        )
     assert rc == 0
     return path, json.loads(buf.getvalue())
 
@@ -57,19 +48,32 @@ def recording(run_rrd):
     return load_recording(run_rrd[0])
 
 
-def test_rrd_verify_passes(run_rrd):
-    _verify(run_rrd[0])
+def test_rrd_verify_passes(verify_rrd, run_rrd):
+    verify_rrd(run_rrd[0])
 
 
 def test_entity_tree(recording):
     expected = {
-        "/world", "/world/earth/ground", "/world/earth/truth_directions", "/world/vehicle/chassis",
-        "/world/vehicle/chassis/body_lower", "/world/vehicle/chassis/cabin",
+        "/world",
+        "/world/earth/ground",
+        "/world/earth/truth_directions",
+        "/world/vehicle/chassis",
+        "/world/vehicle/chassis/body_lower",
+        "/world/vehicle/chassis/cabin",
         *(f"/world/vehicle/chassis/wheel_{w}" for w in ("fl", "fr", "rl", "rr")),
-        "/world/vehicle/chassis/imu", "/world/vehicle/chassis/imu/axes", "/world/vehicle/chassis/imu/estimate",
-        "/imu/rate_rad_s", "/imu/specific_force_m_s2", "/imu/dtheta_rad", "/imu/dvel_m_s", "/imu/saturated",
+        "/world/vehicle/chassis/imu",
+        "/world/vehicle/chassis/imu/axes",
+        "/world/vehicle/chassis/imu/estimate",
+        "/imu/rate_rad_s",
+        "/imu/specific_force_m_s2",
+        "/imu/dtheta_rad",
+        "/imu/dvel_m_s",
+        "/imu/saturated",
         *(f"/align/{q}/{k}" for q in ("latitude", "azimuth", "roll", "pitch") for k in ("value_deg", "error_arcsec")),
-        "/align/final", "/events", "/meta/scenario", "/__properties/ins_testbed",
+        "/align/final",
+        "/events",
+        "/meta/scenario",
+        "/__properties/ins_testbed",
     }
     assert expected <= set(recording.entity_paths)
     assert recording.has("/world/earth/ground", "Boxes3D:half_sizes")
@@ -118,7 +122,7 @@ def test_values_match_the_run(run_rrd, recording):
         assert e[-1, 0] == pytest.approx(result["error"][f"{q}_arcsec"], abs=1e-6)
         assert e[-1, 1] == pytest.approx(result["predicted_sigma"][f"{q}_arcsec"], rel=1e-9)
         assert e[-1, 2] == pytest.approx(-e[-1, 1])
-    for part, suffix in (("error", "_arcsec"), ("estimate", "_deg"), ("predicted_sigma", "_arcsec")):
+    for part, _suffix in (("error", "_arcsec"), ("estimate", "_deg"), ("predicted_sigma", "_arcsec")):
         for k, v in result[part].items():
             assert recording.static("align/final", f"{part}_{k}") == v
 
@@ -141,14 +145,31 @@ def test_events(recording):
     assert any(s.startswith("final errors") for s in text)
 
 
-def test_detector_window(tmp_path, capsys):
+def test_detector_window(verify_rrd, tmp_path, capsys):
     """With --window DETECTOR the estimates are computed on the accepted samples after the run: the last
     one is still the run's final estimate, and the detector's decisions are in the file."""
     path = tmp_path / "auto.rrd"
-    assert main(["align", "--duration", "4", "--settle", "1", "--imu", IMU, "--window", "auto", "--json",
-                 "--rrd", str(path)]) == 0
+    assert (
+        main(
+            [
+                "align",
+                "--duration",
+                "4",
+                "--settle",
+                "1",
+                "--imu",
+                IMU,
+                "--window",
+                "auto",
+                "--json",
+                "--rrd",
+                str(path),
+            ]
+        )
+        == 0
+    )
     result = json.loads(capsys.readouterr().out)
-    _verify(path)
+    verify_rrd(path)
     r = load_recording(path)
     t, acc = r.temporal("align/window/accepted", "Scalars:scalars")
     assert len(t) == round(4 * RATE) and int(acc.sum()) == result["window"]["samples"]
@@ -165,19 +186,28 @@ def _rotate_xyzw(q, v):
     return v + 2 * w * np.cross(u, v) + 2 * np.cross(u, np.cross(u, v))
 
 
-def test_known_pose_quaternion_order(tmp_path):
+def test_known_pose_quaternion_order(verify_rrd, tmp_path):
     """A chassis pose from a MuJoCo (w, x, y, z) quaternion reads back as Rerun (x, y, z, w) that turns
     the body x-axis to the closed-form heading (sin az cos p, cos az cos p, sin p) in ENU."""
     az, pitch, roll = np.radians([30.0, 10.0, -5.0])
     q_wxyz = frames.dcm_to_quat(frames.dcm_from_euler(az, pitch, roll))
     n = 3
-    rec = ImuRecord(t=np.arange(1, n + 1) * 0.005, dt_out=0.005, dtheta=np.zeros((n, 3)), dvel=np.zeros((n, 3)),
-                    saturated=np.zeros(n, bool), q_ns=np.tile(q_wxyz, (n, 1)), q_nb=np.tile(q_wxyz, (n, 1)),
-                    pos_n=np.zeros((n, 3)), vel_n=np.zeros((n, 3)), angvel_n=np.zeros((n, 3)))
+    rec = ImuRecord(
+        t=np.arange(1, n + 1) * 0.005,
+        dt_out=0.005,
+        dtheta=np.zeros((n, 3)),
+        dvel=np.zeros((n, 3)),
+        saturated=np.zeros(n, bool),
+        q_ns=np.tile(q_wxyz, (n, 1)),
+        q_nb=np.tile(q_wxyz, (n, 1)),
+        pos_n=np.zeros((n, 3)),
+        vel_n=np.zeros((n, 3)),
+        angvel_n=np.zeros((n, 3)),
+    )
     path = tmp_path / "pose.rrd"
     with RunRecorder(path) as r:
         r.log_record(rec)
-    _verify(path)
+    verify_rrd(path)
     _, q = load_recording(path).temporal("world/vehicle/chassis", "Transform3D:quaternion")
     np.testing.assert_allclose(q[0], [q_wxyz[1], q_wxyz[2], q_wxyz[3], q_wxyz[0]], atol=1e-7)  # float32 on disk
     x_n = _rotate_xyzw(q[0], np.array([1.0, 0.0, 0.0]))
@@ -202,8 +232,8 @@ def _interrupted(stream, k):
         yield chunk
 
 
-def test_keyboard_interrupt_leaves_readable_rrd(tmp_path):
-    tb = sim.Testbed(chunk_s=0.5)
+def test_keyboard_interrupt_leaves_readable_rrd(verify_rrd, tmp_path):
+    tb = sim.ParkedVehicle(chunk_s=0.5)
     path = tmp_path / "interrupted.rrd"
     k = 3
     with pytest.raises(KeyboardInterrupt):
@@ -211,7 +241,7 @@ def test_keyboard_interrupt_leaves_readable_rrd(tmp_path):
         with RunRecorder(path, flush_every_s=1e6) as r:
             r.log_scene_geometry(tb.model)
             record_run(_interrupted(tb.stream(10.0), k), r)
-    _verify(path)
+    verify_rrd(path)
     rec = load_recording(path)
     t, rate = rec.temporal("imu/rate_rad_s", "Scalars:scalars")
     assert len(t) == k * tb.outputs_per_chunk and t[-1] == pytest.approx(k * 0.5)
@@ -219,9 +249,9 @@ def test_keyboard_interrupt_leaves_readable_rrd(tmp_path):
     assert any("interrupted" in s for s in text)
 
 
-def test_keyboard_interrupt_in_align(tmp_path, monkeypatch, capsys):
+def test_keyboard_interrupt_in_align(verify_rrd, tmp_path, monkeypatch, capsys):
     """Ctrl-C during ``align --rrd``: exit 130, and the file holds the chunks simulated before it."""
-    original = sim.Testbed.stream
+    original = sim.ParkedVehicle.stream
     seen = []
 
     def stream(self, duration, progress=None):
@@ -231,10 +261,10 @@ def test_keyboard_interrupt_in_align(tmp_path, monkeypatch, capsys):
             seen.append(len(chunk))
             yield chunk
 
-    monkeypatch.setattr(sim.Testbed, "stream", stream)
+    monkeypatch.setattr(sim.ParkedVehicle, "stream", stream)
     path = tmp_path / "ctrl_c.rrd"
     assert main(["align", "--duration", "20", "--settle", "1", "--rrd", str(path)]) == 130
-    _verify(path)
+    verify_rrd(path)
     s = summarize(path)
     assert s["samples"] == sum(seen) and s["final"] == {}
     assert main(["review", str(path)]) == 0
@@ -261,7 +291,7 @@ def test_review_bad_file(tmp_path, capsys, content):
 
 
 def test_review_open_without_viewer(run_rrd, monkeypatch, capsys):
-    from envs.cli import review_cmd
+    from ins_testbed.envs.cli import review_cmd
 
     monkeypatch.setattr(review_cmd, "viewer_executable", lambda: None)
     assert main(["review", str(run_rrd[0]), "--open"]) == 1
@@ -284,10 +314,18 @@ def test_growing_window_matches_coarse_align_on_prefixes():
     n = 1000
     w = dcm_ns.T @ w_n + 2e-6 * rng.standard_normal((n, 3))
     f = dcm_ns.T @ np.array([0.0, 0.0, 9.81]) + 1e-3 * rng.standard_normal((n, 3))
-    rec = ImuRecord(t=np.arange(1, n + 1) * 0.005, dt_out=0.005, dtheta=w * 0.005, dvel=f * 0.005,
-                    saturated=np.zeros(n, bool), q_ns=np.tile([1.0, 0, 0, 0], (n, 1)),
-                    q_nb=np.tile(frames.dcm_to_quat(dcm_ns), (n, 1)), pos_n=np.zeros((n, 3)),
-                    vel_n=np.zeros((n, 3)), angvel_n=np.zeros((n, 3)))
+    rec = ImuRecord(
+        t=np.arange(1, n + 1) * 0.005,
+        dt_out=0.005,
+        dtheta=w * 0.005,
+        dvel=f * 0.005,
+        saturated=np.zeros(n, bool),
+        q_ns=np.tile([1.0, 0, 0, 0], (n, 1)),
+        q_nb=np.tile(frames.dcm_to_quat(dcm_ns), (n, 1)),
+        pos_n=np.zeros((n, 3)),
+        vel_n=np.zeros((n, 3)),
+        angvel_n=np.zeros((n, 3)),
+    )
     errors = align.ImuErrors(arw=2e-6 * math.sqrt(0.005), vrw=1e-3 * math.sqrt(0.005), gyro_bias_sigma=1e-8)
     est = growing_window_estimates(rec, n_points=40, errors=errors, lat_true_rad=lat)
     assert len(est.t) == 40 and est.t[-1] == pytest.approx(n * 0.005)

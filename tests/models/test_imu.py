@@ -3,6 +3,7 @@
 Every statistical tolerance below is at least 4 standard deviations of the estimator it bounds
 (the sigma is given beside each assertion), so the tests do not depend on the seed.
 """
+
 from __future__ import annotations
 
 import math
@@ -10,8 +11,7 @@ import math
 import numpy as np
 import pytest
 
-from models.earth import ARCSEC, DEG_PER_H
-from models.imu import (
+from ins_testbed.models.imu import (
     FLICKER_FLOOR,
     G_N,
     MICRO_G,
@@ -26,14 +26,35 @@ from models.imu import (
     load_imu,
     static_record,
 )
+from ins_testbed.models.units import ARCSEC, DEG_PER_H
 
 FULL = ImuSpec(
-    "full", "every term on", "test",
-    GyroSpec(bias_deg_h=1.0, bias_instability_deg_h=1.0, bias_corr_time_s=100.0, arw_deg_rth=0.1,
-             rrw_deg_h_rth=0.1, scale_ppm=100.0, misalign_arcsec=10.0, g_sens_deg_h_per_g=1.0,
-             range_deg_s=1000.0, quant_rad=0.0),
-    AccelSpec(bias_ug=100.0, bias_instability_ug=10.0, bias_corr_time_s=100.0, vrw_ug_rthz=50.0,
-              rrw_ug_rts=1.0, scale_ppm=100.0, misalign_arcsec=10.0, range_g=10.0, quant_m_s=0.0),
+    "full",
+    "every term on",
+    "test",
+    GyroSpec(
+        bias_deg_h=1.0,
+        bias_instability_deg_h=1.0,
+        bias_corr_time_s=100.0,
+        arw_deg_rth=0.1,
+        rrw_deg_h_rth=0.1,
+        scale_ppm=100.0,
+        misalign_arcsec=10.0,
+        g_sens_deg_h_per_g=1.0,
+        range_deg_s=1000.0,
+        quant_rad=0.0,
+    ),
+    AccelSpec(
+        bias_ug=100.0,
+        bias_instability_ug=10.0,
+        bias_corr_time_s=100.0,
+        vrw_ug_rthz=50.0,
+        rrw_ug_rts=1.0,
+        scale_ppm=100.0,
+        misalign_arcsec=10.0,
+        range_g=10.0,
+        quant_m_s=0.0,
+    ),
 )
 
 
@@ -93,8 +114,7 @@ def test_ar1_filter_matches_the_recursion_in_chunks():
 
 
 # ------------------------------------------------------------------------------ white noise
-WHITE = ImuSpec("white", "white noise only", "test",
-                GyroSpec(arw_deg_rth=0.05), AccelSpec(vrw_ug_rthz=100.0))
+WHITE = ImuSpec("white", "white noise only", "test", GyroSpec(arw_deg_rth=0.05), AccelSpec(vrw_ug_rthz=100.0))
 
 
 @pytest.mark.parametrize("dt", [1e-3, 5e-3])
@@ -118,9 +138,13 @@ def test_white_noise_density_and_increments_do_not_depend_on_dt(dt):
 
 # ------------------------------------------------------------------------------ deterministic terms
 def test_scale_misalignment_and_g_sensitivity_applied_exactly():
-    spec = ImuSpec("sm", "scale, misalignment, g-sensitivity", "test",
-                   GyroSpec(scale_ppm=1000.0, misalign_arcsec=100.0, g_sens_deg_h_per_g=10.0),
-                   AccelSpec(scale_ppm=500.0, misalign_arcsec=50.0))
+    spec = ImuSpec(
+        "sm",
+        "scale, misalignment, g-sensitivity",
+        "test",
+        GyroSpec(scale_ppm=1000.0, misalign_arcsec=100.0, g_sens_deg_h_per_g=10.0),
+        AccelSpec(scale_ppm=500.0, misalign_arcsec=50.0),
+    )
     model = ImuModel(spec, 1e-3, 3)
     w, f = _inputs(1000)
     wm, fm, sat = model.corrupt(w, f)
@@ -234,9 +258,13 @@ def test_gauss_markov_allan_variance_limits():
 
 
 def test_bias_instability_spread_matches_errors_for_alignment():
-    spec = ImuSpec("bi", "bias instability only", "test",
-                   GyroSpec(bias_instability_deg_h=5.0, bias_corr_time_s=1.0),
-                   AccelSpec(bias_instability_ug=50.0, bias_corr_time_s=1.0))
+    spec = ImuSpec(
+        "bi",
+        "bias instability only",
+        "test",
+        GyroSpec(bias_instability_deg_h=5.0, bias_corr_time_s=1.0),
+        AccelSpec(bias_instability_ug=50.0, bias_corr_time_s=1.0),
+    )
     dt = 1e-2
     z = np.zeros((200_000, 3))
     w, f, _ = ImuModel(spec, dt, 4).corrupt(z, z)  # 2000 s = 2000 longest correlation times
@@ -279,7 +307,7 @@ def test_presets_load_and_sit_in_their_grade():
     assert names[0] == "ideal"
     assert {"navigation", "tactical-fog", "tactical-mems", "consumer-mems"} <= set(names)
     specs = {n: load_imu(n) for n in names}
-    for name, s in specs.items():
+    for _name, s in specs.items():
         assert s.source.strip()
         ImuModel(s, 1e-3, 0)
     g = {n: specs[n].gyro for n in names}

@@ -3,16 +3,28 @@
 Every sign in align.errors is checked here against what coarse_align actually does with a small
 bias added to ideal readings (estimate - truth), not against the book.
 """
+
 import numpy as np
 import pytest
 
-from align import (ANGLES, ImuErrors, attitude_error, coarse_align, error_jacobian, euler_error, latitude,
-                   latitude_error, misalignment_to_euler_error, predicted_sigma)
-from models.earth import DEG_PER_H, OMEGA_IE, earth_rate_n, normal_gravity
-from models.frames import dcm_from_euler
+from ins_testbed.align import (
+    ANGLES,
+    ImuErrors,
+    attitude_error,
+    coarse_align,
+    error_jacobian,
+    euler_error,
+    latitude,
+    latitude_error,
+    misalignment_to_euler_error,
+    predicted_sigma,
+)
+from ins_testbed.models.earth import OMEGA_IE, earth_rate_n, normal_gravity
+from ins_testbed.models.frames import dcm_from_euler
+from ins_testbed.models.units import DEG_PER_H
 
 D = np.deg2rad
-GYRO_STEP = 1e-9   # rad/s, 2e-4 deg/h: second-order terms ~ step / Omega = 1e-5 relative
+GYRO_STEP = 1e-9  # rad/s, 2e-4 deg/h: second-order terms ~ step / Omega = 1e-5 relative
 ACCEL_STEP = 1e-6  # m/s^2
 
 #: (latitude, azimuth, pitch, roll), deg: level and tilted, azimuths 0, 90, 200 deg, both hemispheres.
@@ -44,8 +56,9 @@ def estimate_error(lat, dcm, eps_b, nabla_b):
     """(latitude, azimuth, pitch, roll) of coarse_align minus the truth, rad, and the computed DCM."""
     f_b, w_b = rest_readings(lat, dcm)
     a, truth = coarse_align(f_b + nabla_b, w_b + eps_b), coarse_align(f_b, w_b)
-    return np.array([a.latitude - lat, wrap(a.azimuth - truth.azimuth), a.pitch - truth.pitch,
-                     wrap(a.roll - truth.roll)]), a.dcm
+    return np.array(
+        [a.latitude - lat, wrap(a.azimuth - truth.azimuth), a.pitch - truth.pitch, wrap(a.roll - truth.roll)]
+    ), a.dcm
 
 
 def numeric_jacobian(lat, dcm):
@@ -63,7 +76,7 @@ def numeric_jacobian(lat, dcm):
 def assert_columns_close(model, numeric, rel=0.01):
     """Each column within ``rel``; a column that is zero (e.g. vertical accel bias, level) to round-off."""
     for k in range(model.shape[1]):
-        block = numeric[:, :3] if k < 3 else numeric[:, 3:]   # same sensor, same unit
+        block = numeric[:, :3] if k < 3 else numeric[:, 3:]  # same sensor, same unit
         atol = 1e-7 * np.linalg.norm(block)
         assert np.linalg.norm(model[:, k] - numeric[:, k]) <= rel * np.linalg.norm(numeric[:, k]) + atol, k
 
@@ -87,7 +100,7 @@ def test_attitude_error_is_the_misalignment_of_the_computed_dcm(c):
     for _ in range(5):
         eps_b, nabla_b = GYRO_STEP * rng.standard_normal(3), ACCEL_STEP * rng.standard_normal(3)
         _, dcm_est = estimate_error(lat, dcm, eps_b, nabla_b)
-        skew = (dcm @ dcm_est.T - dcm_est @ dcm.T) / 2    # = [phi x] to first order
+        skew = (dcm @ dcm_est.T - dcm_est @ dcm.T) / 2  # = [phi x] to first order
         phi_actual = np.array([skew[2, 1], skew[0, 2], skew[1, 0]])
         phi_model = attitude_error(lat, dcm @ eps_b, dcm @ nabla_b)
         assert np.linalg.norm(phi_model - phi_actual) <= 0.01 * np.linalg.norm(phi_actual)
@@ -142,12 +155,20 @@ def test_bias_error_of_alignment_predicts_the_known_bias_effect():
 @pytest.mark.parametrize("c", CASES)
 def test_predicted_sigma_equals_numeric_propagation(c):
     lat, dcm = case(*c)
-    spec = ImuErrors(gyro_bias_sigma=[0.003 * DEG_PER_H, 0.01 * DEG_PER_H, 0.001 * DEG_PER_H],
-                     accel_bias_sigma=[5e-5, 1e-4, 2e-5], arw=1e-6, vrw=[1e-4, 2e-4, 3e-4])
+    spec = ImuErrors(
+        gyro_bias_sigma=[0.003 * DEG_PER_H, 0.01 * DEG_PER_H, 0.001 * DEG_PER_H],
+        accel_bias_sigma=[5e-5, 1e-4, 2e-5],
+        arw=1e-6,
+        vrw=[1e-4, 2e-4, 3e-4],
+    )
     t = 120.0
     jac = numeric_jacobian(lat, dcm)
-    cov = np.diag(np.r_[np.square(spec.gyro_bias_sigma) + np.square(spec.arw) / t,
-                        np.square(spec.accel_bias_sigma) + np.square(spec.vrw) / t])
+    cov = np.diag(
+        np.r_[
+            np.square(spec.gyro_bias_sigma) + np.square(spec.arw) / t,
+            np.square(spec.accel_bias_sigma) + np.square(spec.vrw) / t,
+        ]
+    )
     expect = np.sqrt(np.diag(jac @ cov @ jac.T))
     sigma = predicted_sigma(dcm, lat, spec, t)
     assert set(sigma) == {"latitude", "azimuth", "roll", "pitch"}
@@ -159,11 +180,11 @@ def test_predicted_sigma_equals_numeric_propagation(c):
 def test_white_gyro_noise_azimuth_bound(c):
     """ARW N alone: azimuth sigma = N / (Omega cos(lat) sqrt(T)) at any attitude; latitude N / (Omega sqrt(T))."""
     lat, dcm = case(*c)
-    n_arw, t = 0.002 * DEG_PER_H * 60.0, 300.0   # 0.002 deg/sqrt(h) in rad/sqrt(s)
+    n_arw, t = 0.002 * DEG_PER_H * 60.0, 300.0  # 0.002 deg/sqrt(h) in rad/sqrt(s)
     sigma = predicted_sigma(dcm, lat, ImuErrors(arw=n_arw), t)
     assert sigma["azimuth"] == pytest.approx(n_arw / (OMEGA_IE * np.cos(lat) * np.sqrt(t)), rel=1e-12)
     assert sigma["latitude"] == pytest.approx(n_arw / (OMEGA_IE * np.sqrt(t)), rel=1e-12)
-    assert sigma["pitch"] == 0.0 and sigma["roll"] == 0.0   # gyros do not level
+    assert sigma["pitch"] == 0.0 and sigma["roll"] == 0.0  # gyros do not level
 
 
 def test_predicted_sigma_matches_monte_carlo_of_sampled_records():
@@ -173,21 +194,34 @@ def test_predicted_sigma_matches_monte_carlo_of_sampled_records():
     """
     lat, dcm = case(*CASES[3])
     f_b, w_b = rest_readings(lat, dcm)
-    spec = ImuErrors(gyro_bias_sigma=[0.02 * DEG_PER_H, 0.005 * DEG_PER_H, 0.01 * DEG_PER_H],
-                     accel_bias_sigma=[1e-4, 3e-4, 5e-5], arw=0.01 * DEG_PER_H * 60.0, vrw=5e-4)
+    spec = ImuErrors(
+        gyro_bias_sigma=[0.02 * DEG_PER_H, 0.005 * DEG_PER_H, 0.01 * DEG_PER_H],
+        accel_bias_sigma=[1e-4, 3e-4, 5e-5],
+        arw=0.01 * DEG_PER_H * 60.0,
+        vrw=5e-4,
+    )
     rate_hz, t, runs = 100.0, 10.0, 500
     n = int(rate_hz * t)
     rng = np.random.default_rng(2024)
     est = np.empty((runs, 4))
     for r in range(runs):
-        gyro = w_b + np.asarray(spec.gyro_bias_sigma) * rng.standard_normal(3) \
+        gyro = (
+            w_b
+            + np.asarray(spec.gyro_bias_sigma) * rng.standard_normal(3)
             + np.asarray(spec.arw) * np.sqrt(rate_hz) * rng.standard_normal((n, 3))
-        accel = f_b + np.asarray(spec.accel_bias_sigma) * rng.standard_normal(3) \
+        )
+        accel = (
+            f_b
+            + np.asarray(spec.accel_bias_sigma) * rng.standard_normal(3)
             + np.asarray(spec.vrw) * np.sqrt(rate_hz) * rng.standard_normal((n, 3))
+        )
         a = coarse_align(accel, gyro)
         est[r] = a.latitude, a.azimuth, a.pitch, a.roll
-    spread = np.std(np.column_stack([est[:, 0], wrap(est[:, 1] - est[0, 1]), est[:, 2], wrap(est[:, 3] - est[0, 3])]),
-                    axis=0, ddof=1)
+    spread = np.std(
+        np.column_stack([est[:, 0], wrap(est[:, 1] - est[0, 1]), est[:, 2], wrap(est[:, 3] - est[0, 3])]),
+        axis=0,
+        ddof=1,
+    )
     sigma = predicted_sigma(dcm, lat, spec, t)
     for i, name in enumerate(ANGLES):
         assert spread[i] == pytest.approx(sigma[name], rel=0.15), name

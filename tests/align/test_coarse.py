@@ -1,10 +1,11 @@
 """Analytic coarse alignment: exact on ideal data for any attitude, sample averaging, refusals."""
+
 import numpy as np
 import pytest
 
-from align import Alignment, ImuErrors, coarse_align
-from models.earth import OMEGA_IE, earth_rate_n, normal_gravity
-from models.frames import dcm_from_euler, rot_x, rot_z
+from ins_testbed.align import Alignment, ImuErrors, coarse_align
+from ins_testbed.models.earth import OMEGA_IE, earth_rate_n, normal_gravity
+from ins_testbed.models.frames import dcm_from_euler, rot_x, rot_z
 
 D = np.deg2rad
 
@@ -38,15 +39,15 @@ def test_dcm_rows_are_east_north_up_and_orthonormal():
     a = coarse_align(f_b, w_b)
     assert np.allclose(a.dcm @ a.dcm.T, np.eye(3), atol=1e-15)
     assert np.linalg.det(a.dcm) == pytest.approx(1.0, abs=1e-15)
-    assert np.allclose(a.dcm @ f_b, [0.0, 0.0, np.linalg.norm(f_b)], atol=1e-12)   # up
-    assert (a.dcm @ w_b)[0] == pytest.approx(0.0, abs=1e-18)                       # no east Earth rate
+    assert np.allclose(a.dcm @ f_b, [0.0, 0.0, np.linalg.norm(f_b)], atol=1e-12)  # up
+    assert (a.dcm @ w_b)[0] == pytest.approx(0.0, abs=1e-18)  # no east Earth rate
     assert (a.dcm @ w_b)[1] == pytest.approx(OMEGA_IE * np.cos(D(41.0)), rel=1e-12)  # north
 
 
 def test_any_body_frame_a_rotated_imu_mount():
     """An IMU mounted upside down and turned (z down) still gives the attitude of its own frame."""
-    dcm_nv = dcm_from_euler(D(250.0), D(3.0), D(-2.0))        # vehicle body to ENU
-    dcm_vs = rot_x(np.pi) @ rot_z(D(30.0))                   # IMU frame to vehicle body
+    dcm_nv = dcm_from_euler(D(250.0), D(3.0), D(-2.0))  # vehicle body to ENU
+    dcm_vs = rot_x(np.pi) @ rot_z(D(30.0))  # IMU frame to vehicle body
     dcm_ns = dcm_nv @ dcm_vs
     a = coarse_align(*rest_readings(D(-20.0), dcm_ns))
     assert np.max(np.abs(a.dcm - dcm_ns)) < 1e-12
@@ -58,7 +59,7 @@ def test_samples_are_averaged():
     dcm = dcm_from_euler(D(10.0), D(2.0), D(1.0))
     f_b, w_b = rest_readings(D(55.0), dcm)
     f_s = f_b + 1e-3 * rng.standard_normal((400, 3))
-    w_s = w_b + 1e-6 * rng.standard_normal((250, 3))   # gyro and accel rates may differ
+    w_s = w_b + 1e-6 * rng.standard_normal((250, 3))  # gyro and accel rates may differ
     a = coarse_align(f_s, w_s)
     b = coarse_align(f_s.mean(axis=0), w_s.mean(axis=0))
     assert np.allclose(a.f_mean, f_s.mean(axis=0), rtol=0, atol=1e-15)
@@ -83,14 +84,17 @@ def test_azimuth_undefined_near_the_pole():
     coarse_align(*rest_readings(D(89.85), np.eye(3)))  # inside the limit: accepted
 
 
-@pytest.mark.parametrize("f_b, w_b, message", [
-    ([[0.0, 0.0, 9.8], [0.0, np.nan, 9.8]], [0.0, 5e-5, 5e-5], "f_b sample 1"),
-    ([0.0, 0.0, 9.8], [[0.0, 5e-5, 5e-5], [0.0, 5e-5, -np.inf]], "w_b sample 1"),
-    ([0.0, 0.0, 0.0], [0.0, 5e-5, 5e-5], "f_b is the zero vector"),
-    ([0.0, 0.0, 9.8], [[1e-6, 0.0, 0.0], [-1e-6, 0.0, 0.0]], "w_b is the zero vector"),  # mean is zero
-    ([0.0, 0.0, 9.8], [0.0, 0.0, 7e-5], "parallel"),
-    (np.zeros((0, 3)), [0.0, 5e-5, 5e-5], r"shape \(3,\) or \(n, 3\) with n >= 1"),
-])
+@pytest.mark.parametrize(
+    "f_b, w_b, message",
+    [
+        ([[0.0, 0.0, 9.8], [0.0, np.nan, 9.8]], [0.0, 5e-5, 5e-5], "f_b sample 1"),
+        ([0.0, 0.0, 9.8], [[0.0, 5e-5, 5e-5], [0.0, 5e-5, -np.inf]], "w_b sample 1"),
+        ([0.0, 0.0, 0.0], [0.0, 5e-5, 5e-5], "f_b is the zero vector"),
+        ([0.0, 0.0, 9.8], [[1e-6, 0.0, 0.0], [-1e-6, 0.0, 0.0]], "w_b is the zero vector"),  # mean is zero
+        ([0.0, 0.0, 9.8], [0.0, 0.0, 7e-5], "parallel"),
+        (np.zeros((0, 3)), [0.0, 5e-5, 5e-5], r"shape \(3,\) or \(n, 3\) with n >= 1"),
+    ],
+)
 def test_coarse_align_bad_inputs(f_b, w_b, message):
     with pytest.raises(ValueError, match=message):
         coarse_align(f_b, w_b)
