@@ -55,6 +55,18 @@ def _sample(mask: np.ndarray) -> str:
     return f" (sample {int(np.argmax(mask))})" if mask.ndim else ""
 
 
+def _unit_scale(v: np.ndarray) -> np.ndarray:
+    """``v`` (rows) times the power of two that makes its largest |component| lie in [0.5, 1)."""
+    exponent = np.frexp(np.max(np.abs(v), axis=-1, keepdims=True))[1]
+    return np.ldexp(v, -exponent)
+
+
+def unit_vector(v: np.ndarray) -> np.ndarray:
+    """``v / |v|`` (rows), computed on the power-of-two-scaled vector so that no magnitude overflows."""
+    u = _unit_scale(np.asarray(v, dtype=float))
+    return u / np.linalg.norm(u, axis=-1, keepdims=True)
+
+
 def rest_geometry(f_b: np.ndarray, w_b: np.ndarray):
     """Dot and cross products of the sensed rate and specific force, with the degenerate cases refused.
 
@@ -68,11 +80,16 @@ def rest_geometry(f_b: np.ndarray, w_b: np.ndarray):
     Returns
     -------
     dot : ndarray, shape () or (n,)
-        ``w . f``, m rad / s^3.
+        ``w . f`` of the scaled vectors (see below).
     cross : ndarray, shape (3,) or (n, 3)
-        ``w x f`` (points east at rest), same unit.
+        ``w x f`` of the scaled vectors (points east at rest).
     norm_cross : ndarray, shape () or (n,)
-        ``|w x f|``.
+        ``|w x f|`` of the scaled vectors.
+
+    Each vector is first scaled by a power of two that brings its largest component near 1: exact in
+    floating point, so only the scale of the products changes, and they can neither overflow nor
+    underflow whatever the magnitudes (``f * 1e200`` gives the same latitude as ``f``).  Only ratios of
+    the three results and the direction of ``cross`` carry meaning.
     """
     try:
         np.broadcast_shapes(f_b.shape, w_b.shape)
@@ -81,6 +98,7 @@ def rest_geometry(f_b: np.ndarray, w_b: np.ndarray):
             f"f_b of shape {f_b.shape} and w_b of shape {w_b.shape} do not pair sample by "
             "sample; give (3,) or (n, 3) arrays with the same n"
         ) from None
+    f_b, w_b = _unit_scale(f_b), _unit_scale(w_b)
     norm_f = np.linalg.norm(f_b, axis=-1)
     norm_w = np.linalg.norm(w_b, axis=-1)
     tiny = np.finfo(float).tiny

@@ -8,7 +8,7 @@ import numpy as np
 
 from ins_testbed.models.frames import euler_from_dcm
 
-from ._inputs import as_vectors, check_not_polar, rest_geometry
+from ._inputs import as_vectors, check_not_polar, rest_geometry, unit_vector
 from .errors import ImuErrors, euler_error, predicted_sigma
 
 
@@ -89,7 +89,7 @@ def coarse_align(f_b, w_b, errors: ImuErrors | None = None, averaging_time=None)
     dot, cross, norm_cross = rest_geometry(f, w)
     lat = float(np.arctan2(dot, norm_cross))
     check_not_polar(lat, "azimuth")
-    up = f / np.linalg.norm(f)
+    up = unit_vector(f)
     east = cross / norm_cross
     dcm = np.stack([east, np.cross(up, east), up])
     azimuth, pitch, roll = (float(a) for a in euler_from_dcm(dcm))

@@ -68,10 +68,15 @@ def gyrocompass_latitude(w_x, w_y, *, rtol: float = 1e-6, omega: float = OMEGA_I
     Raises
     ------
     ValueError
-        A non-finite rate, or a horizontal rate above ``omega * (1 + rtol)``.
+        A non-finite rate, a horizontal rate above ``omega * (1 + rtol)``, ``omega`` not finite and
+        positive, or ``rtol`` not in [0, 1).
     """
     wx = check_finite(w_x, "w_x", "rad/s")
     wy = check_finite(w_y, "w_y", "rad/s")
+    if not (np.isfinite(omega) and omega > 0):
+        raise ValueError(f"omega = {omega!r} rad/s must be finite and > 0 (the Earth rate is {OMEGA_IE:g})")
+    if not (np.isfinite(rtol) and 0 <= rtol < 1):
+        raise ValueError(f"rtol = {rtol!r} must be finite and in [0, 1)")
     ratio = np.hypot(wx, wy) / omega
     too_big = ratio > 1.0 + rtol
     if np.any(too_big):

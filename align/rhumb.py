@@ -17,7 +17,7 @@ import numpy as np
 
 from ins_testbed.models.earth import E2_WGS84
 
-from ._inputs import check_finite
+from ._inputs import POLE_LATITUDE_LIMIT, check_finite
 
 #: Rhumb formulas accepted by :func:`rhumb_longitude`.
 METHODS = ("exact", "taylor", "mean", "ellipsoid")
@@ -27,13 +27,19 @@ PARALLEL_COURSE_TOL = 1e-9
 
 
 def _open_latitude(lat_rad, name: str) -> np.ndarray:
+    """Latitudes within +-:data:`POLE_LATITUDE_LIMIT`: beyond it the Mercator ordinate
+    ``atanh(sin phi)`` loses its digits to the rounding of ``sin phi`` near 1 (at 89.9 deg the
+    error is 4e-11 rad; at 89.99999999 deg ``sin phi`` is 1 and the ordinate infinite), and the
+    azimuth a rhumb line needs is undefined there anyway (:mod:`ins_testbed.align.coarse`)."""
     lat = check_finite(lat_rad, name, "rad")
-    bad = np.abs(lat) >= np.pi / 2
+    bad = np.abs(lat) > POLE_LATITUDE_LIMIT
     if np.any(bad):
         v = np.ravel(lat)[np.argmax(np.ravel(bad))]
+        limit = np.rad2deg(POLE_LATITUDE_LIMIT)
         raise ValueError(
-            f"{name} {np.rad2deg(v):.6g} deg must lie strictly within (-90, 90) deg: a rhumb "
-            "line reaches a pole only after infinitely many turns"
+            f"{name} {np.rad2deg(v):.10g} deg must lie within +-{limit:g} deg: nearer the pole the rhumb "
+            "line's Mercator ordinate is numerically meaningless (a rhumb line reaches the pole only after "
+            "infinitely many turns)"
         )
     return lat
 
@@ -86,7 +92,7 @@ def rhumb_longitude(lat0, lon0, lat, azimuth, method: str = "exact"):
     Raises
     ------
     ValueError
-        Unknown method, non-finite input, a latitude not strictly within (-90, 90) deg, or
+        Unknown method, non-finite input, a latitude beyond +-89.9 deg, or
         ``|cos A| < 1e-9``.
     """
     if method not in METHODS:

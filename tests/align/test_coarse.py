@@ -108,3 +108,15 @@ def test_white_noise_spec_needs_an_averaging_time():
         coarse_align(f_b, w_b, errors=ImuErrors(vrw=1e-4), averaging_time=-5)
     a = coarse_align(f_b, w_b, errors=ImuErrors(gyro_bias_sigma=1e-9))  # no white noise: no T needed
     assert set(a.sigma) == {"latitude", "azimuth", "roll", "pitch"}
+
+
+@pytest.mark.parametrize("scale", [1e200, 1e-300])
+def test_coarse_align_is_scale_invariant_at_extreme_magnitudes(scale):
+    """Levelling and gyrocompassing use directions only: the same attitude for f, w scaled together."""
+    lat = np.radians(50.0)
+    dcm_nb = dcm_from_euler(0.6, 0.02, -0.03)
+    f_b = dcm_nb.T @ np.array([0.0, 0.0, float(normal_gravity(lat))])
+    w_b = dcm_nb.T @ earth_rate_n(lat)
+    ref, big = coarse_align(f_b, w_b), coarse_align(f_b * scale, w_b * scale)
+    for q in ("latitude", "azimuth", "pitch", "roll"):
+        assert getattr(big, q) == pytest.approx(getattr(ref, q), abs=1e-14)

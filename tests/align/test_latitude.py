@@ -129,3 +129,25 @@ def test_latitude_bad_sample_is_located():
     f_b[3, 1] = np.nan
     with pytest.raises(ValueError, match="f_b sample 3"):
         latitude(f_b, w_b)
+
+
+@pytest.mark.parametrize("scale_f,scale_w", [(1e200, 1e200), (1e300, 1.0), (1e-300, 1e-300), (1.0, 1e-280)])
+def test_latitude_is_scale_invariant_at_extreme_magnitudes(scale_f, scale_w):
+    """Formula (4) depends only on directions: no overflow or underflow in the products."""
+    lat = np.radians(50.0)
+    f, w = np.array([0.0, 0.0, float(normal_gravity(lat))]), earth_rate_n(lat)
+    assert float(latitude(f * scale_f, w * scale_w)) == pytest.approx(lat, abs=1e-15)
+
+
+@pytest.mark.parametrize(
+    "kwargs,needle",
+    [
+        ({"omega": 0.0}, "omega = 0.0"),
+        ({"omega": -1.0}, "omega = -1.0"),
+        ({"rtol": float("nan")}, "rtol = nan"),
+        ({"rtol": -0.1}, "rtol = -0.1"),
+    ],
+)
+def test_gyrocompass_latitude_refuses_a_bad_omega_or_rtol(kwargs, needle):
+    with pytest.raises(ValueError, match=needle):
+        gyrocompass_latitude(1e-5, 1e-5, **kwargs)

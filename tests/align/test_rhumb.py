@@ -93,8 +93,8 @@ def test_rhumb_is_vectorised_and_unwrapped():
 @pytest.mark.parametrize(
     "kwargs, message",
     [
-        (dict(lat0=D(91.0)), "lat0 91 deg must lie strictly within"),
-        (dict(lat=D(-90.0)), "lat -90 deg must lie strictly within"),
+        (dict(lat0=D(91.0)), "lat0 91 deg must lie within"),
+        (dict(lat=D(-90.0)), "lat -90 deg must lie within"),
         (dict(azimuth=D(90.0)), "azimuth 90 deg: a course along a parallel leaves the rhumb formula undefined"),
         (dict(azimuth=D(-90.0)), "azimuth -90 deg: a course along a parallel"),
         (dict(azimuth=D(270.0)), "azimuth 270 deg: a course along a parallel"),
@@ -114,3 +114,19 @@ def test_longitude_error_bad_inputs():
         longitude_error(D(50.0), D(48.0), D(90.0), 1.0, 1.0)
     with pytest.raises(ValueError, match="d_lat = nan is not finite"):
         longitude_error(D(50.0), D(48.0), D(-58.0), 1.0, np.nan)
+
+
+@pytest.mark.parametrize("lat0_deg,lat_deg", [(89.99999999, 50.0), (50.0, -89.95), (89.99999999, 89.99999999)])
+def test_rhumb_refuses_latitudes_where_it_is_numerically_meaningless(lat0_deg, lat_deg):
+    """Near a pole the Mercator ordinate is infinite or all rounding: refused with the bound, never inf/NaN."""
+    lat0, lat = np.radians(lat0_deg), np.radians(lat_deg)
+    with pytest.raises(ValueError, match=r"within \+-89.9 deg"):
+        rhumb_longitude(lat0, 0.0, lat, np.radians(30.0))
+    with pytest.raises(ValueError, match=r"within \+-89.9 deg"):
+        longitude_error(lat0, lat, np.radians(30.0), 1.0, 1.0)
+
+
+def test_rhumb_is_finite_up_to_the_bound():
+    lat = np.radians(89.9)
+    for method in ("exact", "taylor", "mean", "ellipsoid"):
+        assert np.isfinite(rhumb_longitude(lat, 0.0, lat - 1e-3, np.radians(30.0), method))
