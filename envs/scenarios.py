@@ -68,6 +68,7 @@ from ins_testbed.models import presets
 
 from . import disturbances as D
 from . import seeds
+from .limits import MAX_SCENARIO_EVENTS, check_run_length
 
 PRESET_DIR = Path(__file__).resolve().parent / "scenarios"
 
@@ -86,8 +87,49 @@ _RANDOM_KEYS = {
     "tremor": {"rate_per_min", "ppv_mm_s", "freq_hz"},
     "engine": {"rate_per_min", "on_s"},
 }
-#: Keys holding non-negative physical quantities (checked), by table.
+#: Keys holding names, not numbers.
 _STRINGS = {"seat", "where"}
+#: Physically meaningful range (low, high, unit) of every numeric key, by table; times (``*_s`` that
+#: schedule, checked against the run) are not listed.  Past these a disturbance is no longer what its
+#: name says (a 5 t person, a 0 Hz tremor) and MuJoCo goes unstable or divides by zero.
+_BOUNDS = {
+    "engine": {
+        "rpm": (300.0, 8000.0, "rpm"),
+        "cylinders": (1, 16, ""),
+        "force_n": (0.0, 2000.0, "N"),
+        "torque_nm": (0.0, 2000.0, "N m"),
+        "harmonic": (0.0, 2.0, ""),
+        "rpm_wander": (0.0, 500.0, "rpm"),
+        "ramp_s": (0.01, 60.0, "s"),
+    },
+    "wind": {
+        "mean_speed_m_s": (0.0, 60.0, "m/s"),
+        "from_deg": (-360.0, 720.0, "deg"),
+        "gust_sigma_m_s": (0.0, 20.0, "m/s"),
+        "length_scale_m": (1.0, 1000.0, "m"),
+        "rho": (0.5, 1.5, "kg/m^3"),
+        "cda_front_m2": (0.0, 20.0, "m^2"),
+        "cda_side_m2": (0.0, 50.0, "m^2"),
+        "gust_dt": (0.001, 1.0, "s"),
+    },
+    "board": {
+        "mass_kg": (5.0, 250.0, "kg"),
+        "step_s": (0.05, 10.0, "s"),
+        "shift_s": (0.05, 10.0, "s"),
+        "sit_s": (0.05, 10.0, "s"),
+        "stay_s": (1.0, 1e6, "s"),
+    },
+    "slam": {"impulse_n_s": (0.0, 300.0, "N s"), "width_s": (0.005, 1.0, "s")},
+    "load": {
+        "mass_kg": (0.1, 500.0, "kg"),
+        "drop_speed_m_s": (0.0, 5.0, "m/s"),
+        "width_s": (0.01, 1.0, "s"),
+        "stay_s": (1.0, 1e6, "s"),
+    },
+    "tremor": {"ppv_mm_s": (0.0, 100.0, "mm/s"), "freq_hz": (0.5, 100.0, "Hz"), "duration_s": (0.1, 600.0, "s")},
+    "random": {"rate_per_min": (0.0, 60.0, "per min")},
+}
+_BOUNDS["random"].update({"on_s": (1.0, 1e6, "s")})
 
 
 @dataclass
@@ -120,6 +162,11 @@ def _number(path, table, key, value, *, allow_inf=False) -> float:
         raise ValueError(f"{_where(path)}: [{table}] {key} = {value!r} is not finite")
     if v < 0 and key != "from_deg":
         raise ValueError(f"{_where(path)}: [{table}] {key} = {value!r} must be >= 0")
+    bounds = _BOUNDS.get(table.removeprefix("random."), {}).get(key) or _BOUNDS["random"].get(key)
+    if bounds is not None and not bounds[0] <= v <= bounds[1]:
+        lo, hi, unit = bounds
+        where = f"{_where(path)}: [{table}] {key} = {value!r}"
+        raise ValueError(f"{where} is outside the physical range [{lo:g}, {hi:g}] {unit}".rstrip())
     return v
 
 
@@ -193,7 +240,13 @@ def _random_events(path, spec: dict, duration: float, rng: np.random.Generator) 
         if "rate_per_min" not in entry:
             raise ValueError(f"{_where(path)}: [random.{kind}] needs rate_per_min")
         rate = _number(path, f"random.{kind}", "rate_per_min", entry["rate_per_min"]) / 60.0
-        n = rng.poisson(rate * max(t1 - t0, 0.0))
+        expected = rate * max(t1 - t0, 0.0)
+        if expected > MAX_SCENARIO_EVENTS:
+            raise ValueError(
+                f"{_where(path)}: [random.{kind}] rate_per_min = {entry['rate_per_min']!r} over {t1 - t0:g} s "
+                f"schedules about {expected:.3g} events, beyond the limit of {MAX_SCENARIO_EVENTS}"
+            )
+        n = rng.poisson(expected)
         times = np.sort(rng.uniform(t0, t1, n))
         ranges = {k: _range(path, kind, k, v) for k, v in entry.items() if k not in ("rate_per_min", "where")}
         draw = {k: rng.uniform(lo, hi, n) for k, (lo, hi) in ranges.items()}
@@ -251,6 +304,7 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
     seed : int
         Seed for the random arrivals (deterministic for a given seed).
     """
+    duration = check_run_length("run length", duration)
     path = presets.resolve(name_or_path, PRESET_DIR, "scenario")
     try:
         data = tomllib.loads(path.read_text(encoding="utf-8"))
@@ -279,4 +333,6 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
     if "random" in data:
         rng = seeds.stream(seed, seeds.SCENARIO)
         dist += _random_events(path, data["random"], duration, rng)
+    if len(dist) > MAX_SCENARIO_EVENTS:
+        raise ValueError(f"{_where(path)}: {len(dist)} disturbances, beyond the limit of {MAX_SCENARIO_EVENTS}")
     return Scenario(path.stem, str(data.get("description", "")), dist)

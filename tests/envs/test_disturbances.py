@@ -147,6 +147,15 @@ def test_presets_load():
         ("[wind]\nmean_speed_m_s = nan\n", "is not finite"),
         ("banana = 1\n", "unknown key 'banana'"),
         ("[[slam\n", "not valid TOML"),
+        # Physical ranges: a 0 Hz tremor divided by zero; a billion slams a minute filled the memory.
+        ("[[tremor]]\ntime_s = 5\nfreq_hz = 0\n", r"freq_hz = 0 is outside the physical range \[0.5, 100\] Hz"),
+        ("[random.slam]\nrate_per_min = 1e9\n", r"rate_per_min = 1000000000.0 is outside the physical range"),
+        ("[[board]]\ntime_s = 5\nmass_kg = 5000\n", r"mass_kg = 5000 is outside the physical range \[5, 250\] kg"),
+        ("[[slam]]\ntime_s = 5\nimpulse_n_s = 1e6\n", r"impulse_n_s = 1000000.0 is outside the physical range"),
+        ("[wind]\nmean_speed_m_s = 300\n", r"mean_speed_m_s = 300 is outside the physical range \[0, 60\] m/s"),
+        ("[[load]]\ntime_s = 5\nmass_kg = 1e5\n", r"mass_kg = 100000.0 is outside the physical range"),
+        ("[[engine]]\nrpm = 0\n", r"rpm = 0 is outside the physical range \[300, 8000\] rpm"),
+        ("[random.tremor]\nrate_per_min = 1\nfreq_hz = [0, 10]\n", r"freq_hz = 0 is outside the physical range"),
     ],
 )
 def test_bad_scenario_files_refused(tmp_path, text, message):
@@ -155,6 +164,16 @@ def test_bad_scenario_files_refused(tmp_path, text, message):
     with pytest.raises(ValueError, match=message) as exc:
         load_scenario(str(p), 60.0)
     assert str(p) in str(exc.value) or "not valid TOML" in str(exc.value)
+
+
+def test_event_count_and_run_length_are_bounded(tmp_path):
+    """Many events over a long run are refused before any is drawn, naming the expected count and the limit."""
+    p = tmp_path / "s.toml"
+    p.write_text("[random.slam]\nrate_per_min = 60\n")
+    with pytest.raises(ValueError, match=r"about 1\.2e\+04 events, beyond the limit of 10000"):
+        load_scenario(str(p), 12000.0)
+    with pytest.raises(ValueError, match=r"run length 1e\+12 s is beyond the limit of 172800 s"):
+        load_scenario("calm", 1e12)
 
 
 def test_unknown_preset_refused():

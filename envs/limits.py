@@ -1,0 +1,40 @@
+"""What one command may be asked to do: the bounds on run size, refused past with one line.
+
+Each bound is generous for real use and keeps a run's time and memory finite: a mistyped
+``--duration 1e308`` is refused at once, naming the value and the limit, instead of overflowing or
+asking for gigabytes after minutes of work.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Longest simulated run, settling included, s: two days (the 24-hour Earth-rate test needs one).
+MAX_RUN_S = 48 * 3600.0
+#: Most physics steps of one run (about 10 hours of wall time on one core at 1 ms).
+MAX_PHYSICS_STEPS = 200_000_000
+#: Most disturbance events one scenario may schedule (fixed and random together).
+MAX_SCENARIO_EVENTS = 10_000
+#: Most runs of one Monte Carlo.
+MAX_RUNS = 100_000
+
+
+def check_run_length(name: str, seconds: float, limit: float = MAX_RUN_S) -> float:
+    """``seconds`` as a float if finite, >= 0 and at most ``limit``; else one ``ValueError`` naming both."""
+    v = float(seconds)
+    if not math.isfinite(v) or v < 0:
+        raise ValueError(f"{name} {seconds!r} s must be finite and >= 0")
+    if v > limit:
+        raise ValueError(f"{name} {seconds:g} s is beyond the limit of {limit:g} s ({limit / 3600:g} h) for one run")
+    return v
+
+
+def check_steps(seconds: float, timestep_s: float) -> int:
+    """Physics steps of a run of ``seconds``; refused past :data:`MAX_PHYSICS_STEPS`, naming both figures."""
+    n = seconds / timestep_s
+    if n > MAX_PHYSICS_STEPS:
+        raise ValueError(
+            f"a run of {seconds:g} s at a timestep of {timestep_s:g} s is {n:.3g} physics steps, beyond the limit "
+            f"of {MAX_PHYSICS_STEPS:.3g} (use a longer timestep or a shorter run)"
+        )
+    return int(round(n))
