@@ -100,6 +100,13 @@ class Experiment:
             raise ValueError(f"window {self.window!r} is not one of {', '.join(WINDOWS)}")
         if (self.ref_lat_deg is None) != (self.ref_lon_deg is None):
             raise ValueError("give both --ref-lat and --ref-lon, or neither")
+        limit = math.degrees(align.POLE_LATITUDE_LIMIT)
+        if abs(self.site.lat_deg) > limit:
+            # Refused before simulating: the alignment would find no azimuth (and no rhumb line) there.
+            raise ValueError(
+                f"azimuth undefined near the pole: latitude {self.site.lat_deg:g} deg is beyond +-{limit:g} deg "
+                "(horizontal Earth rate cos(lat) * OMEGA_IE too small)"
+            )
 
     def reference_point(self) -> tuple[float, float]:
         """(lat, lon) of the reference point, deg."""
