@@ -35,7 +35,7 @@ import numpy as np
 from mujoco import rollout
 
 from ins_testbed.models import earth, frames
-from ins_testbed.models.imu import ImuModel, resolve_imu
+from ins_testbed.models.imu import ImuModel, OutputIncrements, resolve_imu
 from ins_testbed.models.scene import ImuMount, Scene, Site, build_scene
 
 from . import seeds
@@ -219,7 +219,8 @@ class ParkedVehicle:
         self.imu_model = None
         if self.imu_spec is not None:
             self.imu_model = ImuModel(self.imu_spec, self.dt, seeds.stream(self.seed, seeds.IMU))
-        self._quant = self.imu_model.quantizers() if self.imu_model is not None else (None, None)
+        # the IMU's output stage: increments, quantised with residual carry as real IMUs do
+        self._increments = OutputIncrements(self.steps_per_output, self.dt, self.imu_model)
         for d in self.disturbances:
             if hasattr(d, "reset"):
                 d.reset(self, seeds.stream(self.seed, seeds.DISTURBANCES))
@@ -272,19 +273,35 @@ class ParkedVehicle:
         return max(1, k)
 
     def _chunk(self, n_out: int) -> ImuRecord:
-        m, d = self.model, self.data
+        """Simulate ``n_out`` output intervals and return their IMU output and truth."""
         n = n_out * self.steps_per_output
-        t0 = d.time
+        t0 = self.data.time
         t_k = t0 + self.dt * np.arange(n)  # time at the start of each physics step
         for dist in self.disturbances:
             dist.before_chunk(t0, t0 + n * self.dt, self)
         t_mid = t0 + 0.5 * n * self.dt
         g_mid = self.scene.gravity_world(t_mid)
-        m.opt.gravity[:] = g_mid
-        g_k = self.scene.gravity_world(t_k)  # (n, 3)
+        self.model.opt.gravity[:] = g_mid
+        control, active = self._controls(t_k, g_mid)
+        sd = self._step(control)
+        w, f = self._sensed(sd, t_k, t_mid)
+        saturated = np.zeros(n, dtype=bool)
+        if self.imu_model is not None:
+            w, f, saturated = self.imu_model.corrupt(w, f)
+        dtheta, dvel, sat = self._increments(w, f, saturated)
+        return self._record(sd, t0, active, dtheta, dvel, sat)
 
+    def _controls(self, t_k: np.ndarray, g_mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """Rollout's per-step controls for the physics steps starting at ``t_k`` (s), and whether any
+        disturbance acted at each step.
+
+        The controls (1, n, 6 nbody + 7 nmocap) follow mjtState's bit order: XFRC_APPLIED, MOCAP_POS,
+        MOCAP_QUAT.  They carry the Earth body's pose, the gravity correction on the sprung mass
+        (``g_mid``, m/s^2, is the gravity MuJoCo applies this chunk) and the disturbance forces.
+        """
+        m = self.model
+        n = t_k.shape[0]
         nbody, nmocap = m.nbody, m.nmocap
-        # Control layout follows mjtState's bit order: XFRC_APPLIED, MOCAP_POS, MOCAP_QUAT.
         control = np.zeros((1, n, 6 * nbody + 7 * nmocap))
         xfrc = control[0, :, : 6 * nbody].reshape(n, nbody, 6)
         mocap_pos = control[0, :, 6 * nbody : 6 * nbody + 3 * nmocap].reshape(n, nmocap, 3)
@@ -292,12 +309,13 @@ class ParkedVehicle:
         q_earth = self.scene.earth_quat(t_k)
         quat[:, self._mocap] = q_earth
         # Gravity correction on the whole sprung mass, as one force at its centre of mass.
+        g_k = self.scene.gravity_world(t_k)  # (n, 3)
         masses = self._body_mass[self.sprung_bodies]
         m_sprung = masses.sum()
-        com = (masses[:, None] * d.xipos[self.sprung_bodies]).sum(axis=0) / m_sprung
+        com = (masses[:, None] * self.data.xipos[self.sprung_bodies]).sum(axis=0) / m_sprung
         force = m_sprung * (g_k - g_mid)
         xfrc[:, self._chassis, :3] = force
-        xfrc[:, self._chassis, 3:] = np.cross(com - d.xipos[self._chassis], force)
+        xfrc[:, self._chassis, 3:] = np.cross(com - self.data.xipos[self._chassis], force)
         active = np.zeros(n, dtype=bool)
         for dist in self.disturbances:
             dist.apply(t_k, xfrc, self)
@@ -307,7 +325,12 @@ class ParkedVehicle:
                 mocap_pos[:, self._mocap] += np.einsum("nij,nj->ni", frames.quat_to_dcm(q_earth), off_n)
             if hasattr(dist, "active"):
                 active |= dist.active(t_k)
+        return control, active
 
+    def _step(self, control: np.ndarray) -> np.ndarray:
+        """Step MuJoCo through ``control`` (1, n, ...); the sensor readings of every step, (n, nsensordata)."""
+        m, d = self.model, self.data
+        n = control.shape[1]
         sensordata = np.empty((1, n, m.nsensordata))
         mujoco.mj_getState(m, d, self._state[0], _FULL)
         # Hand the solver's warm start across chunks, as consecutive mj_step calls would.
@@ -323,37 +346,35 @@ class ParkedVehicle:
             state=None,
             sensordata=sensordata,
         )
-        sd = sensordata[0]
+        return sensordata[0]
 
+    def _sensed(self, sd: np.ndarray, t_k: np.ndarray, t_mid: float) -> tuple[np.ndarray, np.ndarray]:
+        """The ideal per-step IMU readings: angular rate (rad/s) and specific force (m/s^2), IMU axes, (n, 3).
+
+        MuJoCo's accelerometer is referred to the instantaneous gravity (see the module docstring):
+        f = R_ws^T (a - g_k) = reading + R_es^T R_we(t_k)^T (g_mid - g_k), and in the Earth frame
+        R_we(t_k)^T g_mid is g_n turned by OMEGA (t_mid - t_k).
+        """
+        n = sd.shape[0]
         w = sd[:, self._sl["imu_gyro"]]
-        # Refer MuJoCo's accelerometer to the instantaneous gravity (see the module docstring):
-        # f = R_ws^T (a - g_k) = reading + R_es^T R_we(t_k)^T (g_mid - g_k), and in the Earth frame
-        # R_we(t_k)^T g_mid is g_n turned by OMEGA (t_mid - t_k).
         d_e = self.scene.gravity_turned(earth.OMEGA_IE * (t_mid - t_k)) - self.scene.gravity_turned(0.0)
         r_es_mid = frames.quat_to_dcm(sd[n // 2, self._sl["imu_quat_n"]])
         f = sd[:, self._sl["imu_accel"]] + d_e @ r_es_mid
+        return w, f
 
-        saturated = np.zeros(n, dtype=bool)
-        if self.imu_model is not None:
-            w, f, saturated = self.imu_model.corrupt(w, f)
+    def _record(self, sd, t0: float, active, dtheta, dvel, saturated) -> ImuRecord:
+        """The chunk's record: the IMU output, and the truth read at the last physics step of each
+        interval from the per-step sensor rows ``sd`` (n, nsensordata) and disturbance flags ``active`` (n,)."""
         spo = self.steps_per_output
-        dtheta = w.reshape(n_out, spo, 3).sum(axis=1) * self.dt
-        dvel = f.reshape(n_out, spo, 3).sum(axis=1) * self.dt
-        sat = saturated.reshape(n_out, spo).any(axis=1)
-        q_gyro, q_accel = self._quant  # increment LSBs, with residual carry as real IMUs do
-        if q_gyro is not None:
-            dtheta = q_gyro(dtheta)[1]
-        if q_accel is not None:
-            dvel = q_accel(dvel)[1]
-        last = np.arange(spo - 1, n, spo)
+        last = np.arange(spo - 1, sd.shape[0], spo)
         sl = sd[last]
-        extras = self._stillness_truth(sl, active.reshape(n_out, -1).any(axis=1))
+        extras = self._stillness_truth(sl, active.reshape(last.shape[0], -1).any(axis=1))
         return ImuRecord(
             t=t0 + self.dt * (last + 1),
             dt_out=self.dt_out,
             dtheta=dtheta,
             dvel=dvel,
-            saturated=sat,
+            saturated=saturated,
             q_ns=sl[:, self._sl["imu_quat_n"]],
             q_nb=sl[:, self._sl["chassis_quat_n"]],
             pos_n=sl[:, self._sl["chassis_pos_n"]] - self._park_pos,

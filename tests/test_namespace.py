@@ -68,7 +68,7 @@ def test_the_wheel_holds_only_the_namespace_and_the_data(fresh_env):
     assert tops == {"ins_testbed"}
     for data in (
         "ins_testbed/models/vehicle/scene.xml",
-        "ins_testbed/models/imus/navigation.toml",
+        "ins_testbed/models/imu/presets/navigation.toml",
         "ins_testbed/envs/scenarios/busy.toml",
     ):
         assert data in names

@@ -9,7 +9,7 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "imus",
         help="list the IMU presets (gyro bias, ARW, accelerometer bias, VRW, source)",
-        description="List the IMU presets of models/imus/ with their key figures in datasheet units "
+        description="List the IMU presets of models/imu/presets/ with their key figures in datasheet units "
         "(1-sigma): gyro turn-on bias and bias instability (deg/h), angle random walk (deg/rt-h), "
         "accelerometer turn-on bias and bias instability (ug), velocity random walk (ug/rt-Hz), "
         "and the datasheet each is taken from.  Any of the names, or a TOML file with the same "

@@ -13,8 +13,9 @@ import numpy as np
 import pytest
 
 from ins_testbed.align.allan import allan_deviation, default_taus, fit_noise_terms
-from ins_testbed.models.imu import AccelSpec, GyroSpec, ImuSpec, load_imu, static_record
+from ins_testbed.models.imu import AccelSpec, GyroSpec, ImuSpec, load_imu
 from ins_testbed.models.units import DEG_PER_H, FLICKER_FLOOR, MICRO_G
+from tests.helpers.imu_static import static_record
 
 
 # ------------------------------------------------------------------------------ the estimator

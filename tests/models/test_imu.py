@@ -12,9 +12,6 @@ import numpy as np
 import pytest
 
 from ins_testbed.models.imu import (
-    FLICKER_FLOOR,
-    G_N,
-    MICRO_G,
     AccelSpec,
     Ar1Filter,
     GyroSpec,
@@ -24,9 +21,9 @@ from ins_testbed.models.imu import (
     gauss_markov_avar,
     list_presets,
     load_imu,
-    static_record,
 )
-from ins_testbed.models.units import ARCSEC, DEG_PER_H
+from ins_testbed.models.units import ARCSEC, DEG_PER_H, FLICKER_FLOOR, G_N, MICRO_G
+from tests.helpers.imu_static import static_record
 
 FULL = ImuSpec(
     "full",

@@ -1,0 +1,31 @@
+"""Strapdown IMU sensor errors: datasheet specs and presets, noise processes, a streaming error model.
+
+* :mod:`.spec`: :class:`ImuSpec` (gyro and accelerometer triads in datasheet units, their SI form)
+  and the TOML presets in ``presets/`` (:func:`load_imu`, :func:`list_presets`);
+* :mod:`.noise`: the Gauss-Markov terms, the flicker (bias instability) approximation built from them
+  and the first-order recursion that runs them;
+* :mod:`.error_model`: :class:`ImuModel`, which corrupts a stream of ideal per-step readings, and the
+  output stage :class:`OutputIncrements` (increments, quantisation with residual carry).
+
+Pure numpy (no MuJoCo), and importing it does no numerical work.
+"""
+
+from .error_model import ImuModel, IncrementQuantizer, OutputIncrements
+from .noise import Ar1Filter, gauss_markov_avar
+from .spec import AccelSpec, GyroSpec, ImuSpec, SensorSI, list_presets, load_imu, resolve_imu, spec_from_dict
+
+__all__ = [
+    "AccelSpec",
+    "Ar1Filter",
+    "GyroSpec",
+    "ImuModel",
+    "ImuSpec",
+    "IncrementQuantizer",
+    "OutputIncrements",
+    "SensorSI",
+    "gauss_markov_avar",
+    "list_presets",
+    "load_imu",
+    "resolve_imu",
+    "spec_from_dict",
+]
