@@ -41,15 +41,6 @@ def rot_z(a):
     return np.stack([np.stack([c, -s, z], -1), np.stack([s, c, z], -1), np.stack([z, z, o], -1)], -2)
 
 
-def rot_axis(axis, angle):
-    """Rotation matrix about unit vector ``axis`` (3,) by ``angle`` (rad, scalar or (n,)): (..., 3, 3)."""
-    k = np.asarray(axis, dtype=float)
-    k = k / np.linalg.norm(k)
-    a = np.asarray(angle, dtype=float)[..., None, None]
-    kx = np.array([[0.0, -k[2], k[1]], [k[2], 0.0, -k[0]], [-k[1], k[0], 0.0]])
-    return np.eye(3) + np.sin(a) * kx + (1.0 - np.cos(a)) * (kx @ kx)
-
-
 def dcm_from_euler(azimuth, pitch, roll):
     """Body-to-ENU DCM from azimuth (clockwise from north), pitch and roll, rad: (..., 3, 3)."""
     return rot_z(np.pi / 2 - np.asarray(azimuth, float)) @ rot_y(-np.asarray(pitch, float)) @ rot_x(roll)
