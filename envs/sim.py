@@ -14,10 +14,10 @@ Per physics step the loop prescribes (through rollout's per-step controls):
   of the sprung mass (chassis plus seated people and cargo), so the dynamics feel gravity turning
   smoothly with the Earth.  (The wheels are pinned to the ground by the parking hold, which takes
   their share directly; leaving them out saves MuJoCo four Jacobians per step.)  MuJoCo's accelerometer subtracts
-  ``opt.gravity``; the loop adds back ``R_ws^T (g_mid - g(t))`` (at most ``g OMEGA_IE T / 2``, 9 ug
-  for a 0.25 s chunk, rotated with the IMU attitude at mid-chunk: the neglected term is that
-  difference times the attitude change within the chunk) so that the reading is the one MuJoCo
-  would give with gravity updated at every step;
+  ``opt.gravity``; the loop adds back ``R_ws^T (g_mid - g(t))`` (at most ``g OMEGA_IE T / 2`` for a
+  chunk of ``T`` s: 73 ug for the default 2 s chunk; rotated with the IMU attitude at mid-chunk: the
+  neglected term is that difference times the attitude change within the chunk) so that the reading
+  is the one MuJoCo would give with gravity updated at every step;
 * the disturbance forces of :mod:`envs.disturbances` (when given).
 
 Memory is bounded: :meth:`ParkedVehicle.stream` yields the run chunk by chunk, so hours of simulated time
@@ -75,7 +75,11 @@ class ImuRecord:
     pos_n : (n, 3) float
         Truth: chassis origin in local ENU relative to where it was parked, m.
     vel_n, angvel_n : (n, 3) float
-        Truth: chassis linear (m/s) and angular (rad/s) velocity relative to the ground, ENU.
+        Truth: chassis linear (m/s, of the chassis origin) and angular (rad/s) velocity relative to
+        the inertial world frame, resolved in local ENU.  The MJCF sensors measure them against the
+        Earth body, but MuJoCo gives a mocap body no velocity, so only its axes count: at rest
+        ``angvel_n`` is the Earth rate ``OMEGA_IE * axis_n`` and ``vel_n`` that rate crossed with the
+        chassis origin's position from the Earth body's origin (``_stillness_truth`` removes both).
     """
 
     t: np.ndarray
@@ -387,7 +391,8 @@ class ParkedVehicle:
         """Stillness truth per output sample (from the sensor rows ``sl`` of the last physics step of
         each interval): the sprung body's kinetic energy relative to the ground (J), whether any
         disturbance acted during the interval, and the stillness label."""
-        # Truth velocities are inertial ones resolved in ENU: remove the rigid turn with the Earth.
+        # Truth velocities are inertial ones resolved in ENU (MuJoCo sees the mocap Earth as motionless):
+        # remove the rigid turn with the Earth.
         w_e = earth.OMEGA_IE * self.scene.axis_n
         w_rel = sl[:, self._sl["chassis_angvel_n"]] - w_e
         v_rel = sl[:, self._sl["chassis_linvel_n"]] - np.cross(w_e, sl[:, self._sl["chassis_pos_n"]])

@@ -1,8 +1,10 @@
 """Build the alignment scene: the vehicle of ``models/vehicle`` parked on a rotating Earth.
 
-The scene is edited through :class:`mujoco.MjSpec` (never by formatting XML): the Earth hinge axis
-and rate, gravity, the ground slope, the vehicle's pose, the IMU mounting and the parking hold are
-set from a :class:`Site` and an :class:`ImuMount`.
+The scene is edited through :class:`mujoco.MjSpec` (never by formatting XML): gravity, the ground
+slope, the vehicle's pose, the IMU mounting, the spring preload and the parking hold are set from a
+:class:`Site` and an :class:`ImuMount`.  The Earth is a mocap body, not a joint: its pose is prescribed
+at every physics step by the run loop (:meth:`Scene.earth_quat`: turned by ``OMEGA_IE * t`` about the
+site's polar axis), so nothing the vehicle does can change its rate.
 
 Frames (see :mod:`models.frames`): the world frame is inertial and equals the local ENU frame of the
 site at t = 0; the Earth body's frame *is* that ENU frame for all t; the chassis frame is FLU.

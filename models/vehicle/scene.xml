@@ -13,7 +13,9 @@
   ground only through its parking hold, so its gyro sees the Earth rate because it really turns.
   Gravity (WGS-84 normal gravity at the latitude) is turned with the Earth by the run loop.
 
-  Truth sensors measure the IMU and the chassis relative to the Earth body, i.e. in local ENU.
+  Truth sensors measure the IMU and the chassis relative to the Earth body, i.e. in local ENU.  For
+  the two velocity sensors only the Earth's axes count: MuJoCo gives a mocap body no velocity, so
+  they read inertial velocities resolved in ENU (at rest, the Earth's rotation).
 -->
 <mujoco model="alignment_scene">
   <compiler angle="radian"/>
