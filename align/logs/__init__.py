@@ -1,0 +1,45 @@
+"""Recorded IMU logs: read a CSV or PSINS ``.imu`` file and align it at rest (estimate only, no truth).
+
+:func:`read_log` returns an :class:`ImuLog` of mean angular rate (rad/s) and mean specific force
+(m/s^2) per sample interval, resolved in the log's own IMU frame, which is passed through unchanged:
+the alignment works in any body frame, and its azimuth, pitch and roll describe that frame's axes
+(:mod:`models.frames` conventions).  :func:`align_log` averages the whole record, runs
+:func:`align.coarse_align` and puts the estimate beside the position and attitude the file itself
+records.  ``ins-testbed align --log FILE`` prints its table (``--json``: its dict).
+
+Which reader is used: a file whose name ends in ``.imu`` (any case), or whose first non-blank line
+begins with ``%``, is read as PSINS; any other file as CSV.
+
+=====================  ==========================================================================
+module                 holds
+=====================  ==========================================================================
+:mod:`.record`         :class:`ImuLog`, what every reader returns
+:mod:`.reader`         :func:`read_log`: picks the reader, checks the options
+:mod:`.csv_log`        the CSV format (its specification is that module's docstring) and its reader
+:mod:`.headers`        the CSV ``# key: value`` headers: known keys, numbers, position, attitude
+:mod:`.units`          the CSV column units and their factors to SI
+:mod:`.psins`          the PSINS ``.imu`` format (specified there), its reader and attitude convention
+:mod:`.alignment`      :func:`align_log` and its table, :func:`format_log_result`
+:mod:`._text`          what both text readers share: lines, numeric rows, increasing time, the error
+=====================  ==========================================================================
+
+Every error a file can cause is one ``ValueError`` naming the file, the line and field, and what is
+allowed.
+"""
+
+# The names of __all__, and (as before the split, outside __all__) the column sets, unit tables and
+# body-frame descriptions.
+from .alignment import align_log, format_log_result
+from .csv_log import AS_RECORDED as AS_RECORDED
+from .csv_log import CSV_INCREMENT_COLUMNS as CSV_INCREMENT_COLUMNS
+from .csv_log import CSV_RATE_COLUMNS as CSV_RATE_COLUMNS
+from .psins import RFU as RFU
+from .psins import psins_dcm, psins_euler
+from .reader import read_log
+from .record import ImuLog
+from .units import ACCEL_INCREMENT_UNITS as ACCEL_INCREMENT_UNITS
+from .units import ACCEL_RATE_UNITS as ACCEL_RATE_UNITS
+from .units import GYRO_INCREMENT_UNITS as GYRO_INCREMENT_UNITS
+from .units import GYRO_RATE_UNITS as GYRO_RATE_UNITS
+
+__all__ = ["ImuLog", "align_log", "format_log_result", "psins_dcm", "psins_euler", "read_log"]

@@ -1,0 +1,163 @@
+"""Align a recorded IMU log at rest: :func:`align_log`, and its table, :func:`format_log_result`."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ins_testbed.models.earth import OMEGA_IE
+from ins_testbed.models.units import DEG_PER_H
+
+from ..coarse import coarse_align
+from ._text import fail
+from .psins import psins_euler
+from .reader import read_log
+
+
+def _wrap_deg(a: float) -> float:
+    """Angle difference wrapped to [-180, 180) deg."""
+    return (a + 180.0) % 360.0 - 180.0
+
+
+def align_log(path, rate_hz=None, units=None) -> dict:
+    """Align a recorded IMU log at rest: latitude (formula (4)) and analytic coarse alignment.
+
+    The whole record is averaged (:meth:`ImuLog.mean`) and passed to :func:`align.coarse_align`.
+    Nothing is known of the truth: the position and attitude the file records, if any, are shown
+    beside the estimate with the difference ``estimate - log``.
+
+    Parameters
+    ----------
+    path, rate_hz, units
+        As for :func:`read_log`.
+
+    Returns
+    -------
+    dict
+        JSON-ready: ``log`` (``path, format, samples, duration_s, rate_hz, body_frame``, and the
+        norms ``mean_specific_force_mps2``, ``mean_rate_deg_h``), ``estimate`` (``latitude_deg,
+        azimuth_deg, roll_deg, pitch_deg``), ``log_position`` (``latitude_deg, longitude_deg,
+        height_m``; the last two may be None) or None, ``log_attitude`` (``azimuth_deg, pitch_deg,
+        roll_deg``) or None, ``difference`` (``latitude_arcsec`` when the log has a position;
+        ``azimuth_arcsec, roll_arcsec, pitch_arcsec`` when it has an attitude; angle differences
+        wrapped to [-180, 180) deg) or None, ``psins`` (for a PSINS log: the estimate and the
+        recorded attitude as PSINS ``pitch_deg, roll_deg, yaw_deg``) or None, and ``text``, the
+        human-readable table.
+
+    Raises
+    ------
+    ValueError
+        From :func:`read_log`, or when the mean readings cannot be aligned (zero, parallel, polar),
+        naming the file.
+    """
+    log = read_log(path, rate_hz=rate_hz, units=units)
+    f_mean, w_mean = log.mean()
+    try:
+        a = coarse_align(f_mean, w_mean)
+    except ValueError as exc:
+        fail(log.path, f"cannot align the mean of {log.samples} samples: {exc}")
+    deg = math.degrees
+    estimate = {
+        "latitude_deg": deg(a.latitude),
+        "azimuth_deg": deg(a.azimuth),
+        "roll_deg": deg(a.roll),
+        "pitch_deg": deg(a.pitch),
+    }
+    log_position, log_attitude, difference = _against_the_log(log, estimate)
+    out = {
+        "log": _log_summary(log, f_mean, w_mean),
+        "estimate": estimate,
+        "log_position": log_position,
+        "log_attitude": log_attitude,
+        "difference": difference,
+        "psins": _psins_attitudes(log, a.dcm),
+    }
+    out["text"] = format_log_result(out)
+    return out
+
+
+def _against_the_log(log, estimate):
+    """``(log_position, log_attitude, difference)`` of :func:`align_log`: what the file records, and estimate - log."""
+    log_position = log_attitude = difference = None
+    diff = {}
+    # the degrees as written in the file, not a round trip through radians
+    if log.position is not None:
+        lat, lon, h = log.meta["position_deg"]
+        log_position = {"latitude_deg": lat, "longitude_deg": lon, "height_m": h}
+        diff["latitude_arcsec"] = (estimate["latitude_deg"] - lat) * 3600.0
+    if log.initial_attitude is not None:
+        az, pitch, roll = log.meta["attitude_deg"]
+        log_attitude = {"azimuth_deg": az, "pitch_deg": pitch, "roll_deg": roll}
+        diff["azimuth_arcsec"] = _wrap_deg(estimate["azimuth_deg"] - log_attitude["azimuth_deg"]) * 3600.0
+        diff["roll_arcsec"] = _wrap_deg(estimate["roll_deg"] - log_attitude["roll_deg"]) * 3600.0
+        diff["pitch_arcsec"] = (estimate["pitch_deg"] - log_attitude["pitch_deg"]) * 3600.0
+    if diff:
+        difference = diff
+    return log_position, log_attitude, difference
+
+
+def _psins_attitudes(log, dcm_nb):
+    """The ``psins`` entry of :func:`align_log`: estimate (``dcm_nb``) and log as PSINS angles, deg, or None."""
+    if log.format != "psins-imu":
+        return None
+    p, r, y = (math.degrees(v) for v in psins_euler(dcm_nb))
+    return {
+        "estimate": {"pitch_deg": p, "roll_deg": r, "yaw_deg": y},
+        "log": None
+        if log.meta["psins_attitude_deg"] is None
+        else {k + "_deg": v for k, v in log.meta["psins_attitude_deg"].items()},
+    }
+
+
+def _log_summary(log, f_mean, w_mean):
+    """The ``log`` entry of :func:`align_log`: the file, its sampling, and the norms of the means."""
+    return {
+        "path": log.path,
+        "format": log.format,
+        "samples": log.samples,
+        "duration_s": log.duration,
+        "rate_hz": 1.0 / log.dt,
+        "body_frame": log.meta["body_frame"],
+        "mean_specific_force_mps2": float(np.linalg.norm(f_mean)),
+        "mean_rate_deg_h": float(np.linalg.norm(w_mean) / DEG_PER_H),
+    }
+
+
+def format_log_result(out: dict) -> str:
+    """The human-readable table of :func:`align_log`: estimate, the log's own values, difference."""
+    lg = out["log"]
+    lines = [
+        f"log {lg['path']}: {lg['format']}, {lg['samples']} samples at {lg['rate_hz']:.6g} Hz, "
+        f"{lg['duration_s']:.6g} s averaged; body frame {lg['body_frame']}",
+        f"mean |f| {lg['mean_specific_force_mps2']:.6f} m/s^2, mean |w| {lg['mean_rate_deg_h']:.4f} deg/h "
+        f"(Earth rate {OMEGA_IE / DEG_PER_H:.4f} deg/h)",
+        "",
+        f"{'':10s} {'estimate [deg]':>15s} {'log [deg]':>15s} {'est - log [arcsec]':>19s}",
+    ]
+    pos, att, diff = out["log_position"], out["log_attitude"], out["difference"] or {}
+
+    def row(name, est, logged, d, unit_fmt="15.7f"):
+        e = "-" if est is None else format(est, unit_fmt)
+        v = "-" if logged is None else format(logged, unit_fmt)
+        dd = "-" if d is None else f"{d:.4f}"
+        return f"{name:10s} {e:>15s} {v:>15s} {dd:>19s}"
+
+    est = out["estimate"]
+    lines.append(row("latitude", est["latitude_deg"], pos and pos["latitude_deg"], diff.get("latitude_arcsec")))
+    lines.append(row("longitude", None, pos and pos["longitude_deg"], None))
+    for k in ("azimuth", "roll", "pitch"):
+        lines.append(row(k, est[k + "_deg"], att and att[k + "_deg"], diff.get(k + "_arcsec")))
+    if pos is not None and pos["height_m"] is not None:
+        lines.append(row("height [m]", None, pos["height_m"], None, "15.3f"))
+    if out["psins"] is not None:
+        ps = out["psins"]
+        lines += ["", "PSINS attitude (att = [pitch; roll; yaw], yaw counter-clockwise from north; RFU body):"]
+        for k in ("pitch", "roll", "yaw"):
+            lines.append(row(k, ps["estimate"][k + "_deg"], ps["log"] and ps["log"][k + "_deg"], None))
+    lines.append("")
+    lines.append(
+        "azimuth: heading of the log's x axis, clockwise from true north; longitude is not sensed "
+        "inertially (needs a reference point)"
+    )
+    return "\n".join(lines)
