@@ -195,27 +195,69 @@ def fit_noise_terms(taus, adev, duration: float | None = None, iterations: int =
     adev = np.asarray(adev, dtype=float)
     if adev.ndim == 2:
         return [fit_noise_terms(taus, adev[:, j], duration, iterations) for j in range(adev.shape[1])]
+    _check_curve(taus, adev)
+    duration = float(taus[-1]) / TAU_MAX_FRACTION if duration is None else float(duration)
+    reliable = taus <= max(duration / RESOLVED_TAU_DIVISOR, float(taus[0]))
+    p, share = _fit_terms(taus, adev**2, reliable, iterations)
+    return _noise_fit(p, share >= RESOLVED_SHARE, taus, adev)
+
+
+def _check_curve(taus, adev):
+    """Refuse an Allan-deviation curve that cannot be fitted: shapes, signs, order of the taus."""
     if taus.ndim != 1 or adev.shape != taus.shape or taus.size < 4:
         raise ValueError(f"taus and adev must be 1-D of equal length >= 4, got {taus.shape} and {adev.shape}")
     if not (np.all(np.isfinite(adev)) and np.all(adev > 0) and np.all(taus > 0) and np.all(np.diff(taus) > 0)):
         raise ValueError("adev must be finite and > 0, and taus > 0 and strictly increasing")
-    avar = adev**2
+
+
+def _fit_terms(taus, avar, reliable, iterations):
+    """Coefficients of the four power-law terms, and the largest share of the model each carries at a reliable tau.
+
+    Parameters
+    ----------
+    taus : ndarray, shape (m,)
+        Averaging times, s.
+    avar : ndarray, shape (m,)
+        Allan variance, u^2.
+    reliable : ndarray of bool, shape (m,)
+        The taus at which a term's share counts.
+    iterations : int
+        Re-weighting passes of each fit.
+
+    Returns
+    -------
+    p : ndarray, shape (4,)
+        ``(3 Q^2, N^2, (0.664 B)^2, K^2 / 3)``, the coefficients of ``1/tau^2, 1/tau, 1, tau``; 0 for a
+        dropped term.
+    share : ndarray, shape (4,)
+        Largest share of the fitted Allan variance each term carries over the reliable taus.
+    """
     X = np.stack([1.0 / taus**2, 1.0 / taus, np.ones_like(taus), taus], axis=1)
-    duration = float(taus[-1]) / TAU_MAX_FRACTION if duration is None else float(duration)
-    reliable = taus <= max(duration / RESOLVED_TAU_DIVISOR, float(taus[0]))
     active = np.ones(4, dtype=bool)
     while True:
-        model, p = avar, np.zeros(4)
-        for _ in range(max(1, iterations)):
-            p = np.zeros(4)
-            p[active] = _nnls_weighted(X[:, active], avar, 1.0 / (taus * model**2))
-            model = np.maximum(X @ p, np.finfo(float).tiny)
+        p, model = _reweighted_fit(X, avar, taus, active, iterations)
         share = ((X[reliable] * p) / model[reliable, None]).max(axis=0)
         drop = active & (share < DROP_SHARE)
         if not drop.any():
-            break
+            return p, share
         active &= ~drop
-    resolved = share >= RESOLVED_SHARE
+
+
+def _reweighted_fit(X, avar, taus, active, iterations):
+    """Non-negative fit of the ``active`` columns of X to ``avar``, weights 1 / (tau model^2) from the last pass.
+
+    Returns the coefficients (4,) and the fitted model (m,), floored at the smallest positive float.
+    """
+    model, p = avar, np.zeros(4)
+    for _ in range(max(1, iterations)):
+        p = np.zeros(4)
+        p[active] = _nnls_weighted(X[:, active], avar, 1.0 / (taus * model**2))
+        model = np.maximum(X @ p, np.finfo(float).tiny)
+    return p, model
+
+
+def _noise_fit(p, resolved, taus, adev) -> NoiseFit:
+    """The :class:`NoiseFit` of coefficients ``p`` (see :func:`_fit_terms`), nan where not ``resolved``."""
     q2x3, n2, f2, k2_3 = p
 
     def val(v, ok):
