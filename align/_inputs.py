@@ -64,7 +64,8 @@ def _unit_scale(v: np.ndarray) -> np.ndarray:
 def unit_vector(v: np.ndarray) -> np.ndarray:
     """``v / |v|`` (rows), computed on the power-of-two-scaled vector so that no magnitude overflows."""
     u = _unit_scale(np.asarray(v, dtype=float))
-    return u / np.linalg.norm(u, axis=-1, keepdims=True)
+    # One vector: the same norm (a dot product) as before the scaling was added, to the last bit.
+    return u / (np.linalg.norm(u) if u.ndim == 1 else np.linalg.norm(u, axis=-1, keepdims=True))
 
 
 def rest_geometry(f_b: np.ndarray, w_b: np.ndarray):
