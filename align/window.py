@@ -2,23 +2,31 @@
 
 :func:`align.coarse_align` averages a whole record once.  To see the estimates converge, the same
 analytic alignment is evaluated on every prefix ``[0, k)`` of a record at a set of window ends
-``k``: the prefix means come from cumulative sums, and the levelling, gyrocompass and latitude
-formulas and the first-order 1-sigma model run on all window ends at once (no per-window loop).
+``k``: the prefix means come from running sums (:class:`WindowSums`), and the levelling,
+gyrocompass and latitude formulas and the first-order 1-sigma model run on all window ends at once
+(no per-window loop).  :class:`WindowTracker` does this for a record that arrives chunk by chunk,
+:func:`growing_window_estimates` for a whole one.
 
 Unlike :func:`align.coarse_align`, a window end where the geometry is unusable (``w`` parallel to
 ``f``, a zero mean vector, or the latitude beyond :data:`align.POLE_LATITUDE_LIMIT`) does not
 raise: its angles and sigmas are NaN, so that a short, noise-dominated first window does not stop
-the sequence.  Frames and Euler conventions are those of :mod:`models.frames`.
+the sequence.  Frames and Euler conventions are those of :mod:`ins_testbed.models.frames`.
 """
 
 from __future__ import annotations
 
+import math
+from dataclasses import dataclass
+
 import numpy as np
 
-from ins_testbed.models.frames import euler_from_dcm
+from ins_testbed.models.frames import euler_from_dcm, mean_dcm
 
 from ._inputs import PARALLEL_SIN_TOL, POLE_LATITUDE_LIMIT, as_vectors
 from .errors import ImuErrors, error_jacobian
+
+#: Quantities estimated on a growing window, in the order the recordings show them.
+WINDOW_QUANTITIES = ("latitude", "azimuth", "roll", "pitch")
 
 
 def window_ends(n_samples: int, n_points: int = 200) -> np.ndarray:
@@ -124,35 +132,242 @@ def predicted_sigma_batch(dcm_nb, lat_rad, errors: ImuErrors, averaging_time_s=N
     return {"latitude": sd[:, 0], "azimuth": sd[:, 1], "roll": sd[:, 3], "pitch": sd[:, 2]}
 
 
-def growing_window(f_b, w_b, dt_s: float, n_points: int = 200, errors: ImuErrors | None = None) -> dict:
-    """Coarse alignment on the prefixes of a record, at ``n_points`` evenly spaced window ends.
+class WindowSums:
+    """Running sums of an averaging window's samples: specific force, angular rate and the truth attitude.
+
+    The means a static alignment takes (:attr:`f_mean_b`, :attr:`w_mean_b`) and the chordal mean
+    of the truth attitude (:func:`ins_testbed.models.frames.mean_dcm` of :attr:`dcm_sum_nb`) come
+    from these sums, whether the window is one stretch or many stretches added one after the other.
+
+    Attributes
+    ----------
+    n : int
+        Samples added.
+    f_sum_b : (3,) float
+        Sum of the specific force, IMU frame, m/s^2.
+    w_sum_b : (3,) float
+        Sum of the angular rate, IMU frame, rad/s.
+    dcm_sum_nb : (3, 3) float or None
+        Sum of the truth body-to-ENU DCMs; None once a stretch came without them (truth unknown).
+    """
+
+    def __init__(self):
+        self.n = 0
+        self.f_sum_b = np.zeros(3)
+        self.w_sum_b = np.zeros(3)
+        self.dcm_sum_nb: np.ndarray | None = np.zeros((3, 3))
+
+    @property
+    def f_mean_b(self) -> np.ndarray:
+        """Mean specific force, IMU frame, m/s^2, (3,) (NaN before any sample)."""
+        with np.errstate(invalid="ignore"):
+            return self.f_sum_b / self.n
+
+    @property
+    def w_mean_b(self) -> np.ndarray:
+        """Mean angular rate, IMU frame, rad/s, (3,) (NaN before any sample)."""
+        with np.errstate(invalid="ignore"):
+            return self.w_sum_b / self.n
+
+    def add(self, f_b, w_b, dcm_nb=None) -> None:
+        """Add a stretch of samples: ``f_b`` (k, 3) m/s^2 and ``w_b`` (k, 3) rad/s, IMU frame; ``dcm_nb``
+        (k, 3, 3) the truth body-to-ENU DCMs, optional."""
+        f, w, dcm = _stretch(f_b, w_b, dcm_nb)
+        self.f_sum_b = self.f_sum_b + f.sum(axis=0)
+        self.w_sum_b = self.w_sum_b + w.sum(axis=0)
+        self.dcm_sum_nb = None if dcm is None or self.dcm_sum_nb is None else self.dcm_sum_nb + dcm.sum(axis=0)
+        self.n += len(f)
+
+    def add_running(self, f_b, w_b, dcm_nb=None) -> tuple:
+        """:meth:`add`, returning the sums after each sample of the stretch (a growing window's prefixes).
+
+        The sums are accumulated sample by sample (``cumsum``), so they can differ from those of
+        :meth:`add` (a pairwise ``sum``) in the last bits.
+
+        Returns
+        -------
+        counts : (k,) int
+            Samples in the window after each sample.
+        f_sum_b, w_sum_b : (k, 3) float
+            The sums of :attr:`f_sum_b` and :attr:`w_sum_b` after each sample.
+        dcm_sum_nb : (k, 3, 3) float or None
+            The sums of the truth DCMs after each sample (None when the truth is unknown).
+        """
+        f, w, dcm = _stretch(f_b, w_b, dcm_nb)
+        f_sum = self.f_sum_b + np.cumsum(f, axis=0)
+        w_sum = self.w_sum_b + np.cumsum(w, axis=0)
+        dcm_sum = None if dcm is None or self.dcm_sum_nb is None else self.dcm_sum_nb + np.cumsum(dcm, axis=0)
+        counts = self.n + np.arange(1, len(f) + 1)
+        if len(f):
+            self.f_sum_b, self.w_sum_b, self.n = f_sum[-1], w_sum[-1], int(counts[-1])
+            self.dcm_sum_nb = None if dcm_sum is None else dcm_sum[-1]
+        return counts, f_sum, w_sum, dcm_sum
+
+
+def _stretch(f_b, w_b, dcm_nb) -> tuple:
+    """``f_b``, ``w_b`` (k, 3) and ``dcm_nb`` (k, 3, 3) or None as float arrays, their shapes checked."""
+    f = np.asarray(f_b, dtype=float)
+    w = np.asarray(w_b, dtype=float)
+    dcm = None if dcm_nb is None else np.asarray(dcm_nb, dtype=float)
+    if f.ndim != 2 or f.shape[1] != 3 or w.shape != f.shape or (dcm is not None and dcm.shape != (len(f), 3, 3)):
+        shapes = f"f_b {f.shape}, w_b {w.shape}" + ("" if dcm is None else f", dcm_nb {dcm.shape}")
+        raise ValueError(f"a stretch of samples needs f_b, w_b of shape (k, 3) and dcm_nb (k, 3, 3); got {shapes}")
+    return f, w, dcm
+
+
+@dataclass
+class WindowEstimates:
+    """Growing-window estimates at a set of window ends.
+
+    Attributes
+    ----------
+    t : (m,) float
+        Time of each window end, s (the time of its last sample).
+    estimate, truth, sigma : dict of (m,) float
+        Keyed by :data:`WINDOW_QUANTITIES`, rad: the vehicle (chassis) angles and latitude estimated
+        on the window, the truth averaged over the window (the chassis attitude; the site's
+        latitude; NaN where unknown), and the predicted 1-sigma (zeros without an error spec).
+    dcm_ns : (m, 3, 3) float
+        Estimated IMU-to-ENU DCMs (rows east, north, up in IMU coordinates).
+    """
+
+    t: np.ndarray
+    estimate: dict
+    truth: dict
+    sigma: dict
+    dcm_ns: np.ndarray
+
+
+class WindowTracker:
+    """Coarse alignment on a growing window, fed chunk by chunk (running sums, vectorised per chunk).
+
+    Evaluates at the window ends of :func:`window_ends` for the expected window length, the last one
+    being the whole window, so its estimate is the one a coarse alignment on the whole window gives.
 
     Parameters
     ----------
-    f_b : array_like, shape (n, 3)
-        Specific-force samples, IMU frame, m/s^2.
-    w_b : array_like, shape (n, 3)
-        Angular-rate samples, IMU frame, rad/s.
+    n_expected : int
+        Samples in the whole window.
     dt_s : float
-        Sample interval, s.
-    n_points, errors
-        Number of window ends (:func:`window_ends`) and the error spec for the 1-sigma.
-
-    Returns
-    -------
-    dict
-        ``n_samples`` (m,) window lengths in samples, ``averaging_time_s`` (m,) in s, and the keys
-        of :func:`coarse_align_batch`.  The last window is the whole record: its estimate equals
-        ``coarse_align(f_b, w_b)`` to rounding.
+        Sample interval, s: a window of ``k`` samples averages ``k * dt_s`` seconds.
+    n_points : int
+        Number of window ends.
+    errors : ImuErrors or callable, optional
+        Error spec for the predicted 1-sigma, or ``errors(averaging_time_s, f_mean_b, w_mean_b) ->
+        ImuErrors`` for a spec that depends on the window (scale-factor and misalignment terms grow
+        with the mean specific force and rate); called once per window end.
+    dcm_bs : (3, 3) array, optional
+        IMU-to-chassis DCM: the estimates are reported for the chassis (identity: the IMU frame).
+    lat_true_rad : float
+        True latitude, rad (NaN if unknown).
     """
-    f = as_vectors(f_b, "f_b", "m/s^2")
-    w = as_vectors(w_b, "w_b", "rad/s")
-    if f.ndim != 2 or f.shape != w.shape:
-        raise ValueError(f"f_b {f.shape} and w_b {w.shape} must both have shape (n, 3)")
-    ends = window_ends(len(f), n_points)
-    f_sum = np.cumsum(f, axis=0)[ends - 1]
-    w_sum = np.cumsum(w, axis=0)[ends - 1]
-    t = ends * float(dt_s)
-    out = coarse_align_batch(f_sum / ends[:, None], w_sum / ends[:, None], errors, t)
-    out.update(n_samples=ends, averaging_time_s=t)
+
+    def __init__(
+        self, n_expected: int, dt_s: float, n_points: int = 200, errors=None, dcm_bs=None, lat_true_rad=math.nan
+    ):
+        self.ends = window_ends(n_expected, n_points)
+        self.n_expected = int(n_expected)
+        self.dt_s = float(dt_s)
+        self.errors = errors
+        self.dcm_bs = np.eye(3) if dcm_bs is None else np.asarray(dcm_bs, dtype=float)
+        self.lat_true_rad = float(lat_true_rad)
+        self.sums = WindowSums()
+        self._raw: list[tuple] = []
+
+    @property
+    def n(self) -> int:
+        """Samples in the window so far."""
+        return self.sums.n
+
+    @property
+    def remaining(self) -> int:
+        """Samples still to come before the window is complete."""
+        return max(0, self.n_expected - self.n)
+
+    @property
+    def complete(self) -> bool:
+        return self.n >= self.n_expected
+
+    def update(self, f_b, w_b, t, dcm_nb=None) -> WindowEstimates | None:
+        """Add a chunk of window samples; the estimates at the window ends it contains (or None)."""
+        self.accumulate(f_b, w_b, t, dcm_nb)
+        return self.drain()
+
+    def accumulate(self, f_b, w_b, t, dcm_nb=None) -> None:
+        """Add a chunk of window samples, keeping the running sums at its window ends for :meth:`drain`.
+
+        Parameters
+        ----------
+        f_b, w_b : (k, 3) float
+            Specific force (m/s^2) and angular rate (rad/s), IMU frame.
+        t : (k,) float
+            Time of each sample, s.
+        dcm_nb : (k, 3, 3) float, optional
+            Truth chassis-to-ENU DCMs (the truth attitude is NaN without them).
+
+        Samples beyond the expected window length are ignored.
+        """
+        k = min(len(t), self.remaining)
+        if k <= 0:
+            return
+        counts, f_sum, w_sum, dcm_sum = self.sums.add_running(f_b[:k], w_b[:k], None if dcm_nb is None else dcm_nb[:k])
+        idx = np.nonzero(np.isin(counts, self.ends))[0]
+        if idx.size:
+            self._raw.append(
+                (np.asarray(t[:k])[idx], counts[idx], f_sum[idx], w_sum[idx], None if dcm_sum is None else dcm_sum[idx])
+            )
+
+    def drain(self) -> WindowEstimates | None:
+        """The estimates at the window ends accumulated since the last call, in one batch (or None)."""
+        if not self._raw:
+            return None
+        raw, self._raw = self._raw, []
+        t, n, f_sum, w_sum = (np.concatenate([r[i] for r in raw]) for i in range(4))
+        f_mean, w_mean, t_avg = f_sum / n[:, None], w_sum / n[:, None], n * self.dt_s
+        fixed = None if callable(self.errors) else self.errors
+        est = coarse_align_batch(f_mean, w_mean, fixed, t_avg)
+        if callable(self.errors):
+            est["sigma"] = self._window_sigmas(est, t_avg, f_mean, w_mean)
+        az, pitch, roll = euler_from_dcm(est["dcm"] @ self.dcm_bs.T)
+        truth = self._truth_attitude([r[4] for r in raw], t.size)
+        sigma = est["sigma"] or {q: np.zeros(t.size) for q in WINDOW_QUANTITIES}
+        return WindowEstimates(
+            t=t,
+            estimate={"latitude": est["latitude"], "azimuth": az, "roll": roll, "pitch": pitch},
+            truth={"latitude": np.full(t.size, self.lat_true_rad), **truth},
+            sigma={q: np.asarray(sigma[q]) for q in WINDOW_QUANTITIES},
+            dcm_ns=est["dcm"],
+        )
+
+    def _window_sigmas(self, est: dict, t_avg, f_mean, w_mean) -> dict:
+        """1-sigma of each window end from an error spec that depends on the window (its length, mean f and w)."""
+        sd = [
+            predicted_sigma_batch(
+                est["dcm"][i], est["latitude"][i], self.errors(t_avg[i], f_mean[i], w_mean[i]), t_avg[i]
+            )
+            for i in range(len(t_avg))
+        ]
+        return {q: np.concatenate([d[q] for d in sd]) for q in WINDOW_QUANTITIES}
+
+    @staticmethod
+    def _truth_attitude(dcm_sums: list, m: int) -> dict:
+        """Truth azimuth, pitch and roll (rad, (m,)) of each window end from its summed truth DCMs (NaN if unknown)."""
+        if any(d is None for d in dcm_sums):
+            return {q: np.full(m, np.nan) for q in ("azimuth", "roll", "pitch")}
+        # The chassis attitude averaged over the window (the nearest rotation to the mean DCM), which
+        # is what a static alignment estimates.
+        az, pitch, roll = euler_from_dcm(mean_dcm(np.concatenate(dcm_sums)))
+        return {"azimuth": az, "roll": roll, "pitch": pitch}
+
+
+def growing_window_estimates(
+    f_b, w_b, t, dcm_nb=None, *, dt_s: float, n_points: int = 200, errors=None, dcm_bs=None, lat_true_rad=math.nan
+) -> WindowEstimates:
+    """Coarse alignment on ``n_points`` growing prefixes of a whole record (see :class:`WindowTracker`).
+
+    ``f_b``, ``w_b`` (n, 3), ``t`` (n,) and the optional truth ``dcm_nb`` (n, 3, 3) are the alignment
+    window only; the last point is the estimate over the whole record.
+    """
+    out = WindowTracker(len(t), dt_s, n_points, errors, dcm_bs, lat_true_rad).update(f_b, w_b, t, dcm_nb)
+    assert out is not None  # the last sample is always a window end
     return out

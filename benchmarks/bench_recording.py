@@ -2,7 +2,7 @@
 
 Prints, from one run: the wall time of simulating ``--sim-seconds`` of the default scene at 200 Hz
 (``ParkedVehicle.stream``, chunks discarded) and of the same simulation logged by
-:class:`envs.recording.RunRecorder` (static metadata and scene, every IMU sample with its truth
+:class:`ins_testbed.envs.recording.RunRecorder` (static metadata and scene, every IMU sample with its truth
 pose and stillness truth, the growing-window estimates with their 1-sigma, the events, and the
 file closed with its footer), and their ratio; CPU time of the process (all threads, Rerun's
 encoder included) is printed beside it, as it is less sensitive to a busy machine.  Target: ratio <= 1.20 for an hour

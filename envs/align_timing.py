@@ -19,6 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from ins_testbed import align
+from ins_testbed.align.window import WindowSums
 from ins_testbed.models import earth, frames
 from ins_testbed.models.scene import Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
@@ -157,8 +158,7 @@ class AlignTimingEnv(gym.Env):
         spec = self._tb.imu_spec
         self._arw = float(spec.errors_for_alignment()["arw"]) if spec is not None else 0.0
         self._w = align.window_samples(min(DETECT_WINDOW_S, self.decision_s / 2), self._tb.dt_out)
-        self._sum_f, self._sum_w, self._n = np.zeros(3), np.zeros(3), 0
-        self._q_sum = np.zeros((3, 3))
+        self._collected = WindowSums()  # the stretches collected so far, with the chassis truth
         self._t = 0.0
         if self.render_mode == "rerun":
             self._start_recording(sc)
@@ -175,15 +175,12 @@ class AlignTimingEnv(gym.Env):
         action = int(action)
         if action == COLLECT:
             rec = self._last
-            self._sum_f += rec.specific_force.sum(axis=0)
-            self._sum_w += rec.rate.sum(axis=0)
-            self._n += len(rec)
-            self._q_sum += frames.quat_to_dcm(rec.q_nb).sum(axis=0)
+            self._collected.add(rec.specific_force, rec.rate, frames.quat_to_dcm(rec.q_nb))
         r_time = -self.time_cost * self.decision_s
         info = {
             "reward_time": r_time,
             "reward_accuracy": 0.0,
-            "collected_s": self._n * self._tb.dt_out,
+            "collected_s": self._collected.n * self._tb.dt_out,
             "still_fraction": float(self._last.extras["still"].mean()),
             "action": action,
         }
@@ -226,7 +223,7 @@ class AlignTimingEnv(gym.Env):
             stats.append(np.log10(max(np.nanmedian(s), 1e-12)))
         w_std = np.std(np.linalg.norm(w, axis=1))
         f_std = np.std(np.linalg.norm(f, axis=1))
-        t_col = self._n * self._tb.dt_out
+        t_col = self._collected.n * self._tb.dt_out
         lat = math.radians(np.mean(self.lat_range_deg))
         if t_col > 0 and self._arw > 0:
             sig = self._arw / (earth.OMEGA_IE * math.cos(lat) * math.sqrt(t_col)) * ARCSEC_PER_RAD
@@ -242,14 +239,14 @@ class AlignTimingEnv(gym.Env):
         return np.clip(np.asarray(obs, dtype=np.float32), -30.0, 30.0)
 
     def _score(self) -> tuple[float, float]:
-        if self._n < 2:
+        c = self._collected
+        if c.n < 2:
             return -self.error_cap, math.nan
-        f, w = self._sum_f / self._n, self._sum_w / self._n
         try:
-            est = align.coarse_align(f, w)
+            est = align.coarse_align(c.f_mean_b, c.w_mean_b)
         except ValueError:
             return -self.error_cap, math.nan
-        az_true = frames.euler_from_dcm(frames.mean_dcm(self._q_sum))[0]
+        az_true = frames.euler_from_dcm(frames.mean_dcm(c.dcm_sum_nb))[0]
         az = frames.euler_from_dcm(est.dcm @ self._tb.scene.mount.dcm_bs.T)[0]
         err = float(wrap_pi(az - az_true)) * ARCSEC_PER_RAD
         return -min(abs(err) / self.error_scale, self.error_cap), err

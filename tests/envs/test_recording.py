@@ -6,22 +6,14 @@ from __future__ import annotations
 import contextlib
 import io
 import json
-import math
 
 import numpy as np
 import pytest
 
-from ins_testbed import align
 from ins_testbed.envs import sim
 from ins_testbed.envs.cli import main
 from ins_testbed.envs.experiment import Experiment, run_experiment
-from ins_testbed.envs.recording import (
-    RunRecorder,
-    growing_window_estimates,
-    load_recording,
-    record_run,
-    summarize,
-)
+from ins_testbed.envs.recording import RunRecorder, load_recording, summarize
 from ins_testbed.envs.sim import ImuRecord
 from ins_testbed.models import frames
 from ins_testbed.models.scene import Site
@@ -240,7 +232,8 @@ def test_keyboard_interrupt_leaves_readable_rrd(verify_rrd, tmp_path):
         # A buffer longer than the run: only the flush on the way out writes the IMU columns.
         with RunRecorder(path, flush_every_s=1e6) as r:
             r.log_scene_geometry(tb.model)
-            record_run(_interrupted(tb.stream(10.0), k), r)
+            for chunk in _interrupted(tb.stream(10.0), k):
+                r.log_chunk(chunk)
     verify_rrd(path)
     rec = load_recording(path)
     t, rate = rec.temporal("imu/rate_rad_s", "Scalars:scalars")
@@ -303,40 +296,3 @@ def test_rrd_refuses_log_and_bad_path(tmp_path, capsys):
     assert "--rrd" in capsys.readouterr().err
     assert main(["align", "--duration", "1", "--settle", "0", "--rrd", str(tmp_path / "no" / "dir" / "x.rrd")]) == 2
     assert "cannot write the recording" in capsys.readouterr().err
-
-
-def test_growing_window_matches_coarse_align_on_prefixes():
-    """Each growing-window point equals align.coarse_align on that prefix (the independent, per-window path)."""
-    rng = np.random.default_rng(7)
-    lat = math.radians(47.0)
-    dcm_ns = frames.dcm_from_euler(1.1, 0.03, -0.02)
-    w_n = 7.292115e-5 * np.array([0.0, math.cos(lat), math.sin(lat)])
-    n = 1000
-    w = dcm_ns.T @ w_n + 2e-6 * rng.standard_normal((n, 3))
-    f = dcm_ns.T @ np.array([0.0, 0.0, 9.81]) + 1e-3 * rng.standard_normal((n, 3))
-    rec = ImuRecord(
-        t=np.arange(1, n + 1) * 0.005,
-        dt_out=0.005,
-        dtheta=w * 0.005,
-        dvel=f * 0.005,
-        saturated=np.zeros(n, bool),
-        q_ns=np.tile([1.0, 0, 0, 0], (n, 1)),
-        q_nb=np.tile(frames.dcm_to_quat(dcm_ns), (n, 1)),
-        pos_n=np.zeros((n, 3)),
-        vel_n=np.zeros((n, 3)),
-        angvel_n=np.zeros((n, 3)),
-    )
-    errors = align.ImuErrors(arw=2e-6 * math.sqrt(0.005), vrw=1e-3 * math.sqrt(0.005), gyro_bias_sigma=1e-8)
-    est = growing_window_estimates(rec, n_points=40, errors=errors, lat_true_rad=lat)
-    assert len(est.t) == 40 and est.t[-1] == pytest.approx(n * 0.005)
-    for i in (0, 17, 39):
-        k = int(round(est.t[i] / 0.005))
-        ref = align.coarse_align(f[:k], w[:k], errors=errors, averaging_time=k * 0.005)
-        assert est.estimate["latitude"][i] == pytest.approx(ref.latitude, abs=1e-12)
-        for q in ("azimuth", "pitch", "roll"):
-            assert est.estimate[q][i] == pytest.approx(getattr(ref, q), abs=1e-12)
-            assert est.sigma[q][i] == pytest.approx(ref.sigma[q], rel=1e-9)
-        assert est.sigma["latitude"][i] == pytest.approx(ref.sigma["latitude"], rel=1e-9)
-    # The error band shrinks as the window grows (white noise dominates here): 1/sqrt(T).
-    s = est.sigma["azimuth"]
-    assert s[-1] < s[0] * math.sqrt(est.t[0] / est.t[-1]) * 1.5

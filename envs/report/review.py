@@ -1,0 +1,120 @@
+"""The text ``ins-testbed review`` prints: a recording's summary as a person reads it.
+
+The facts come from :func:`ins_testbed.envs.recording.summarize`; this module only lays them out:
+the run's scenario, the IMU stream, the final errors against their predicted 1-sigma, the
+detectors' scores and the events.
+"""
+
+from __future__ import annotations
+
+import math
+
+#: Quantities of the final-errors table, in its order.
+_FINAL_QUANTITIES = ("latitude", "longitude", "azimuth", "roll", "pitch")
+
+
+def format_summary(s: dict) -> str:
+    """Human-readable text of :func:`ins_testbed.envs.recording.summarize`'s dict."""
+    sc = s["scenario"]
+    is_detect = bool(sc) and sc.get("command") == "detect"
+    lines = [f"recording {s['path']}: ins-testbed {s['version'] or '?'} (Rerun {s['rerun_version'] or '?'})"]
+    if sc:
+        lines.append(_detect_run_line(sc, s["imu"]) if is_detect else _scenario_line(sc, s["imu"]))
+    lines.append(_stream_line(s))
+    lines += _final_lines(s["final"], is_detect)
+    lines += _detector_lines(s.get("detectors") or {}, is_detect)
+    lines.append("")
+    lines.append(f"events ({len(s['events'])}):")
+    lines += [f"  {t:10.3f} s  {level:5s} {text}" for t, level, text in s["events"]]
+    return "\n".join(lines)
+
+
+def format_or_na(v, spec: str) -> str:
+    """``format(v, spec)``, or ``n/a`` (as wide as the spec asks) for None and NaN."""
+    if v is None or (isinstance(v, float) and math.isnan(v)):
+        width = spec.split(".")[0]
+        return format("n/a", f">{width}") if width.isdigit() else "n/a"
+    return format(v, spec)
+
+
+def _detect_run_line(sc: dict, imu) -> str:
+    """The scenario of an ``ins-testbed detect`` run: site, IMU, scored time, detector settings."""
+    site = sc.get("site", {})
+    nan = float("nan")
+    return (
+        f"detect run: scenario {sc.get('scenario', '?')}, lat {site.get('lat_deg', nan):g} deg, vehicle "
+        f"azimuth {site.get('azimuth_deg', nan):g} deg; IMU {imu}; "
+        f"{sc.get('duration', nan):g} s scored after {sc.get('settle', nan):g} s settling, "
+        f"seed {sc.get('seed', '?')}; detector window {sc.get('window_s', nan):g} s, false-alarm p "
+        f"{sc.get('false_alarm_p', nan):g}"
+    )
+
+
+def _scenario_line(sc: dict, imu) -> str:
+    """The scenario of an alignment run: site, slope, IMU, averaging time, disturbances and window."""
+    site = sc.get("site", {})
+    nan = float("nan")
+    return (
+        f"scenario: lat {site.get('lat_deg', nan):g} deg, lon {site.get('lon_deg', nan):g} deg, "
+        f"vehicle azimuth {site.get('azimuth_deg', nan):g} deg, slope "
+        f"{site.get('slope_pitch_deg', 0):g}/{site.get('slope_roll_deg', 0):g} deg; IMU {imu}; "
+        f"{sc.get('duration', nan):g} s averaged after {sc.get('settle', nan):g} s settling, "
+        f"seed {sc.get('seed', '?')}; disturbances {sc.get('scenario', 'calm')}, window {sc.get('window', 'all')}"
+    )
+
+
+def _stream_line(s: dict) -> str:
+    """Samples of the IMU stream, its sim-time span and its rate."""
+    if not s["samples"]:
+        return "IMU stream: no samples"
+    dt = (s["t_last_s"] - s["t_first_s"]) / max(1, s["samples"] - 1)
+    return f"IMU stream: {s['samples']} samples, sim time {s['t_first_s']:.3f} .. {s['t_last_s']:.3f} s" + (
+        f" ({1 / dt:g} Hz)" if s["samples"] > 1 and dt > 0 else ""
+    )
+
+
+def _final_lines(fin: dict, is_detect: bool) -> list[str]:
+    """The window aligned on and the table of truth, estimate, error and 1-sigma (or why there is none)."""
+    lines = []
+    if "window_samples" in fin:
+        frac = 100 * fin.get("window_accepted_fraction", 1.0)
+        lines.append(
+            f"aligned on {fin['window_samples']:g} samples ({frac:.1f}% accepted by window "
+            f"{fin.get('window_method', '?')})"
+        )
+    if not fin:
+        return lines if is_detect else [*lines, "final errors: none recorded (the run did not finish)"]
+    lines += [
+        "",
+        f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",
+    ]
+
+    def g(key):
+        return fin.get(key, math.nan)
+
+    for q in _FINAL_QUANTITIES:
+        if f"error_{q}_arcsec" in fin:
+            lines.append(
+                f"{q:10s} {g(f'truth_{q}_deg'):15.7f} {g(f'estimate_{q}_deg'):15.7f} "
+                f"{g(f'error_{q}_arcsec'):15.4f} {g(f'predicted_sigma_{q}_arcsec'):17.4f}"
+            )
+    return lines
+
+
+def _detector_lines(det: dict, is_detect: bool) -> list[str]:
+    """The table of each detector's threshold, precision, recall, F1, latency and misses (or why there is none)."""
+    if not det:
+        return ["detector scores: none recorded (the run did not finish)"] if is_detect else []
+    lines = [
+        "",
+        f"{'detector':9s} {'threshold':>10s} {'precision':>10s} {'recall':>8s} {'f1':>7s} "
+        f"{'latency mean [s]':>17s} {'missed':>7s}",
+    ]
+    for n, d in det.items():
+        lines.append(
+            f"{n:9s} {format_or_na(d.get('threshold'), '10.3g')} {format_or_na(d.get('precision'), '10.3f')} "
+            f"{format_or_na(d.get('recall'), '8.3f')} {format_or_na(d.get('f1'), '7.3f')} "
+            f"{format_or_na(d.get('latency_mean_s'), '17.2f')} {d.get('n_missed', '?')!s:>4s}/"
+            f"{d.get('n_transitions', '?')}"
+        )
+    return lines
