@@ -1,14 +1,14 @@
 """Coarse alignment on a growing averaging window: the estimates as the record grows, vectorised.
 
-:func:`align.coarse_align` averages a whole record once.  To see the estimates converge, the same
+:func:`ins_testbed.align.coarse_align` averages a whole record once.  To see the estimates converge, the same
 analytic alignment is evaluated on every prefix ``[0, k)`` of a record at a set of window ends
 ``k``: the prefix means come from running sums (:class:`WindowSums`), and the levelling,
 gyrocompass and latitude formulas and the first-order 1-sigma model run on all window ends at once
 (no per-window loop).  :class:`WindowTracker` does this for a record that arrives chunk by chunk,
 :func:`growing_window_estimates` for a whole one.
 
-Unlike :func:`align.coarse_align`, a window end where the geometry is unusable (``w`` parallel to
-``f``, a zero mean vector, or the latitude beyond :data:`align.POLE_LATITUDE_LIMIT`) does not
+Unlike :func:`ins_testbed.align.coarse_align`, a window end where the geometry is unusable (``w`` parallel to
+``f``, a zero mean vector, or the latitude beyond :data:`ins_testbed.align.POLE_LATITUDE_LIMIT`) does not
 raise: its angles and sigmas are NaN, so that a short, noise-dominated first window does not stop
 the sequence.  Frames and Euler conventions are those of :mod:`ins_testbed.models.frames`.
 """
@@ -43,7 +43,7 @@ def window_ends(n_samples: int, n_points: int = 200) -> np.ndarray:
 
 
 def coarse_align_batch(f_mean_b, w_mean_b, errors: ImuErrors | None = None, averaging_time_s=None) -> dict:
-    """Analytic coarse alignment of many mean vector pairs at once (see :func:`align.coarse_align`).
+    """Analytic coarse alignment of many mean vector pairs at once (see :func:`ins_testbed.align.coarse_align`).
 
     Parameters
     ----------
@@ -89,7 +89,7 @@ def coarse_align_batch(f_mean_b, w_mean_b, errors: ImuErrors | None = None, aver
 
 
 def predicted_sigma_batch(dcm_nb, lat_rad, errors: ImuErrors, averaging_time_s=None) -> dict:
-    """:func:`align.predicted_sigma` for many windows, each with its own averaging time.
+    """:func:`ins_testbed.align.predicted_sigma` for many windows, each with its own averaging time.
 
     Parameters
     ----------

@@ -38,7 +38,7 @@ class AlignTimingEnv(gym.Env):
     getting in, doors, engine, wind, tremor) shakes it.  Every step the agent sees summary
     statistics of the last ``decision_s`` seconds of IMU data and decides whether to add that
     stretch to the alignment, skip it, or finish.  On finishing, the testbed runs the analytic
-    coarse alignment (:func:`align.coarse_align`) on the collected samples and scores the azimuth
+    coarse alignment (:func:`ins_testbed.align.coarse_align`) on the collected samples and scores the azimuth
     against the truth.  Aligning on shaken samples ruins the azimuth; waiting too long costs time.
 
     ## Action Space

@@ -13,6 +13,20 @@ from ins_testbed import align
 from .experiment import DETECT_WINDOW_S, FALSE_ALARM_P, run_detector
 from .sim import ImuRecord
 
+#: The score fields of each detector in :func:`score_detectors`'s result (besides its statistic and
+#: decisions), in the order the tables, CSV files and recordings give them.
+SCORE_KEYS = (
+    "threshold",
+    "precision",
+    "recall",
+    "f1",
+    "false_still_fraction",
+    "latency_mean_s",
+    "latency_max_s",
+    "n_transitions",
+    "n_missed",
+)
+
 
 def score_detectors(rec: ImuRecord, spec=None, window_s: float = DETECT_WINDOW_S, p: float = FALSE_ALARM_P) -> dict:
     """Run every detector on a record and score it against ``rec.extras["still"]``.
@@ -33,21 +47,10 @@ def score_detectors(rec: ImuRecord, spec=None, window_s: float = DETECT_WINDOW_S
 
 def summary_rows(scores: dict) -> list[dict]:
     """JSON/CSV-ready rows: detector, threshold, precision, recall, f1, latency mean/max (s), missed."""
-    keys = (
-        "threshold",
-        "precision",
-        "recall",
-        "f1",
-        "false_still_fraction",
-        "latency_mean_s",
-        "latency_max_s",
-        "n_transitions",
-        "n_missed",
-    )
     rows = []
     for name, s in scores.items():
         row = {"detector": name}
-        for k in keys:
+        for k in SCORE_KEYS:
             v = s[k]
             row[k] = None if isinstance(v, float) and math.isnan(v) else v
         rows.append(row)

@@ -37,7 +37,7 @@ class MonteCarlo:
     runs : int
         Number of runs.
     duration, settle, timestep, imu_rate_hz : float
-        As in :class:`envs.experiment.Experiment` (a 2.5 ms timestep keeps 200 runs short; the IMU
+        As in :class:`ins_testbed.envs.experiment.Experiment` (a 2.5 ms timestep keeps 200 runs short; the IMU
         error statistics do not depend on it).
     lat_range_deg, azimuth_range_deg : (float, float)
         Uniform ranges of latitude and vehicle azimuth, deg.

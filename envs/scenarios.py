@@ -2,7 +2,7 @@
 
 A scenario file (read with the standard library's ``tomllib``) has an optional ``description``
 and any of these tables; times are seconds from the start of the run (settling included), masses
-kg, speeds m/s.  Every key is optional and defaults to the value in :mod:`envs.disturbances`.
+kg, speeds m/s.  Every key is optional and defaults to the value in :mod:`ins_testbed.envs.disturbances`.
 
 .. code-block:: toml
 

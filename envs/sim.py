@@ -18,7 +18,7 @@ Per physics step the loop prescribes (through rollout's per-step controls):
   for a 0.25 s chunk, rotated with the IMU attitude at mid-chunk: the neglected term is that
   difference times the attitude change within the chunk) so that the reading is the one MuJoCo
   would give with gravity updated at every step;
-* the disturbance forces of :mod:`envs.disturbances` (when given).
+* the disturbance forces of :mod:`ins_testbed.envs.disturbances` (when given).
 
 Memory is bounded: :meth:`ParkedVehicle.stream` yields the run chunk by chunk, so hours of simulated time
 never sit in memory unless the caller keeps them.
@@ -147,7 +147,7 @@ class ParkedVehicle:
         coordinates at the bodies' centres of mass, ``before_chunk(t0, t1, testbed)`` for mass
         changes, and optionally ``next_break(t)`` (the next model change after t, s),
         ``active(t_steps)`` (bool, for the stillness truth), ``base_offset_n(t_steps)`` (ground
-        displacement, m, ENU) and ``reset(testbed, rng)`` (see :mod:`envs.disturbances`).
+        displacement, m, ENU) and ``reset(testbed, rng)`` (see :mod:`ins_testbed.envs.disturbances`).
     """
 
     def __init__(

@@ -14,20 +14,6 @@ IMU_ENTITY = "world/vehicle/chassis/imu"
 CHASSIS_ENTITY = "world/vehicle/chassis"
 EVENTS_ENTITY = "events"
 
-#: The per-detector score fields logged as ``detect/<name>/score`` (see
-#: :func:`ins_testbed.envs.detect.score_detectors`).
-DETECTOR_SCORE_KEYS = (
-    "threshold",
-    "precision",
-    "recall",
-    "f1",
-    "false_still_fraction",
-    "latency_mean_s",
-    "latency_max_s",
-    "n_transitions",
-    "n_missed",
-)
-
 #: Colours (RGB, 0-255): the x, y, z axes; the truth; the estimates; the 1-sigma band; thresholds.
 AXIS_COLORS = [[230, 60, 60], [60, 200, 60], [70, 110, 240]]
 TRUE_COLOR = [235, 235, 235]

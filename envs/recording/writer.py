@@ -31,12 +31,12 @@ from ins_testbed.align.window import WindowEstimates, WindowTracker, growing_win
 from ins_testbed.models import frames
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
+from ..detect import SCORE_KEYS
 from ..report.review import format_or_na
 from ..sim import ImuRecord
 from .blueprint import default_blueprint
 from .entities import (
     CHASSIS_ENTITY,
-    DETECTOR_SCORE_KEYS,
     DIR_LEN_M,
     EST_COLOR,
     EVENTS_ENTITY,
@@ -270,7 +270,7 @@ class RunRecorder:
             Sim times of the scored samples, s.
         scores : dict
             :func:`ins_testbed.envs.detect.score_detectors`'s result: per detector name ``statistic`` (n,),
-            ``threshold``, ``still`` (n,) bool and the score fields of :data:`DETECTOR_SCORE_KEYS`.
+            ``threshold``, ``still`` (n,) bool and the score fields of :data:`ins_testbed.envs.detect.SCORE_KEYS`.
 
         Logged per detector: ``detect/<name>/statistic``, ``/threshold``, ``/still`` (0/1) and
         ``/log10`` as whole columns, ``/score`` static, and one event with its score at the last time.
@@ -301,7 +301,7 @@ class RunRecorder:
         log_gamma = math.log10(gamma) if math.isfinite(gamma) and gamma > 0 else math.nan
         self._series(f"{base}/log10", ["log10 statistic", "log10 threshold"], [TRUE_COLOR, THRESHOLD_COLOR])
         send(f"{base}/log10", idx, rr.Scalars.columns(scalars=np.stack([log_stat, np.full(n, log_gamma)], axis=1)))
-        values = {k: _plain(s[k]) for k in DETECTOR_SCORE_KEYS if k in s}
+        values = {k: _plain(s[k]) for k in SCORE_KEYS if k in s}
         self._rec.log(f"{base}/score", rr.AnyValues(**values), static=True)
         return (
             f"detector {name}: threshold {gamma:.4g}, precision {format_or_na(s.get('precision'), '.3f')}, "

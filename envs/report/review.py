@@ -19,7 +19,7 @@ def format_summary(s: dict) -> str:
     is_detect = bool(sc) and sc.get("command") == "detect"
     lines = [f"recording {s['path']}: ins-testbed {s['version'] or '?'} (Rerun {s['rerun_version'] or '?'})"]
     if sc:
-        lines.append(_detect_run_line(sc, s["imu"]) if is_detect else _scenario_line(sc, s["imu"]))
+        lines.append(_scenario_line(sc, s["imu"]))
     lines.append(_stream_line(s))
     lines += _final_lines(s["final"], is_detect)
     lines += _detector_lines(s.get("detectors") or {}, is_detect)
@@ -37,23 +37,18 @@ def format_or_na(v, spec: str) -> str:
     return format(v, spec)
 
 
-def _detect_run_line(sc: dict, imu) -> str:
-    """The scenario of an ``ins-testbed detect`` run: site, IMU, scored time, detector settings."""
-    site = sc.get("site", {})
-    nan = float("nan")
-    return (
-        f"detect run: scenario {sc.get('scenario', '?')}, lat {site.get('lat_deg', nan):g} deg, vehicle "
-        f"azimuth {site.get('azimuth_deg', nan):g} deg; IMU {imu}; "
-        f"{sc.get('duration', nan):g} s scored after {sc.get('settle', nan):g} s settling, "
-        f"seed {sc.get('seed', '?')}; detector window {sc.get('window_s', nan):g} s, false-alarm p "
-        f"{sc.get('false_alarm_p', nan):g}"
-    )
-
-
 def _scenario_line(sc: dict, imu) -> str:
-    """The scenario of an alignment run: site, slope, IMU, averaging time, disturbances and window."""
-    site = sc.get("site", {})
-    nan = float("nan")
+    """The run's scenario: site, IMU and times, and the detector settings (``detect``) or the slope,
+    disturbances and window (an alignment run)."""
+    site, nan = sc.get("site", {}), float("nan")
+    if sc.get("command") == "detect":
+        return (
+            f"detect run: scenario {sc.get('scenario', '?')}, lat {site.get('lat_deg', nan):g} deg, vehicle "
+            f"azimuth {site.get('azimuth_deg', nan):g} deg; IMU {imu}; "
+            f"{sc.get('duration', nan):g} s scored after {sc.get('settle', nan):g} s settling, "
+            f"seed {sc.get('seed', '?')}; detector window {sc.get('window_s', nan):g} s, false-alarm p "
+            f"{sc.get('false_alarm_p', nan):g}"
+        )
     return (
         f"scenario: lat {site.get('lat_deg', nan):g} deg, lon {site.get('lon_deg', nan):g} deg, "
         f"vehicle azimuth {site.get('azimuth_deg', nan):g} deg, slope "
