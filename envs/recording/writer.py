@@ -359,6 +359,8 @@ class RunRecorder:
 
         The estimates are logged at the times of the record's samples (see :meth:`log_estimates`).
         """
+        if self._window_spec is None:
+            raise RuntimeError("call start_window() before log_window_estimates()")
         _, _, errors, dcm_bs, lat, n_points, _ = self._window_spec
         f_b, w_b, t, dcm_nb = _window_arrays(rec, len(rec))
         est = growing_window_estimates(
