@@ -3,8 +3,13 @@
 Latitude from one IMU at rest (formula (4)), analytic coarse alignment (levelling and gyrocompass
 azimuth), the first-order error models of both, and longitude from a reference point along a rhumb
 line (formulas (7)-(11)).  Angles are in radians; frames and Euler conventions are those of
-:mod:`models.frames` (ENU navigation frame, ``dcm_nb`` maps body to ENU).  The paper's Table 1
-and Fig. 3 are reproduced in :mod:`align.paper`.
+:mod:`ins_testbed.models.frames` (ENU navigation frame, ``dcm_nb`` maps body to ENU).
+
+Modules: ``latitude``, ``coarse`` (the analytic alignment), ``errors`` (first-order error models),
+``rhumb`` (longitude), ``window`` (growing-window sums and estimates), ``stillness/`` (SHOE, MV,
+MAG, ARE), ``allan`` (Allan deviation and its fit), ``logs/`` (recorded CSV and PSINS logs), ``paper``
+(Table 1 and Fig. 3 numbers).  Nothing here imports MuJoCo or ``ins_testbed.envs``, and nothing
+draws or prints: presentation lives in ``ins_testbed.envs.report``.
 """
 
 from ._inputs import PARALLEL_SIN_TOL, POLE_LATITUDE_LIMIT
