@@ -1,5 +1,7 @@
 """The paper's Table 1 and Fig. 3, kept as data and recomputed from formulas (7)-(11).
 
+Numbers only: the CSV file and the figure are drawn by :mod:`ins_testbed.envs.report`.
+
 Table 1 (lambda0 = 30 deg, phi0 = 50 deg, phi = 48 deg, A = -58 deg) lists the longitude error
 (11) for pairs of azimuth and latitude errors, all in arc minutes.  Fig. 3 plots the absolute error
 of the approximate longitude difference (8) against the exact (7), versus azimuth, for
@@ -8,8 +10,6 @@ phi = 46, 47, 48 deg and phi0 = 50 deg.  Both are pure geometry: no Earth consta
 
 from __future__ import annotations
 
-import csv
-from pathlib import Path
 from typing import NamedTuple
 
 import numpy as np
@@ -36,7 +36,8 @@ FIG3_AZIMUTHS_DEG = np.linspace(-85.0, 85.0, 341)
 
 FIG3_LATS_DEG = (46.0, 47.0, 48.0)
 
-_FORMULA = {"taylor": "(8)", "mean": "(9)"}
+#: The approximate rhumb formulas of Fig. 3: method name and the paper's equation number.
+FIG3_FORMULAS = {"taylor": "(8)", "mean": "(9)"}
 
 
 class Table1Row(NamedTuple):
@@ -90,14 +91,20 @@ def fig3_curves(
     ndarray, shape (k, m)
         ``|d_lambda_method - d_lambda_(7)|``, arcmin.
     """
-    if method not in _FORMULA:
-        raise ValueError(f"method {method!r} is not one of {', '.join(_FORMULA)}")
+    if method not in FIG3_FORMULAS:
+        raise ValueError(f"method {method!r} is not one of {', '.join(FIG3_FORMULAS)}")
     lat = np.deg2rad(np.asarray(lats_deg, dtype=float))[:, None]
     azimuth = np.deg2rad(np.asarray(azimuths_deg, dtype=float))[None, :]
     lat0 = np.deg2rad(lat0_deg)
     approx = rhumb_longitude(lat0, 0.0, lat, azimuth, method=method)
     exact = rhumb_longitude(lat0, 0.0, lat, azimuth, method="exact")
     return np.abs(approx - exact) / ARCMIN
+
+
+def fig3_max_error(method: str = "taylor") -> np.ndarray:
+    """Largest Fig. 3 error of ``method`` over the plotted azimuths, per latitude of :data:`FIG3_LATS_DEG`,
+    arc minutes, shape (k,)."""
+    return np.max(fig3_curves(method=method), axis=1)
 
 
 def sphere_vs_ellipsoid() -> dict:
@@ -110,54 +117,3 @@ def sphere_vs_ellipsoid() -> dict:
         "ellipsoid_deg": float(np.rad2deg(ellipsoid)),
         "diff_arcmin": float((sphere - ellipsoid) / ARCMIN),
     }
-
-
-def _write_table1(path: Path) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(["d_azimuth_arcmin", "d_lat_arcmin", "paper_d_lon_arcmin", "d_lon_arcmin", "diff_arcmin"])
-        for r in table1():
-            w.writerow([f"{r.d_azimuth:g}", f"{r.d_lat:g}", f"{r.paper_d_lon:.2f}", f"{r.d_lon:.4f}", f"{r.diff:+.4f}"])
-
-
-def _plot_fig3(path: Path, method: str) -> None:
-    # Figure + Agg canvas directly: no pyplot, so no global backend switch for the caller.
-    from matplotlib.backends.backend_agg import FigureCanvasAgg
-    from matplotlib.figure import Figure
-
-    curves = fig3_curves(FIG3_AZIMUTHS_DEG, FIG3_LATS_DEG, 50.0, method)
-    fig = Figure(figsize=(7.0, 4.5), layout="constrained")
-    FigureCanvasAgg(fig)
-    ax = fig.add_subplot()
-    for lat_deg, curve in zip(FIG3_LATS_DEG, curves):
-        ax.plot(FIG3_AZIMUTHS_DEG, curve, label=f"phi = {lat_deg:g} deg")
-    ax.set_xlabel("azimuth A (deg)")
-    ax.set_ylabel("|error of longitude difference| (arcmin)")
-    ax.set_title(f"Fig. 3: rhumb longitude difference, {_FORMULA[method]} against exact (7), phi0 = 50 deg")
-    ax.grid(True, alpha=0.3)
-    ax.legend()
-    fig.savefig(path, dpi=120)
-
-
-def write_paper_outputs(out_dir) -> tuple[Path, Path, Path]:
-    """Write ``table1.csv``, ``fig3_taylor.png`` and ``fig3_mean.png`` into ``out_dir`` (created).
-
-    Returns
-    -------
-    tuple of Path
-        The three files, in that order.
-
-    Raises
-    ------
-    ValueError
-        ``out_dir`` exists and is not a directory.
-    """
-    out = Path(out_dir)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"output directory {str(out)!r} exists and is not a directory")
-    out.mkdir(parents=True, exist_ok=True)
-    paths = (out / "table1.csv", out / "fig3_taylor.png", out / "fig3_mean.png")
-    _write_table1(paths[0])
-    _plot_fig3(paths[1], "taylor")
-    _plot_fig3(paths[2], "mean")
-    return paths

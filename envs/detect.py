@@ -1,12 +1,11 @@
-"""Stillness detectors scored against the simulation's truth labels (``ins-testbed detect``)."""
+"""Stillness detectors scored against the simulation's truth labels (``ins-testbed detect``).
+
+Numbers only: the table, CSV file and figure are made by :mod:`ins_testbed.envs.report`.
+"""
 
 from __future__ import annotations
 
-import csv
 import math
-from pathlib import Path
-
-import numpy as np
 
 from ins_testbed import align
 
@@ -52,60 +51,3 @@ def summary_rows(scores: dict) -> list[dict]:
             row[k] = None if isinstance(v, float) and math.isnan(v) else v
         rows.append(row)
     return rows
-
-
-def write_csv(rows: list[dict], path: Path) -> None:
-    with open(path, "w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
-        w.writeheader()
-        w.writerows(rows)
-
-
-def plot_detectors(rec: ImuRecord, scores: dict, events, path: Path, title: str) -> None:
-    """One panel per detector: the statistic (log scale) and its threshold over the truth labels."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(11, 2.2 * len(scores) + 1), constrained_layout=True)
-    axes = fig.subplots(len(scores), 1, sharex=True)
-    t = rec.t
-    still = rec.extras["still"]
-    for ax, (name, s) in zip(np.atleast_1d(axes), scores.items()):
-        ax.fill_between(
-            t,
-            0,
-            1,
-            where=still,
-            transform=ax.get_xaxis_transform(),
-            color="tab:green",
-            alpha=0.15,
-            step="mid",
-            label="truth: still",
-        )
-        ax.fill_between(
-            t,
-            0,
-            1,
-            where=s["still"],
-            transform=ax.get_xaxis_transform(),
-            color="tab:blue",
-            alpha=0.15,
-            step="mid",
-            label="declared still",
-        )
-        stat = np.where(np.isfinite(s["statistic"]), s["statistic"], np.nan)
-        ax.semilogy(t, np.maximum(stat, 1e-3), lw=0.7, color="k", label="statistic")
-        ax.axhline(s["threshold"], color="tab:red", lw=1, ls="--", label=f"threshold {s['threshold']:.3g}")
-        for t0, _, _text in events:
-            if t[0] <= t0 <= t[-1]:
-                ax.axvline(t0, color="tab:orange", lw=0.6, alpha=0.7)
-        prec, rec_ = s["precision"], s["recall"]
-        ax.set_ylabel(f"{name.upper()} statistic [-]")
-        ax.set_title(
-            f"{name.upper()}: precision {prec:.3f}, recall {rec_:.3f}, latency {s['latency_mean_s']:.2f} s mean",
-            fontsize=9,
-            loc="left",
-        )
-        ax.legend(loc="upper right", fontsize=7, ncol=4)
-    np.atleast_1d(axes)[-1].set_xlabel("simulated time [s]  (orange lines: disturbance events)")
-    fig.suptitle(title)
-    fig.savefig(path, dpi=110)

@@ -25,9 +25,8 @@ from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 from . import seeds
 from .scenarios import Scenario, load_scenario
 from .sim import ImuRecord, ParkedVehicle
+from .windows import WINDOWS
 
-#: Alignment windows: every sample after settling, the best detector, or one detector by name.
-WINDOWS = ("all", "auto") + align.DETECTORS
 #: Detector window (s) and false-alarm probability per window used to set its threshold.
 DETECT_WINDOW_S = 0.5
 FALSE_ALARM_P = 1e-3
@@ -196,11 +195,8 @@ def stillness_mask(rec: ImuRecord, method: str, spec=None) -> np.ndarray:
     return run_detector(rec, AUTO_DETECTOR if method == "auto" else method, spec)[1]
 
 
-def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
-    """Align on a record (on the samples ``exp.window`` accepts) and compare with its truth: the
-    ``window, truth, estimate, error, predicted_sigma`` parts of the ``ins-testbed align --json``
-    object."""
-    rng = rng if rng is not None else seeds.stream(exp.seed, seeds.SIGHTING)
+def _window(rec: ImuRecord, exp: Experiment, spec=None) -> tuple[np.ndarray, dict]:
+    """The samples ``exp.window`` accepts (bool (n,)) and the ``window`` part of the result."""
     mask = stillness_mask(rec, exp.window, spec)
     if mask.sum() < 2:
         raise ValueError(
@@ -215,31 +211,21 @@ def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
     }
     if "still" in rec.extras:
         window["truth_still_fraction"] = float(rec.extras["still"].mean())
-    rec = rec.slice(mask)
-    t_avg = len(rec) * rec.dt_out
-    errors = imu_errors(spec, t_avg, rec.specific_force.mean(axis=0), rec.rate.mean(axis=0))
-    est = align.coarse_align(rec.specific_force, rec.rate, errors=errors, averaging_time=t_avg)
-    dcm_bs = exp.mount.dcm_bs
-    az, pitch, roll = (float(x) for x in frames.euler_from_dcm(est.dcm @ dcm_bs.T))
-    # The truth is the vehicle's attitude averaged over the samples aligned on (which is what a
-    # static alignment estimates when the vehicle settles into a new tilt during the window).
-    az_t, pitch_t, roll_t = truth_attitude(rec)
+    return mask, window
 
-    lat_t, lon_t = exp.site.lat_rad, math.radians(exp.site.lon_deg)
-    lat0_deg, lon0_deg = exp.reference_point()
-    lat0, lon0 = math.radians(lat0_deg), math.radians(lon0_deg)
-    # The course from the reference point to the vehicle; the vehicle sights the reverse bearing,
-    # and tan(A) is the same for both directions.
-    course_t = rhumb_course(lat0, lon0, lat_t, lon_t)
+
+def _sighted_longitude(exp: Experiment, ref_rad, course_t: float, lat_est: float, az_est: float, az_t: float, rng):
+    """Longitude (rad) along the rhumb line from the reference point ``ref_rad`` (lat0, lon0, rad), on
+    the course the vehicle sights: its estimated azimuth plus the bearing of the point in its body,
+    which is known from the true geometry (``course_t``, ``az_t``, rad) up to a sighting error."""
     sight_err = math.radians(exp.sight_error_arcsec / 3600.0) * float(rng.standard_normal())
     bearing_body = course_t - az_t + sight_err  # known from the geometry (plus a sighting error)
-    course_est = az + bearing_body
-    lon_est = float(align.rhumb_longitude(lat0, lon0, est.latitude, course_est, exp.rhumb))
+    course_est = az_est + bearing_body
+    return float(align.rhumb_longitude(*ref_rad, lat_est, course_est, exp.rhumb))
 
-    truth = {"latitude": lat_t, "longitude": lon_t, "azimuth": az_t, "roll": roll_t, "pitch": pitch_t}
-    estimate = {"latitude": est.latitude, "longitude": lon_est, "azimuth": az, "roll": roll, "pitch": pitch}
-    error = {k: float(wrap_pi(estimate[k] - truth[k])) for k in QUANTITIES}
 
+def _predicted_sigma(est: align.Alignment, errors, exp: Experiment, lat0: float, course_t: float) -> dict:
+    """Predicted 1-sigma (rad) of each of :data:`QUANTITIES` (0 for the ideal IMU, ``errors`` None)."""
     sigma = {k: 0.0 for k in QUANTITIES}
     if errors is not None:
         # Predicted 1-sigma of the vehicle's angles: those of the IMU frame's estimate (the mount is
@@ -247,19 +233,55 @@ def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
         s = est.sigma
         sigma.update({k: float(s[k]) for k in ("latitude", "azimuth", "roll", "pitch")})
     # Formula (11) is linear in the azimuth and latitude errors: propagate their sigmas through it.
+    lat_t = exp.site.lat_rad
     sd_course = math.hypot(sigma["azimuth"], math.radians(exp.sight_error_arcsec / 3600.0))
     dlon_daz = float(align.longitude_error(lat0, lat_t, course_t, 1.0, 0.0))
     dlon_dlat = float(align.longitude_error(lat0, lat_t, course_t, 0.0, 1.0))
     sigma["longitude"] = math.hypot(dlon_daz * sd_course, dlon_dlat * sigma["latitude"])
+    return sigma
 
+
+def _deg(angles_rad: dict) -> dict:
+    """``{name_deg: value}`` in degrees, azimuths in [0, 360)."""
+    return {f"{k}_deg": math.degrees(v) % 360.0 if k == "azimuth" else math.degrees(v) for k, v in angles_rad.items()}
+
+
+def _arcsec(angles_rad: dict) -> dict:
+    """``{name_arcsec: value}`` in arcseconds."""
+    return {f"{k}_arcsec": v * ARCSEC_PER_RAD for k, v in angles_rad.items()}
+
+
+def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
+    """Align on a record (on the samples ``exp.window`` accepts) and compare with its truth: the
+    ``window, truth, estimate, error, predicted_sigma`` parts of the ``ins-testbed align --json``
+    object."""
+    rng = rng if rng is not None else seeds.stream(exp.seed, seeds.SIGHTING)
+    mask, window = _window(rec, exp, spec)
+    rec = rec.slice(mask)
+    t_avg = len(rec) * rec.dt_out
+    errors = imu_errors(spec, t_avg, rec.specific_force.mean(axis=0), rec.rate.mean(axis=0))
+    est = align.coarse_align(rec.specific_force, rec.rate, errors=errors, averaging_time=t_avg)
+    az, pitch, roll = (float(x) for x in frames.euler_from_dcm(est.dcm @ exp.mount.dcm_bs.T))
+    # The truth is the vehicle's attitude averaged over the samples aligned on (which is what a
+    # static alignment estimates when the vehicle settles into a new tilt during the window).
+    az_t, pitch_t, roll_t = truth_attitude(rec)
+
+    lat_t, lon_t = exp.site.lat_rad, math.radians(exp.site.lon_deg)
+    lat0, lon0 = (math.radians(v) for v in exp.reference_point())
+    # The course from the reference point to the vehicle; the vehicle sights the reverse bearing,
+    # and tan(A) is the same for both directions.
+    course_t = rhumb_course(lat0, lon0, lat_t, lon_t)
+    lon_est = _sighted_longitude(exp, (lat0, lon0), course_t, est.latitude, az, az_t, rng)
+
+    truth = {"latitude": lat_t, "longitude": lon_t, "azimuth": az_t, "roll": roll_t, "pitch": pitch_t}
+    estimate = {"latitude": est.latitude, "longitude": lon_est, "azimuth": az, "roll": roll, "pitch": pitch}
+    error = {k: float(wrap_pi(estimate[k] - truth[k])) for k in QUANTITIES}
     return {
         "window": window,
-        "truth": {f"{k}_deg": math.degrees(v) % 360.0 if k == "azimuth" else math.degrees(v) for k, v in truth.items()},
-        "estimate": {
-            f"{k}_deg": math.degrees(v) % 360.0 if k == "azimuth" else math.degrees(v) for k, v in estimate.items()
-        },
-        "error": {f"{k}_arcsec": v * ARCSEC_PER_RAD for k, v in error.items()},
-        "predicted_sigma": {f"{k}_arcsec": v * ARCSEC_PER_RAD for k, v in sigma.items()},
+        "truth": _deg(truth),
+        "estimate": _deg(estimate),
+        "error": _arcsec(error),
+        "predicted_sigma": _arcsec(_predicted_sigma(est, errors, exp, lat0, course_t)),
     }
 
 

@@ -7,20 +7,21 @@ it or how many there were: results are bit-identical for any ``--jobs``.
 
 from __future__ import annotations
 
-import csv
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
 from dataclasses import dataclass
 from multiprocessing import get_context
-from pathlib import Path
 
 import numpy as np
 
+from ins_testbed import align
+from ins_testbed.models import frames
+from ins_testbed.models.imu import resolve_imu
 from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .experiment import QUANTITIES, Experiment, run_experiment
+from .experiment import QUANTITIES, Experiment, Simulation, imu_errors, run_experiment, truth_attitude
 
 #: Averaging times of the grade comparison, s.
 GRADE_TIMES_S = (10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
@@ -110,6 +111,24 @@ def _mp_context():
     return get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else get_context("spawn")
 
 
+def _worker_count(jobs: int) -> int:
+    """Worker processes for ``jobs`` (0: one per core), refusing a negative count."""
+    jobs = (os.cpu_count() or 1) if jobs == 0 else int(jobs)
+    if jobs < 1:
+        raise ValueError(f"jobs {jobs!r} must be >= 1 (or 0 for one per core)")
+    return jobs
+
+
+def _map_runs(fn, tasks: list, jobs: int, chunksize: int = 1):
+    """``fn`` over ``tasks``, results in task order: in this process for one job, else on a pool of
+    ``min(jobs, len(tasks))`` worker processes."""
+    if jobs == 1:
+        yield from map(fn, tasks)
+        return
+    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_mp_context()) as pool:
+        yield from pool.map(fn, tasks, chunksize=chunksize)
+
+
 def _run_one(args):
     mc, i = args
     result, _ = run_experiment(mc.experiment(i))
@@ -126,23 +145,13 @@ def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None) -> list[dict]:
     progress : callable, optional
         Called with 1 after each finished run.
     """
-    jobs = (os.cpu_count() or 1) if jobs == 0 else int(jobs)
-    if jobs < 1:
-        raise ValueError(f"jobs {jobs!r} must be >= 1 (or 0 for one per core)")
+    jobs = _worker_count(jobs)
     tasks = [(mc, i) for i in range(mc.runs)]
     results: list = [None] * mc.runs
-    if jobs == 1:
-        for t in tasks:
-            i, r = _run_one(t)
-            results[i] = r
-            if progress:
-                progress(1)
-        return results
-    with ProcessPoolExecutor(max_workers=min(jobs, mc.runs), mp_context=_mp_context()) as pool:
-        for i, r in pool.map(_run_one, tasks, chunksize=max(1, mc.runs // (8 * jobs))):
-            results[i] = r
-            if progress:
-                progress(1)
+    for i, r in _map_runs(_run_one, tasks, jobs, chunksize=max(1, mc.runs // (8 * jobs))):
+        results[i] = r
+        if progress:
+            progress(1)
     return results
 
 
@@ -171,63 +180,11 @@ def statistics(results: list[dict]) -> dict:
     return out
 
 
-def write_runs_csv(results: list[dict], path: Path) -> None:
-    fields = ["run", "lat_deg", "azimuth_deg", "slope_pitch_deg", "slope_roll_deg", "seed"]
-    fields += [f"error_{q}_arcsec" for q in QUANTITIES] + [f"sigma_{q}_arcsec" for q in QUANTITIES]
-    with open(path, "w", newline="") as fh:
-        w = csv.writer(fh)
-        w.writerow(fields)
-        for i, r in enumerate(results):
-            s = r["scenario"]
-            w.writerow(
-                [
-                    i,
-                    s["site"]["lat_deg"],
-                    s["site"]["azimuth_deg"],
-                    s["site"]["slope_pitch_deg"],
-                    s["site"]["slope_roll_deg"],
-                    s["seed"],
-                ]
-                + [r["error"][f"{q}_arcsec"] for q in QUANTITIES]
-                + [r["predicted_sigma"][f"{q}_arcsec"] for q in QUANTITIES]
-            )
-
-
-def plot_errors(results: list[dict], stats: dict, path: Path, title: str) -> None:
-    """Histogram of each error with the error model's predicted normal density over it."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(14, 3.4), constrained_layout=True)
-    axes = fig.subplots(1, len(QUANTITIES))
-    for ax, q in zip(axes, QUANTITIES):
-        key = f"{q}_arcsec"
-        e = np.array([r["error"][key] for r in results])
-        st = stats[key]
-        ax.hist(e, bins=max(10, int(np.sqrt(len(e)))), density=True, color="tab:blue", alpha=0.6, label="Monte Carlo")
-        s = st["predicted_sigma"]
-        if s > 0:
-            x = np.linspace(min(e.min(), -4 * s), max(e.max(), 4 * s), 300)
-            ax.plot(
-                x, np.exp(-0.5 * ((x - st["mean"]) / s) ** 2) / (s * math.sqrt(2 * math.pi)), "r-", label="error model"
-            )
-        ax.set_title(f"{q}\nstd {st['std']:.3g}, model {s:.3g}", fontsize=9)
-        ax.set_xlabel(f"{q} error [arcsec]")
-    axes[0].set_ylabel("density [1/arcsec]")
-    axes[0].legend(fontsize=8)
-    fig.suptitle(title)
-    fig.savefig(path, dpi=110)
-
-
 # --------------------------------------------------------------------------------------------------
 # Grade comparison: accuracy against averaging time for every preset
 # --------------------------------------------------------------------------------------------------
 def _grade_one(args):
     """Errors of latitude and azimuth for growing averaging windows of one long run."""
-    from ins_testbed import align
-    from ins_testbed.models import frames
-
-    from .experiment import Simulation, truth_attitude
-
     mc, i, times = args
     exp = mc.experiment(i)  # its duration is the longest of the times
     rec = Simulation.of(exp).run()
@@ -245,6 +202,43 @@ def _grade_one(args):
             d_az = math.nan
         out.append((lat - exp.site.lat_rad, d_az))
     return i, out
+
+
+def _grade_errors(mc: MonteCarlo, times, jobs: int, progress=None) -> np.ndarray:
+    """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, shape
+    (runs, len(times), 2); NaN where the azimuth is undefined."""
+    errs = np.full((mc.runs, len(times), 2), np.nan)
+    for i, e in _map_runs(_grade_one, [(mc, i, tuple(times)) for i in range(mc.runs)], jobs):
+        errs[i] = e
+        if progress:
+            progress(1)
+    return errs
+
+
+def _grade_sigmas(imu: str, lat_deg: float, times) -> tuple[list[float], list[float]]:
+    """The error model's 1-sigma of latitude and azimuth (arcsec) at each averaging time (0 for the ideal IMU)."""
+    spec = resolve_imu(imu)
+    lat_sig, az_sig = [], []
+    for t in times:
+        if spec is None:
+            lat_sig.append(0.0)
+            az_sig.append(0.0)
+            continue
+        s = align.predicted_sigma(np.eye(3), math.radians(lat_deg), imu_errors(spec, duration_s=t), t)
+        lat_sig.append(float(s["latitude"]) * ARCSEC_PER_RAD)
+        az_sig.append(float(s["azimuth"]) * ARCSEC_PER_RAD)
+    return lat_sig, az_sig
+
+
+def _grade_verdict(lat_rms_arcsec: float) -> str:
+    """What a latitude RMS error (arcsec) makes of a grade: see :func:`grade_comparison`."""
+    if lat_rms_arcsec < 60:
+        return "better than 1 arcmin"
+    if lat_rms_arcsec < 3600:
+        return "better than 1 deg"
+    if lat_rms_arcsec < 20 * 3600:
+        return "worse than 1 deg"
+    return "not at all"
 
 
 def grade_comparison(
@@ -265,13 +259,8 @@ def grade_comparison(
     than 1 deg"``, ``"worse than 1 deg"`` or ``"not at all"`` (RMS beyond 20 deg, where the
     estimate carries no information about the place).
     """
-    from ins_testbed import align
-    from ins_testbed.models.imu import resolve_imu
-
-    from .experiment import imu_errors
-
+    jobs = _worker_count(jobs)
     out = {}
-    jobs = (os.cpu_count() or 1) if jobs == 0 else int(jobs)
     for name in presets:
         mc = MonteCarlo(
             imu=name,
@@ -282,80 +271,16 @@ def grade_comparison(
             lat_range_deg=(lat_deg, lat_deg),
             max_slope_deg=0.0,
         )
-        tasks = [(mc, i, tuple(times)) for i in range(runs)]
-        errs = np.full((runs, len(times), 2), np.nan)
-        if jobs == 1:
-            it = map(_grade_one, tasks)
-            pool = None
-        else:
-            pool = ProcessPoolExecutor(max_workers=min(jobs, runs), mp_context=_mp_context())
-            it = pool.map(_grade_one, tasks)
-        try:
-            for i, e in it:
-                errs[i] = e
-                if progress:
-                    progress(1)
-        finally:
-            if pool is not None:
-                pool.shutdown()
+        errs = _grade_errors(mc, times, jobs, progress)
         lat_rms = np.sqrt(np.nanmean(errs[..., 0] ** 2, axis=0)) * ARCSEC_PER_RAD
         az_rms = np.sqrt(np.nanmean(errs[..., 1] ** 2, axis=0)) * ARCSEC_PER_RAD
-        spec = resolve_imu(name)
-        lat_sig, az_sig = [], []
-        for t in times:
-            if spec is None:
-                lat_sig.append(0.0), az_sig.append(0.0)
-                continue
-            errors = imu_errors(spec, duration_s=t)
-            dcm = np.eye(3)
-            s = align.predicted_sigma(dcm, math.radians(lat_deg), errors, t)
-            lat_sig.append(float(s["latitude"]) * ARCSEC_PER_RAD)
-            az_sig.append(float(s["azimuth"]) * ARCSEC_PER_RAD)
-        final = lat_rms[-1]
-        verdict = (
-            "better than 1 arcmin"
-            if final < 60
-            else "better than 1 deg"
-            if final < 3600
-            else "worse than 1 deg"
-            if final < 20 * 3600
-            else "not at all"
-        )
+        lat_sig, az_sig = _grade_sigmas(name, lat_deg, times)
         out[name] = {
             "times_s": list(times),
             "lat_rms": lat_rms.tolist(),
             "az_rms": az_rms.tolist(),
             "lat_sigma": lat_sig,
             "az_sigma": az_sig,
-            "verdict": verdict,
+            "verdict": _grade_verdict(lat_rms[-1]),
         }
     return out
-
-
-def plot_grades(grades: dict, path: Path, lat_deg: float) -> None:
-    """Latitude and azimuth accuracy against averaging time, one line per IMU grade (log-log)."""
-    from matplotlib.figure import Figure
-
-    fig = Figure(figsize=(12, 4.5), constrained_layout=True)
-    ax_lat, ax_az = fig.subplots(1, 2)
-    for (name, g), color in zip(grades.items(), ("tab:green", "tab:blue", "tab:orange", "tab:red", "tab:purple")):
-        t = g["times_s"]
-        ax_lat.loglog(t, np.array(g["lat_rms"]) / 60, "o-", color=color, label=f"{name} (simulated)")
-        ax_az.loglog(t, np.array(g["az_rms"]) / 60, "o-", color=color, label=f"{name} (simulated)")
-        if any(g["lat_sigma"]):
-            # A first-order model past 180 deg only says "far beyond linear": not drawn.
-            for ax, key in ((ax_lat, "lat_sigma"), (ax_az, "az_sigma")):
-                sig = np.array(g[key], dtype=float)
-                ax.loglog(t, np.where(sig < 180 * 3600, sig, np.nan) / 60, "--", color=color, alpha=0.7)
-    for ax, what in ((ax_lat, "latitude"), (ax_az, "azimuth")):
-        ax.axhline(1.0, color="k", lw=0.8, ls=":")
-        ax.axhline(60.0, color="k", lw=0.8, ls=":")
-        ax.text(min(grades[next(iter(grades))]["times_s"]), 1.1, "1 arcmin", fontsize=8)
-        ax.text(min(grades[next(iter(grades))]["times_s"]), 66, "1 deg", fontsize=8)
-        ax.set_xlabel("averaging time [s]")
-        ax.set_ylabel(f"RMS {what} error [arcmin]")
-        ax.grid(True, which="both", alpha=0.3)
-    ax_lat.set_title(f"Latitude by formula (4) at {lat_deg:g} deg (dashed: error model)")
-    ax_az.set_title("Azimuth by analytic gyrocompassing (dashed: error model)")
-    ax_lat.legend(fontsize=8)
-    fig.savefig(path, dpi=110)

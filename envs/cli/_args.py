@@ -50,3 +50,8 @@ def seed(text: str) -> int:
     if v < 0:
         raise argparse.ArgumentTypeError(f"{text!r} must be >= 0")
     return v
+
+
+def default_first(choices, default: str) -> tuple:
+    """A library's tuple of choices with the option's default moved to the front, as ``--help`` lists them."""
+    return (default, *(c for c in choices if c != default))

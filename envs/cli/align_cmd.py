@@ -5,9 +5,13 @@ from __future__ import annotations
 import json
 import sys
 
-from ._args import finite_float, nonneg_float, positive_float, seed
+from ins_testbed.align.rhumb import METHODS as RHUMB_METHODS
+
+from ..windows import WINDOWS
+from ._args import default_first, finite_float, nonneg_float, positive_float, seed
 
 
+# One declaration per option, grouped as `--help` shows them: long, but flat and read top to bottom.
 def add_parser(sub) -> None:
     p = sub.add_parser(
         "align",
@@ -65,7 +69,7 @@ def add_parser(sub) -> None:
     g.add_argument(
         "--window",
         default="all",
-        choices=("all", "auto", "shoe", "mv", "mag", "are"),
+        choices=WINDOWS,
         help="samples to align on: all after settling (default), auto (the best detector), "
         "or those one stillness detector accepts",
     )
@@ -81,7 +85,7 @@ def add_parser(sub) -> None:
     g.add_argument(
         "--rhumb",
         default="ellipsoid",
-        choices=("ellipsoid", "exact", "taylor", "mean"),
+        choices=default_first(RHUMB_METHODS, "ellipsoid"),
         help="rhumb formula: WGS-84 ellipsoid, or the paper's (7) exact, (8) taylor, (9) mean",
     )
     g = p.add_argument_group("output")
@@ -144,42 +148,10 @@ def run(args) -> int:
     if args.json:
         print(json.dumps(result, indent=2))
     else:
-        print(format_result(result))
+        from ..report.tables import alignment_table
+
+        print(alignment_table(result))
     return 0
-
-
-def format_result(result: dict) -> str:
-    """The human-readable table of truth, estimate, error and predicted 1-sigma."""
-    sc = result["scenario"]
-    lines = [
-        f"site lat {sc['site']['lat_deg']:g} deg, lon {sc['site']['lon_deg']:g} deg, vehicle azimuth "
-        f"{sc['site']['azimuth_deg']:g} deg, slope "
-        f"{sc['site']['slope_pitch_deg']:g}/{sc['site']['slope_roll_deg']:g} deg; "
-        f"IMU {sc['imu']}, {sc['duration']:g} s averaged after {sc['settle']:g} s settling",
-        f"reference point lat {sc['ref_lat_deg']:.6f} deg, lon {sc['ref_lon_deg']:.6f} deg, "
-        f"rhumb formula {sc['rhumb']}",
-    ]
-    w = result.get("window")
-    if w and (sc.get("scenario", "calm") != "calm" or w["method"] != "all"):
-        still = f", truly still {100 * w['truth_still_fraction']:.1f} %" if "truth_still_fraction" in w else ""
-        lines.append(
-            f"scenario {sc.get('scenario')}: aligned on {w['samples']} samples "
-            f"({100 * w['accepted_fraction']:.1f} % accepted by window {w['method']}{still})"
-        )
-    if w and w.get("saturated_samples"):
-        lines.append(
-            f"warning: {w['saturated_samples']} of the aligned samples saturated the IMU (clipped at its range)"
-        )
-    lines += [
-        "",
-        f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",
-    ]
-    for k in ("latitude", "longitude", "azimuth", "roll", "pitch"):
-        lines.append(
-            f"{k:10s} {result['truth'][k + '_deg']:15.7f} {result['estimate'][k + '_deg']:15.7f} "
-            f"{result['error'][k + '_arcsec']:15.4f} {result['predicted_sigma'][k + '_arcsec']:17.4f}"
-        )
-    return "\n".join(lines)
 
 
 def _run_log(args) -> int:

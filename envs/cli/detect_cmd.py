@@ -43,52 +43,20 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    from ins_testbed.models.scene import Site
+    from ..detect import summary_rows
+    from ..report.tables import detectors_table
 
-    from ..detect import plot_detectors, score_detectors, summary_rows, write_csv
-    from ..experiment import DETECT_WINDOW_S, FALSE_ALARM_P, Experiment, Simulation
-    from ..progress import progress_bar
-
-    window_s = args.window_s or DETECT_WINDOW_S
-    p = args.false_alarm or FALSE_ALARM_P
-    if not 0 < p < 1:
-        raise ValueError(f"--false-alarm {p!r} must be in (0, 1)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    exp = Experiment(
-        site=Site(args.lat, 0.0, args.azimuth),
-        imu=args.imu,
-        duration=args.duration,
-        settle=args.settle,
-        seed=args.seed,
-        scenario=args.scenario,
-    )
-    sim = Simulation.of(exp)
-    sc = sim.scenario
-    with progress_bar(exp.settle + exp.duration, "simulating", disable=args.json) as bar:
-        if args.rrd:
-            rec, scores = _record(args, sim, window_s, p, bar)
-        else:
-            rec = sim.run(progress=bar)
-            scores = score_detectors(rec, sim.vehicle.imu_spec, window_s, p)
+    window_s, p, out = _check(args)
+    sim = _simulation(args)
+    rec, scores = _simulate(args, sim, window_s, p)
     rows = summary_rows(scores)
-    out.mkdir(parents=True, exist_ok=True)
-    write_csv(rows, out / "detect.csv")
-    plot_detectors(
-        rec,
-        scores,
-        sc.events(),
-        out / "detect.png",
-        f"scenario {sc.name}, IMU {args.imu}: stillness detectors against the truth",
-    )
+    files = _write_files(out, rec, scores, rows, sim.scenario, args.imu) + ([str(args.rrd)] if args.rrd else [])
     still_frac = float(rec.extras["still"].mean())
-    files = [str(out / "detect.csv"), str(out / "detect.png")] + ([str(args.rrd)] if args.rrd else [])
     if args.json:
         print(
             json.dumps(
                 {
-                    "scenario": sc.name,
+                    "scenario": sim.scenario.name,
                     "imu": args.imu,
                     "duration_s": args.duration,
                     "truth_still_fraction": still_frac,
@@ -99,27 +67,73 @@ def run(args) -> int:
             )
         )
         return 0
-    print(f"scenario {sc.name} ({sc.description or 'no description'})")
-    print(
-        f"IMU {args.imu}; {args.duration:g} s scored after {args.settle:g} s settling; truly still "
-        f"{100 * still_frac:.1f} % of samples; window {window_s:g} s, false-alarm p {p:g}"
+    table = detectors_table(
+        rows,
+        scenario=sim.scenario,
+        imu=args.imu,
+        duration_s=args.duration,
+        settle_s=args.settle,
+        still_fraction=still_frac,
+        window_s=window_s,
+        false_alarm_p=p,
     )
-    print(
-        f"{'detector':9s} {'threshold':>10s} {'precision':>10s} {'recall':>8s} {'f1':>7s} "
-        f"{'latency mean [s]':>17s} {'max [s]':>8s} {'missed':>7s}"
-    )
-    for r in rows:
-
-        def f(v, fmt):
-            return format(v, fmt) if v is not None else "n/a"
-
-        print(
-            f"{r['detector']:9s} {f(r['threshold'], '10.3g')} {f(r['precision'], '10.3f')} {f(r['recall'], '8.3f')} "
-            f"{f(r['f1'], '7.3f')} {f(r['latency_mean_s'], '17.2f')} {f(r['latency_max_s'], '8.2f')} "
-            f"{r['n_missed']:>4d}/{r['n_transitions']}"
-        )
+    print(table)
     print("\n".join(f"wrote {f}" for f in files))
     return 0
+
+
+def _check(args) -> tuple[float, float, Path]:
+    """The detector window (s), the false-alarm probability and the output folder, refused naming the option."""
+    from ..experiment import DETECT_WINDOW_S, FALSE_ALARM_P
+
+    window_s = args.window_s or DETECT_WINDOW_S
+    p = args.false_alarm or FALSE_ALARM_P
+    if not 0 < p < 1:
+        raise ValueError(f"--false-alarm {p!r} must be in (0, 1)")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    return window_s, p, out
+
+
+def _simulation(args):
+    """The parked vehicle under the scenario, ready to run."""
+    from ins_testbed.models.scene import Site
+
+    from ..experiment import Experiment, Simulation
+
+    exp = Experiment(
+        site=Site(args.lat, 0.0, args.azimuth),
+        imu=args.imu,
+        duration=args.duration,
+        settle=args.settle,
+        seed=args.seed,
+        scenario=args.scenario,
+    )
+    return Simulation.of(exp)
+
+
+def _simulate(args, sim, window_s: float, p: float):
+    """Run the simulation (recorded with ``--rrd``) and score the detectors: the record and the scores."""
+    from ..detect import score_detectors
+    from ..progress import progress_bar
+
+    with progress_bar(sim.experiment.settle + sim.experiment.duration, "simulating", disable=args.json) as bar:
+        if args.rrd:
+            return _record(args, sim, window_s, p, bar)
+        rec = sim.run(progress=bar)
+        return rec, score_detectors(rec, sim.vehicle.imu_spec, window_s, p)
+
+
+def _write_files(out: Path, rec, scores: dict, rows: list[dict], scenario, imu: str) -> list[str]:
+    """detect.csv and detect.png in ``out`` (created): their paths."""
+    from ..report import files, plots
+
+    out.mkdir(parents=True, exist_ok=True)
+    files.write_detectors_csv(rows, out / "detect.csv")
+    title = f"scenario {scenario.name}, IMU {imu}: stillness detectors against the truth"
+    plots.save(plots.detectors_figure(rec, scores, scenario.events(), title), out / "detect.png")
+    return [str(out / "detect.csv"), str(out / "detect.png")]
 
 
 def _record(args, sim, window_s: float, p: float, progress):

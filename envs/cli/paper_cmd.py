@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import argparse
 
-import numpy as np
-
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -22,32 +20,14 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
     return p
 
 
-def _table1_lines(rows) -> list[str]:
-    head = f"{'dA':>6} {'dphi':>6} {'paper dlambda':>14} {'(11) dlambda':>13} {'diff':>8}"
-    body = [f"{r.d_azimuth:6g} {r.d_lat:6g} {r.paper_d_lon:14.2f} {r.d_lon:13.4f} {r.diff:+8.4f}" for r in rows]
-    return [head, *body]
-
-
 def run(args) -> int:
     from ins_testbed.align import paper
 
-    c = paper.PAPER_TABLE1_CASE
-    rows = paper.table1()
-    print(
-        f"Table 1: lambda0 = {c['lon0_deg']:g} deg, phi0 = {c['lat0_deg']:g} deg, phi = {c['lat_deg']:g} deg, "
-        f"A = {c['azimuth_deg']:g} deg; arc minutes, formula (11)"
-    )
-    print("\n".join(_table1_lines(rows)))
-    print(f"max |diff| = {max(abs(r.diff) for r in rows):.4f} arcmin")
-    s = paper.sphere_vs_ellipsoid()
-    print(
-        f"longitude difference of the Table-1 case: sphere (7) {s['sphere_deg']:.5f} deg, "
-        f"WGS-84 ellipsoid {s['ellipsoid_deg']:.5f} deg ({s['diff_arcmin']:.3f} arcmin apart)"
-    )
-    for method in ("taylor", "mean"):
-        worst = np.max(paper.fig3_curves(method=method), axis=1)
-        per_lat = ", ".join(f"phi {lat:g} deg {v:.3f}" for lat, v in zip(paper.FIG3_LATS_DEG, worst))
-        print(f"Fig. 3 {method}: max |error| over |A| <= 85 deg, arcmin: {per_lat}")
-    for path in paper.write_paper_outputs(args.out):
+    from ..report.files import write_paper_outputs
+    from ..report.tables import paper_table
+
+    fig3_max = {method: paper.fig3_max_error(method) for method in paper.FIG3_FORMULAS}
+    print(paper_table(paper.table1(), paper.sphere_vs_ellipsoid(), fig3_max))
+    for path in write_paper_outputs(args.out):
         print(f"wrote {path}")
     return 0

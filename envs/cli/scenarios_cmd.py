@@ -23,15 +23,9 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    import textwrap
-
+    from ..report.tables import scenarios_table
     from ..scenarios import list_presets, load_scenario
 
-    for name in list_presets():
-        sc = load_scenario(name, args.duration, args.seed)
-        print(f"{name}:")
-        print(textwrap.indent(textwrap.fill(sc.description or "(no description)", 96), "    "))
-        for t0, t1, text in sc.events():
-            end = "end of run" if t1 == float("inf") or t1 >= args.duration else f"{t1:.2f} s"
-            print(f"      {t0:7.2f} s .. {end:>10s}  {text}")
+    scenarios = {name: load_scenario(name, args.duration, args.seed) for name in list_presets()}
+    print(scenarios_table(scenarios, args.duration))
     return 0

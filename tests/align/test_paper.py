@@ -7,6 +7,7 @@ import pytest
 
 from ins_testbed.align import paper
 from ins_testbed.envs.cli import main
+from ins_testbed.envs.report.files import write_paper_outputs
 from ins_testbed.models.units import ARCMIN
 
 D = np.deg2rad
@@ -63,7 +64,7 @@ def test_sphere_vs_ellipsoid_for_the_table1_case():
 
 
 def test_write_paper_outputs(tmp_path):
-    paths = paper.write_paper_outputs(tmp_path / "new" / "dir")
+    paths = write_paper_outputs(tmp_path / "new" / "dir")
     assert [p.name for p in paths] == ["table1.csv", "fig3_taylor.png", "fig3_mean.png"]
     for p in paths[1:]:
         assert p.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"

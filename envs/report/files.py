@@ -1,0 +1,111 @@
+"""The CSV files the commands write, and the paper's set of outputs.
+
+Each ``write_*_csv(data, path)`` writes one table of numbers; the columns carry their units in their
+names (``_deg``, ``_arcsec``, ``_s``, ``_deg_h``, ``_ug``).
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+from ins_testbed.align import paper
+
+from . import plots
+
+
+def write_runs_csv(results: list[dict], path: Path) -> None:
+    """Monte Carlo: one row per run, its place and seed, its errors and predicted 1-sigmas (arcsec)."""
+    quantities = [key.removesuffix("_arcsec") for key in results[0]["error"]]
+    fields = ["run", "lat_deg", "azimuth_deg", "slope_pitch_deg", "slope_roll_deg", "seed"]
+    fields += [f"error_{q}_arcsec" for q in quantities] + [f"sigma_{q}_arcsec" for q in quantities]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(fields)
+        for i, r in enumerate(results):
+            s = r["scenario"]
+            w.writerow(
+                [
+                    i,
+                    s["site"]["lat_deg"],
+                    s["site"]["azimuth_deg"],
+                    s["site"]["slope_pitch_deg"],
+                    s["site"]["slope_roll_deg"],
+                    s["seed"],
+                ]
+                + [r["error"][f"{q}_arcsec"] for q in quantities]
+                + [r["predicted_sigma"][f"{q}_arcsec"] for q in quantities]
+            )
+
+
+def write_stats_csv(stats: dict, path: Path) -> None:
+    """Monte Carlo: per quantity the mean and standard deviation of its error and the model's 1-sigma, arcsec."""
+    with open(path, "w") as fh:
+        fh.write("quantity,mean_arcsec,std_arcsec,predicted_sigma_arcsec\n")
+        for k, s in stats.items():
+            fh.write(f"{k.replace('_arcsec', '')},{s['mean']!r},{s['std']!r},{s['predicted_sigma']!r}\n")
+
+
+def write_grades_csv(grades: dict, path: Path) -> None:
+    """Grade comparison: per IMU and averaging time (s), RMS latitude and azimuth errors and the model's, arcsec."""
+    with open(path, "w") as fh:
+        fh.write("imu,averaging_time_s,lat_rms_arcsec,lat_model_arcsec,az_rms_arcsec,az_model_arcsec\n")
+        for name, g in grades.items():
+            for i, t in enumerate(g["times_s"]):
+                fh.write(
+                    f"{name},{t:g},{g['lat_rms'][i]!r},{g['lat_sigma'][i]!r},{g['az_rms'][i]!r},{g['az_sigma'][i]!r}\n"
+                )
+
+
+def write_detectors_csv(rows: list[dict], path: Path) -> None:
+    """Stillness detectors: the rows of :func:`ins_testbed.envs.detect.summary_rows`, one per detector."""
+    with open(path, "w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=list(rows[0]))
+        w.writeheader()
+        w.writerows(rows)
+
+
+def write_allan_csv(curves: dict, path: Path) -> None:
+    """Allan deviation per averaging time (s): gyro axes in deg/h, accelerometer axes in ug.
+
+    ``curves`` maps ``"gyro"`` and ``"accel"`` to ``(taus, adev (m, 3), ...)`` on the same taus.
+    """
+    g_taus, g_adev, _ = curves["gyro"]
+    _, a_adev, _ = curves["accel"]
+    header = "tau_s,gyro_x_deg_h,gyro_y_deg_h,gyro_z_deg_h,accel_x_ug,accel_y_ug,accel_z_ug"
+    np.savetxt(path, np.column_stack([g_taus, g_adev, a_adev]), delimiter=",", header=header, comments="", fmt="%.8g")
+
+
+def write_table1_csv(rows, path: Path) -> None:
+    """The paper's Table 1 recomputed (:func:`ins_testbed.align.paper.table1`), arcmin."""
+    with path.open("w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["d_azimuth_arcmin", "d_lat_arcmin", "paper_d_lon_arcmin", "d_lon_arcmin", "diff_arcmin"])
+        for r in rows:
+            w.writerow([f"{r.d_azimuth:g}", f"{r.d_lat:g}", f"{r.paper_d_lon:.2f}", f"{r.d_lon:.4f}", f"{r.diff:+.4f}"])
+
+
+def write_paper_outputs(out_dir) -> tuple[Path, Path, Path]:
+    """Write ``table1.csv``, ``fig3_taylor.png`` and ``fig3_mean.png`` into ``out_dir`` (created).
+
+    Returns
+    -------
+    tuple of Path
+        The three files, in that order.
+
+    Raises
+    ------
+    ValueError
+        ``out_dir`` exists and is not a directory.
+    """
+    out = Path(out_dir)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"output directory {str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    figures = [out / f"fig3_{method}.png" for method in paper.FIG3_FORMULAS]
+    write_table1_csv(paper.table1(), out / "table1.csv")
+    for method, path in zip(paper.FIG3_FORMULAS, figures):
+        plots.save(plots.fig3_figure(method), path)
+    return (out / "table1.csv", *figures)
