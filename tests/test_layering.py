@@ -131,3 +131,28 @@ def test_gymnasium_finds_the_environments_whatever_the_import_order():
         "import gymnasium as gym\nimport ins_testbed\ngym.spec('InsTestbed/AlignTiming-v0')",
     ):
         _fresh(code)
+
+
+def test_computation_modules_load_no_matplotlib():
+    """Presentation lives in ``ins_testbed.envs.report``: the numerical modules give numbers and arrays
+    without matplotlib, at import (fresh interpreter) and in any function (lazy imports count); only the
+    report package and the command line import it."""
+    mods = [
+        "ins_testbed.envs.montecarlo",
+        "ins_testbed.envs.detect",
+        "ins_testbed.envs.experiment",
+        "ins_testbed.align.paper",
+        "ins_testbed.align.allan",
+    ]
+    out = _fresh(
+        "import importlib, sys\n"
+        f"for m in {mods!r}: importlib.import_module(m)\n"
+        "print(sorted(m for m in sys.modules if m.split('.')[0] == 'matplotlib'))\n"
+    )
+    assert out.strip() == "[]", out
+    bad = [
+        f"{path}: {target}"
+        for _, path, target, _ in _all_imports()
+        if target.split(".")[0] == "matplotlib" and path.parts[:2] not in (("envs", "report"), ("envs", "cli"))
+    ]
+    assert not bad, bad
