@@ -102,7 +102,7 @@ def _allan_curves(rec, spec, rate_hz: float) -> dict:
 
     curves = {}
     for key, y, si in (("gyro", rec.rate, spec.to_si()[0]), ("accel", rec.specific_force, spec.to_si()[1])):
-        taus, adev = allan_deviation(y / ALLAN_UNITS[key]["si"], rate_hz)
+        taus, adev = allan_deviation(y / ALLAN_UNITS[key].si, rate_hz)
         curves[key] = (taus, adev, si)
     return curves
 

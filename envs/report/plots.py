@@ -146,20 +146,18 @@ def allan_figure(spec, curves: dict) -> Figure:
         u = ALLAN_UNITS[key]
         for j, axis in enumerate("xyz"):
             ax.loglog(taus, adev[:, j], lw=1.2, label=f"{axis} (simulated)")
-        ax.loglog(taus, si.adev(taus) / u["si"], "k--", lw=1, label="model (closed form)")
-        white, b, k = si.white / u["si"], si.bias_instability / u["si"], si.rrw / u["si"]
+        ax.loglog(taus, si.adev(taus) / u.si, "k--", lw=1, label="model (closed form)")
+        white, b, k = si.white / u.si, si.bias_instability / u.si, si.rrw / u.si
         if white > 0:
             ax.loglog(
                 taus,
                 white / np.sqrt(taus),
                 ":",
                 color="tab:gray",
-                label=f"{u['white'].split()[0]} {white / u['white_size']:.3g} {u['white'].split()[1][1:-1]}",
+                label=f"{u.white.split()[0]} {white / u.white_size:.3g} {u.white.split()[1][1:-1]}",
             )
         if b > 0:
-            ax.axhline(
-                FLICKER_FLOOR * b, ls="-.", color="tab:gray", lw=1, label=f"floor 0.664 B, B = {b:.3g} {u['unit']}"
-            )
+            ax.axhline(FLICKER_FLOOR * b, ls="-.", color="tab:gray", lw=1, label=f"floor 0.664 B, B = {b:.3g} {u.unit}")
         if k > 0:
             ax.loglog(
                 taus,
@@ -167,12 +165,12 @@ def allan_figure(spec, curves: dict) -> Figure:
                 "--",
                 color="tab:olive",
                 lw=1,
-                label=f"RRW {k / u['rrw_size']:.3g} {u['rrw'].split()[-1][1:-1]}",
+                label=f"RRW {k / u.rrw_size:.3g} {u.rrw.split()[-1][1:-1]}",
             )
         lo = min(adev.min(), FLICKER_FLOOR * b if b > 0 else np.inf)
         ax.set_ylim(lo / 3, adev.max() * 3)
         ax.set_xlabel("averaging time tau, s")
-        ax.set_ylabel(f"Allan deviation, {u['unit']}")
+        ax.set_ylabel(f"Allan deviation, {u.unit}")
         ax.set_title("gyroscopes" if key == "gyro" else "accelerometers")
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)

@@ -176,9 +176,9 @@ def allan_table(
         u = ALLAN_UNITS[key]
         per_axis, pooled = fits[key]
         rows = [  # label, configured, fitted getter, size of the datasheet unit
-            (u["white"], si.white / u["si"], lambda f: f.white, u["white_size"]),
-            (f"bias instability [{u['unit']}]", si.bias_instability / u["si"], lambda f: f.bias_instability, 1.0),
-            (u["rrw"], si.rrw / u["si"], lambda f: f.rrw, u["rrw_size"]),
+            (u.white, si.white / u.si, lambda f: f.white, u.white_size),
+            (f"bias instability [{u.unit}]", si.bias_instability / u.si, lambda f: f.bias_instability, 1.0),
+            (u.rrw, si.rrw / u.si, lambda f: f.rrw, u.rrw_size),
         ]
         lines.append(f"\n{key:<6}{'term':<30}{'configured':>14}{'x':>14}{'y':>14}{'z':>14}{'xyz pooled':>14}  error")
         for label, cfg, get, size in rows:
