@@ -141,8 +141,10 @@ def _record(args, sim, window_s: float, p: float, progress):
     and add their statistics: the record and the scores."""
     from dataclasses import asdict
 
+    from ins_testbed.align import DETECTORS
+
     from ..detect import score_detectors
-    from ..recording import DETECTORS, RunRecorder, default_blueprint
+    from ..recording import RunRecorder, default_blueprint
 
     sc, tb = sim.scenario, sim.vehicle
     events = sc.events()
