@@ -202,23 +202,73 @@ def stillness_mask(rec: ImuRecord, method: str, spec=None) -> np.ndarray:
     return run_detector(rec, AUTO_DETECTOR if method == "auto" else method, spec)[1]
 
 
-def _window(rec: ImuRecord, exp: Experiment, spec=None) -> tuple[np.ndarray, dict]:
-    """The samples ``exp.window`` accepts (bool (n,)) and the ``window`` part of the result."""
-    mask = stillness_mask(rec, exp.window, spec)
-    if mask.sum() < 2:
-        raise ValueError(
-            f"window {exp.window!r} accepted {int(mask.sum())} of {len(rec)} samples: "
-            "nothing still enough to align on (try --window all or a longer --duration)"
-        )
-    window = {
-        "method": exp.window,
-        "samples": int(mask.sum()),
-        "accepted_fraction": float(mask.mean()),
-        "saturated_samples": int(rec.saturated[mask].sum()),
-    }
-    if "still" in rec.extras:
-        window["truth_still_fraction"] = float(rec.extras["still"].mean())
-    return mask, window
+def _running_sum(total, rows: np.ndarray):
+    """``total`` plus the rows of ``rows`` (axis 0), added one after the other: the same additions in
+    the same order as numpy's own sum of all the rows at once, so chunked sums are bit-identical."""
+    if total is None:
+        return rows.sum(axis=0)
+    return np.add.reduce(np.concatenate([total[None], rows]), axis=0)
+
+
+class WindowSums:
+    """What the alignment needs of its window, kept as running sums chunk by chunk (bounded memory).
+
+    Feed the window's chunks in time order with :meth:`add`; the samples ``window`` accepts
+    (``all``, ``auto`` or a detector name, the detector run in streaming form: bit-identical to
+    :func:`run_detector` on the whole record) add to the sums of specific force, rate and true
+    chassis DCM, counted with their saturated samples; the stillness truth is counted over every
+    sample.  The sums are those numpy forms on the whole record, to the last bit.
+    """
+
+    def __init__(self, window: str, spec=None, dt_out: float | None = None):
+        self.method = window
+        self._detector = None
+        if window != "all":
+            name = AUTO_DETECTOR if window == "auto" else window
+            sigma_a, sigma_w = detector_sigmas(spec, dt_out)
+            w = align.window_samples(DETECT_WINDOW_S, dt_out)
+            gamma = align.threshold_for_false_alarm(name, sigma_a, sigma_w, w, FALSE_ALARM_P, rate_rad_s=earth.OMEGA_IE)
+            self._detector = align.StillnessDetector(name, w, sigma_a, sigma_w, gamma)
+        self.f_sum = self.w_sum = self.dcm_sum = None
+        self.n_seen = self.n = self.saturated = self.still = 0
+        self.has_truth_still = True
+        self.dt_out = dt_out
+
+    def add(self, chunk: ImuRecord) -> None:
+        """Add a chunk of window samples (an :class:`ImuRecord`)."""
+        f, w = chunk.specific_force, chunk.rate
+        if self._detector is None:
+            keep = np.ones(len(chunk), dtype=bool)
+        else:
+            keep = self._detector.update(f, w)[1]
+        self.dt_out = chunk.dt_out
+        self.n_seen += len(chunk)
+        self.n += int(keep.sum())
+        self.saturated += int(chunk.saturated[keep].sum())
+        self.has_truth_still &= "still" in chunk.extras
+        if self.has_truth_still:
+            self.still += int(chunk.extras["still"].sum())
+        if keep.any():
+            self.f_sum = _running_sum(self.f_sum, f[keep])
+            self.w_sum = _running_sum(self.w_sum, w[keep])
+            self.dcm_sum = _running_sum(self.dcm_sum, frames.quat_to_dcm(chunk.q_nb[keep]))
+
+    def summary(self) -> dict:
+        """The ``window`` part of the result; refuses a window with fewer than two samples."""
+        if self.n < 2:
+            raise ValueError(
+                f"window {self.method!r} accepted {self.n} of {self.n_seen} samples: "
+                "nothing still enough to align on (try --window all or a longer --duration)"
+            )
+        window = {
+            "method": self.method,
+            "samples": self.n,
+            "accepted_fraction": self.n / self.n_seen,
+            "saturated_samples": self.saturated,
+        }
+        if self.has_truth_still:
+            window["truth_still_fraction"] = self.still / self.n_seen
+        return window
 
 
 def _sighted_longitude(exp: Experiment, ref_rad, course_t: float, lat_est: float, az_est: float, az_t: float, rng):
@@ -262,16 +312,23 @@ def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
     """Align on a record (on the samples ``exp.window`` accepts) and compare with its truth: the
     ``window, truth, estimate, error, predicted_sigma`` parts of the ``ins-testbed align --json``
     object."""
+    sums = WindowSums(exp.window, spec, rec.dt_out)
+    sums.add(rec)
+    return align_window(sums, exp, spec, rng)
+
+
+def align_window(sums: WindowSums, exp: Experiment, spec=None, rng=None) -> dict:
+    """:func:`align_record` on the running sums of a window fed chunk by chunk."""
     rng = rng if rng is not None else seeds.stream(exp.seed, seeds.SIGHTING)
-    mask, window = _window(rec, exp, spec)
-    rec = rec.slice(mask)
-    t_avg = len(rec) * rec.dt_out
-    errors = imu_errors(spec, t_avg, rec.specific_force.mean(axis=0), rec.rate.mean(axis=0))
-    est = align.coarse_align(rec.specific_force, rec.rate, errors=errors, averaging_time=t_avg)
+    window = sums.summary()
+    t_avg = sums.n * sums.dt_out
+    f_mean, w_mean = sums.f_sum / sums.n, sums.w_sum / sums.n
+    errors = imu_errors(spec, t_avg, f_mean, w_mean)
+    est = align.coarse_align(f_mean, w_mean, errors=errors, averaging_time=t_avg)
     az, pitch, roll = (float(x) for x in frames.euler_from_dcm(est.dcm @ exp.mount.dcm_bs.T))
     # The truth is the vehicle's attitude averaged over the samples aligned on (which is what a
     # static alignment estimates when the vehicle settles into a new tilt during the window).
-    az_t, pitch_t, roll_t = truth_attitude(rec)
+    az_t, pitch_t, roll_t = (float(x) for x in frames.euler_from_dcm(frames.mean_dcm(sums.dcm_sum)))
 
     lat_t, lon_t = exp.site.lat_rad, math.radians(exp.site.lon_deg)
     lat0, lon0 = (math.radians(v) for v in exp.reference_point())
@@ -336,36 +393,46 @@ class Simulation:
         :meth:`ins_testbed.envs.recording.RunRecorder.log_chunk`; ``progress`` with the simulated
         seconds of each chunk.
         """
+        return ImuRecord.concatenate(list(self.stream(progress, on_chunk)))
+
+    def stream(self, progress=None, on_chunk=None):
+        """As :meth:`run`, but yield the ``duration`` part chunk by chunk instead of keeping it."""
         exp, vehicle = self.experiment, self.vehicle
         for chunk in vehicle.stream(exp.settle, progress):
             if on_chunk is not None:
                 on_chunk(chunk)
-        parts = []
         for chunk in vehicle.stream(exp.duration, progress):
             if on_chunk is not None:
                 on_chunk(chunk)
-            parts.append(chunk)
-        return ImuRecord.concatenate(parts)
+            yield chunk
 
 
-def run_experiment(exp: Experiment, progress=None, on_chunk=None) -> tuple[dict, ImuRecord]:
+def run_experiment(exp: Experiment, progress=None, on_chunk=None, keep_record: bool = True):
     """Simulate the parked vehicle for ``settle + duration`` and align on the last ``duration`` s.
 
-    ``progress`` and ``on_chunk`` are those of :meth:`Simulation.run`.
+    ``progress`` and ``on_chunk`` are those of :meth:`Simulation.run`.  The alignment runs on sums
+    kept chunk by chunk (:class:`WindowSums`), so with ``keep_record=False`` memory does not grow
+    with the duration.
 
     Returns
     -------
     result : dict
         ``{"scenario", "truth", "estimate", "error", "predicted_sigma"}`` (the ``--json`` object).
-    record : ImuRecord
-        The IMU stream and truth that were aligned on.
+    record : ImuRecord or None
+        The IMU stream and truth that were aligned on (None unless ``keep_record``).
     """
-    return align_simulation(Simulation.of(exp), progress, on_chunk)
+    return align_simulation(Simulation.of(exp), progress, on_chunk, keep_record)
 
 
-def align_simulation(sim: Simulation, progress=None, on_chunk=None) -> tuple[dict, ImuRecord]:
+def align_simulation(sim: Simulation, progress=None, on_chunk=None, keep_record: bool = True):
     """:func:`run_experiment` on a :class:`Simulation` already built (e.g. to record its scene first)."""
-    rec = sim.run(progress, on_chunk)
-    result = {"scenario": sim.experiment.describe()}
-    result.update(align_record(rec, sim.experiment, sim.vehicle.imu_spec))
-    return result, rec
+    exp, spec = sim.experiment, sim.vehicle.imu_spec
+    sums = WindowSums(exp.window, spec, sim.vehicle.dt_out)
+    parts = []
+    for chunk in sim.stream(progress, on_chunk):
+        sums.add(chunk)
+        if keep_record:
+            parts.append(chunk)
+    result = {"scenario": exp.describe()}
+    result.update(align_window(sums, exp, spec))
+    return result, (ImuRecord.concatenate(parts) if keep_record else None)

@@ -131,7 +131,7 @@ def _map_runs(fn, tasks: list, jobs: int, chunksize: int = 1):
 
 def _run_one(args):
     mc, i = args
-    result, _ = run_experiment(mc.experiment(i))
+    result, _ = run_experiment(mc.experiment(i), keep_record=False)
     return i, result
 
 

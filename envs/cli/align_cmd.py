@@ -144,7 +144,7 @@ def run(args) -> int:
 
             result, _ = record_experiment(exp, args.rrd, progress=bar)
         else:
-            result, _ = run_experiment(exp, progress=bar)
+            result, _ = run_experiment(exp, progress=bar, keep_record=False)
     if args.json:
         print(json.dumps(result, indent=2))
     else:

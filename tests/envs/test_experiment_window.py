@@ -8,9 +8,10 @@ after settling and on the samples ``--window auto`` (SHOE) accepts.
 import numpy as np
 import pytest
 
-from ins_testbed.envs.experiment import Experiment, align_record
+from ins_testbed.envs.experiment import Experiment, align_record, run_experiment
 from ins_testbed.envs.scenarios import load_scenario
 from ins_testbed.envs.sim import ParkedVehicle
+from ins_testbed.models.imu import resolve_imu
 
 SEEDS = range(50)
 
@@ -40,3 +41,16 @@ def test_detector_window_reduces_azimuth_error_on_busy_preset():
         f"busy, tactical-fog, {len(SEEDS)} seeds: azimuth RMS all {rms_all / 3600:.2f} deg, "
         f"auto {rms_auto / 3600:.2f} deg"
     )
+
+
+def test_streamed_window_sums_equal_the_whole_record():
+    """``align`` keeps running sums, not the record (bounded memory): the result is bit-identical to
+    aligning on the whole record kept in memory, for a detector window on a disturbed run."""
+    exp = Experiment(imu="tactical-fog", scenario="busy", window="auto", duration=40.0, settle=10.0, timestep=2.5e-3)
+    streamed, rec = run_experiment(exp)
+    again, none = run_experiment(exp, keep_record=False)
+    assert none is None and again == streamed
+    whole = align_record(rec, exp, resolve_imu(exp.imu))
+    for part in ("window", "truth", "estimate", "error", "predicted_sigma"):
+        assert whole[part] == streamed[part]
+    assert 0 < streamed["window"]["accepted_fraction"] < 1
