@@ -2,8 +2,8 @@
 
 A spec (:class:`ImuSpec`, datasheet units, converted to SI in one place, :meth:`ImuSpec.to_si`) comes
 from a preset in ``models/imu/presets/*.toml`` or a user TOML file with the same fields
-(:func:`load_imu`, :func:`list_presets`); every field is validated, and a bad file gets one message
-naming the file and every bad field.  The error model these figures drive is
+(:func:`load_imu`, :func:`list_presets`); every field is validated against its bounds (:data:`BOUNDS`), and a
+bad file gets one message naming the file and every bad field.  The error model these figures drive is
 :class:`~ins_testbed.models.imu.error_model.ImuModel`.
 """
 
@@ -28,19 +28,72 @@ PRESET_DIR = Path(__file__).with_name("presets")
 # --------------------------------------------------------------------------------------------------
 # Specs
 # --------------------------------------------------------------------------------------------------
+#: Allowed values of every field of :class:`GyroSpec` and :class:`AccelSpec`, datasheet units: 0 (the
+#: term off; for ``range_*``, unlimited; for ``quant_*``, not quantised) or a value in ``[lo, hi]``.
+#: Generous: the worst consumer MEMS part (preset ``consumer-mems``, Bosch BMI088 class; its figure is
+#: the first number of each comment) is at least 10x inside every ``hi``.  The bounds keep every figure
+#: derived from a spec finite (SI values and their squares, Allan deviations, alignment sigmas, the
+#: quantiser's integer counts), so that no numpy overflow can follow.  ``lo`` is 0 where any positive
+#: value is harmless, and positive where a tiny one breaks the model.
+# fmt: off
+BOUNDS: dict[str, tuple[float, float, str]] = {
+    # field                          lo      hi      unit           consumer-mems; why the bound
+    "gyro.bias_deg_h":             (0.0,   1e5,   "deg/h"),       # 3600; 1e5 deg/h = 28 deg/s
+    "gyro.bias_instability_deg_h": (0.0,   1e4,   "deg/h"),       # 2; 5000x the worst MEMS floor
+    "gyro.bias_corr_time_s":       (0.1,   1e7,   "s"),           # 3e4; 1e7 s = 116 days; lo: 4 decades
+                                                                  # below it (the shortest term) stay > 0
+    "gyro.arw_deg_rth":            (0.0,   100.0, "deg/rt-h"),    # 0.84; 100 deg/rt-h = 1.7 deg/s/rt-Hz
+    "gyro.rrw_deg_h_rth":          (0.0,   1e5,   "deg/h/rt-h"),  # 2
+    "gyro.scale_ppm":              (0.0,   1e5,   "ppm"),         # 1e4; 1e5 ppm = 10 %
+    "gyro.misalign_arcsec":        (0.0,   1e5,   "arcsec"),      # 2000; 1e5 arcsec = 28 deg
+    "gyro.g_sens_deg_h_per_g":     (0.0,   1e5,   "deg/h/g"),     # 360; 1e5 deg/h/g = 28 deg/s/g
+    "gyro.range_deg_s":            (0.01,  1e5,   "deg/s"),       # 2000; lo: above the Earth rate
+                                                                  # (0.004 deg/s), the signal aligned on
+    "gyro.quant_rad":              (1e-13, 0.01,  "rad"),         # 1.1e-6; lo: an increment's count stays
+                                                                  # far inside int64
+    "accel.bias_ug":               (0.0,   1e6,   "ug"),          # 2e4; 1e6 ug = 1 g
+    "accel.bias_instability_ug":   (0.0,   1e5,   "ug"),          # 50
+    "accel.bias_corr_time_s":      (0.1,   1e7,   "s"),           # 3e4; as for the gyro
+    "accel.vrw_ug_rthz":           (0.0,   1e5,   "ug/rt-Hz"),    # 175; 1e5 ug/rt-Hz = 0.1 g/rt-Hz
+    "accel.rrw_ug_rts":            (0.0,   1e5,   "ug/rt-s"),     # 0.5
+    "accel.scale_ppm":             (0.0,   1e5,   "ppm"),         # 5000; 1e5 ppm = 10 %
+    "accel.misalign_arcsec":       (0.0,   1e5,   "arcsec"),      # 1000; 1e5 arcsec = 28 deg
+    "accel.range_g":               (0.01,  1e5,   "g"),           # 24; lo: 10 mg, any tilt reading clips
+    "accel.quant_m_s":             (1e-13, 0.1,   "m/s"),         # 7.2e-6; lo: as for the gyro
+}
+# fmt: on
+
+
+def _field_problem(table: str, name: str, v) -> str | None:
+    """Why the value ``v`` of field ``table.name`` is refused (naming it and what :data:`BOUNDS` allows),
+    or None if it is allowed."""
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        return f"must be a number, got {type(v).__name__} {v!r}"
+    lo, hi, unit = BOUNDS[f"{table}.{name}"]
+    if v == 0 or lo <= v <= hi:  # NaN fails both; an int too big for a float compares exactly
+        return None
+    allowed = f"[0, {hi:g}] {unit}" if lo == 0 else f"0 (off) or [{lo:g}, {hi:g}] {unit}"
+    try:
+        shown = f"{float(v):g}"
+    except OverflowError:
+        shown = "an integer beyond 1e308"
+    return f"{shown} is outside the allowed {allowed}"
+
+
 def _check_sensor(spec, table: str, bi_field: str) -> None:
-    """Every field a finite number >= 0, and a correlation time wherever there is bias instability."""
+    """Every field inside :data:`BOUNDS`, and a correlation time wherever there is bias instability."""
     for f in fields(spec):
-        v = getattr(spec, f.name)
-        if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0:
-            raise ValueError(f"{table}.{f.name} must be a finite number >= 0, got {v!r}")
+        problem = _field_problem(table, f.name, getattr(spec, f.name))
+        if problem:
+            raise ValueError(f"{table}.{f.name}: {problem}")
     if getattr(spec, bi_field) > 0 and spec.bias_corr_time_s <= 0:
         raise ValueError(f"{table}.bias_corr_time_s must be > 0 when {table}.{bi_field} > 0, got 0")
 
 
 @dataclass(frozen=True)
 class GyroSpec:
-    """Gyro triad, datasheet units.  All 1-sigma unless stated; 0 switches a term off.
+    """Gyro triad, datasheet units.  All 1-sigma unless stated; 0 switches a term off.  Each field is
+    bounded (:data:`BOUNDS`, where each bound is given and why).
 
     Attributes
     ----------
@@ -88,7 +141,8 @@ class GyroSpec:
 
 @dataclass(frozen=True)
 class AccelSpec:
-    """Accelerometer triad, datasheet units.  All 1-sigma unless stated; 0 switches a term off.
+    """Accelerometer triad, datasheet units.  All 1-sigma unless stated; 0 switches a term off.  Each
+    field is bounded (:data:`BOUNDS`).
 
     Attributes
     ----------
@@ -268,8 +322,9 @@ def load_imu(name_or_path) -> ImuSpec:
     Raises
     ------
     ValueError
-        Unknown preset, unreadable or malformed file, or a missing, unknown, negative, non-finite or
-        wrongly typed field: one message naming the file and every bad field.
+        Unknown preset, unreadable or malformed file, or a missing, unknown or wrongly typed field or one
+        outside its :data:`BOUNDS`: one line naming the file and every bad field, its value and what is
+        allowed.
     """
     if isinstance(name_or_path, ImuSpec):
         return name_or_path
@@ -282,7 +337,9 @@ def load_imu(name_or_path) -> ImuSpec:
             data = tomllib.load(fh)
     except FileNotFoundError:
         raise ValueError(f"IMU file {str(path)!r} does not exist") from None
-    except tomllib.TOMLDecodeError as exc:
+    except OSError as exc:  # a folder, no permission
+        raise ValueError(f"IMU file {str(path)!r} cannot be read: {exc.strerror}") from None
+    except ValueError as exc:  # TOMLDecodeError, bytes that are not UTF-8, an integer of > 4300 digits
         raise ValueError(f"IMU file {str(path)!r} is not valid TOML: {exc}") from None
     return spec_from_dict(data, origin=str(path))
 
@@ -336,15 +393,11 @@ def spec_from_dict(data: dict, origin: str = "<dict>") -> ImuSpec:
             if key not in sub:
                 bad(where, "missing")
                 continue
-            v = sub[key]
-            if isinstance(v, bool) or not isinstance(v, (int, float)):
-                bad(where, f"must be a number, got {type(v).__name__} {v!r}")
-            elif not math.isfinite(v):
-                bad(where, f"must be finite, got {v!r}")
-            elif v < 0:
-                bad(where, f"must be >= 0, got {v!r}")
+            problem = _field_problem(table, key, sub[key])
+            if problem:
+                bad(where, problem)
             else:
-                values[key] = float(v)
+                values[key] = float(sub[key])
         if len(values) == len(names):
             try:
                 sensors[table] = cls(**values)  # the cross-field checks of the dataclass
