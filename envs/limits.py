@@ -13,6 +13,10 @@ import math
 MAX_RUN_S = 48 * 3600.0
 #: Most physics steps of one run (about 10 hours of wall time on one core at 1 ms).
 MAX_PHYSICS_STEPS = 200_000_000
+#: Most physics steps of one rollout chunk (one IMU output interval included): bounds a chunk's memory
+#: (1.6 kB a step measured with the consumer-mems IMU: controls, sensor rows, IMU error terms) to some
+#: 160 MB; the default chunk is 2000 steps.
+MAX_CHUNK_STEPS = 100_000
 #: Most disturbance events one scenario may schedule (fixed and random together).
 MAX_SCENARIO_EVENTS = 10_000
 #: Most runs of one Monte Carlo.

@@ -21,12 +21,18 @@ Per physics step the loop prescribes (through rollout's per-step controls):
 * the disturbance forces of :mod:`envs.disturbances` (when given).
 
 Memory is bounded: :meth:`ParkedVehicle.stream` yields the run chunk by chunk, so hours of simulated time
-never sit in memory unless the caller keeps them.
+never sit in memory unless the caller keeps them, and run and chunk sizes are bounded (:mod:`envs.limits`).
+
+A run that goes wrong in MuJoCo stops: after each chunk the loop reads MuJoCo's warning counters (NaN,
+Inf or huge values, a full contact or constraint buffer), where rollout stopped stepping and repeated the
+last reading to the chunk's end, and raises :class:`SimulationUnstable` naming what and when; MuJoCo's
+own warning line is captured, not printed.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 
@@ -39,6 +45,7 @@ from ins_testbed.models.imu import ImuModel, OutputIncrements, resolve_imu
 from ins_testbed.models.scene import ImuMount, Scene, Site, build_scene
 
 from . import seeds
+from .limits import MAX_CHUNK_STEPS, check_run_length, check_steps
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 _CONTROL = (
@@ -46,6 +53,32 @@ _CONTROL = (
     | int(mujoco.mjtState.mjSTATE_MOCAP_POS)
     | int(mujoco.mjtState.mjSTATE_MOCAP_QUAT)
 )
+
+_W = mujoco.mjtWarning
+_UNSTABLE = "a disturbance is beyond what the vehicle model can take (or the timestep is too long for it)"
+#: Every MuJoCo warning means the chunk's results are wrong (rollout stops stepping at the first one):
+#: what it says, with MuJoCo's ``lastinfo`` as ``{info}``, and why it happens here.
+_MJ_WARNINGS = {
+    int(_W.mjWARN_BADQACC): ("went unstable (NaN, Inf or huge acceleration at DOF {info})", _UNSTABLE),
+    int(_W.mjWARN_BADQVEL): ("went unstable (NaN, Inf or huge velocity at DOF {info})", _UNSTABLE),
+    int(_W.mjWARN_BADQPOS): ("went unstable (NaN, Inf or huge position at DOF {info})", _UNSTABLE),
+    int(_W.mjWARN_BADCTRL): ("went unstable (NaN, Inf or huge control at actuator {info})", _UNSTABLE),
+    int(_W.mjWARN_INERTIA): ("went wrong (inertia matrix singular at DOF {info})", "a body mass or inertia is ~0"),
+    int(_W.mjWARN_CONTACTFULL): ("went wrong (contact buffer full: {info} contacts)", "contacts were dropped"),
+    int(_W.mjWARN_CNSTRFULL): ("went wrong (constraint buffer full)", "constraints were dropped"),
+}
+#: The simulated time MuJoCo appends to its warning text.
+_MJ_TIME = re.compile(r"Time = (-?\d+(?:\.\d+)?)")
+
+
+class SimulationUnstable(ValueError):
+    """MuJoCo went unstable or dropped contacts or constraints: the run's results would be wrong.
+
+    The message is one line: what went wrong, at what simulated time, in which chunk, and the likely
+    cause.  The vehicle's state is then MuJoCo's reset one: call :meth:`ParkedVehicle.reset` before
+    running it again.
+    """
+
 
 #: Stillness truth thresholds: the chassis counts as still when no disturbance acts and its motion
 #: relative to the ground is below both (smaller than a navigation-grade IMU's per-sample noise).
@@ -142,8 +175,9 @@ class ParkedVehicle:
     imu_rate_hz : float
         IMU output rate, Hz (default 200); the physics rate must be an integer multiple of it.
     chunk_s : float
-        Simulated seconds per rollout call (gravity is re-set once per chunk), s.  Chunks also end
-        where a disturbance changes the model (``next_break``).
+        Simulated seconds per rollout call (gravity is re-set once per chunk), s; at most
+        :data:`envs.limits.MAX_CHUNK_STEPS` physics steps (a longer chunk is cut to that).  Chunks also
+        end where a disturbance changes the model (``next_break``).
     seed : int
         Seed of the IMU error model and of random disturbances.
     disturbances : sequence, optional
@@ -170,8 +204,13 @@ class ParkedVehicle:
         self.data = mujoco.MjData(self.model)
         self.dt = float(self.model.opt.timestep)
         rate = float(imu_rate_hz)
-        if not math.isfinite(rate) or rate <= 0:
-            raise ValueError(f"IMU rate {imu_rate_hz!r} Hz must be > 0")
+        # at most the physics rate, at least one output per MAX_CHUNK_STEPS physics steps
+        lo, hi = 1.0 / (self.dt * MAX_CHUNK_STEPS), 1.0 / self.dt
+        if not lo * (1 - 1e-9) <= rate <= hi * (1 + 1e-9):  # NaN fails too
+            raise ValueError(
+                f"IMU rate {rate:g} Hz is outside [{lo:g}, {hi:g}] Hz: at most the physics rate, at least one "
+                f"output per {MAX_CHUNK_STEPS} physics steps (timestep {self.dt:g} s)"
+            )
         ratio = 1.0 / (self.dt * rate)
         self.steps_per_output = int(round(ratio))
         if self.steps_per_output < 1 or abs(ratio - self.steps_per_output) > 1e-9 * ratio:
@@ -182,7 +221,9 @@ class ParkedVehicle:
         self.dt_out = self.steps_per_output * self.dt
         if not math.isfinite(chunk_s) or chunk_s <= 0:
             raise ValueError(f"chunk length {chunk_s!r} s must be > 0")
-        self.outputs_per_chunk = max(1, int(round(chunk_s / self.dt_out)))
+        # a chunk's memory is bounded: at most MAX_CHUNK_STEPS physics steps, whatever chunk_s asks for
+        outputs = min(chunk_s / self.dt_out, MAX_CHUNK_STEPS // self.steps_per_output)
+        self.outputs_per_chunk = max(1, int(round(outputs)))
         self.steps_per_chunk = self.outputs_per_chunk * self.steps_per_output
         self.seed = int(seed)
         self.imu_spec = resolve_imu(imu)
@@ -219,6 +260,7 @@ class ParkedVehicle:
             self.seed = int(seed)
         self.model.body_mass[:], self.model.body_inertia[:] = self._mass0, self._inertia0
         self.scene.initial_state(self.data)
+        self.data.warning.number[:] = 0
         self._park_pos = self.data.sensordata[self._sl["chassis_pos_n"]].copy()
         self.imu_model = None
         if self.imu_spec is not None:
@@ -242,11 +284,25 @@ class ParkedVehicle:
         ------
         ImuRecord
             One chunk of IMU output and truth (at most ``chunk_s`` long).
+
+        Raises
+        ------
+        ValueError
+            At once (before anything is simulated or allocated): a duration that is negative, not finite,
+            beyond :data:`envs.limits.MAX_RUN_S` or more than :data:`envs.limits.MAX_PHYSICS_STEPS` steps.
+        SimulationUnstable
+            While streaming: MuJoCo went unstable in a chunk (see :class:`SimulationUnstable`).
         """
-        duration = float(duration)
-        if not math.isfinite(duration) or duration < 0:
-            raise ValueError(f"duration {duration!r} s must be finite and >= 0")
-        n_out = int(round(duration / self.dt_out))
+        duration = self._checked_length("duration", duration)
+        return self._stream(int(round(duration / self.dt_out)), progress)
+
+    def _checked_length(self, name: str, seconds: float) -> float:
+        """``seconds`` as a float, refused (naming ``name``) past the run-length and step-count limits."""
+        seconds = check_run_length(name, seconds)
+        check_steps(seconds, self.dt)
+        return seconds
+
+    def _stream(self, n_out: int, progress) -> Iterator[ImuRecord]:
         while n_out > 0:
             k = min(n_out, self.outputs_per_chunk, self._outputs_to_next_break())
             yield self._chunk(k)
@@ -259,9 +315,8 @@ class ParkedVehicle:
 
         The settling part lets the suspension come to rest; it is simulated but not kept.
         """
-        settle = float(settle)
-        if not math.isfinite(settle) or settle < 0:
-            raise ValueError(f"settle time {settle!r} s must be finite and >= 0")
+        settle = self._checked_length("settle time", settle)
+        self._checked_length("settle + duration", settle + self._checked_length("duration", duration))
         for _ in self.stream(settle, progress):
             pass
         return ImuRecord.concatenate(list(self.stream(duration, progress)))
@@ -335,22 +390,47 @@ class ParkedVehicle:
         """Step MuJoCo through ``control`` (1, n, ...); the sensor readings of every step, (n, nsensordata)."""
         m, d = self.model, self.data
         n = control.shape[1]
+        t0 = d.time
         sensordata = np.empty((1, n, m.nsensordata))
         mujoco.mj_getState(m, d, self._state[0], _FULL)
-        # Hand the solver's warm start across chunks, as consecutive mj_step calls would.
-        self._rollout.rollout(
-            [m],
-            [d],
-            self._state,
-            control,
-            control_spec=_CONTROL,
-            nstep=n,
-            skip_checks=True,
-            initial_warmstart=d.qacc_warmstart[None].copy(),
-            state=None,
-            sensordata=sensordata,
-        )
+        # MuJoCo's warning text is kept, not printed (nor logged to MUJOCO_LOG.TXT): it becomes the
+        # SimulationUnstable message.  The handler is process-wide, so the previous one is put back.
+        caught: list[str] = []
+        previous = mujoco.get_mju_user_warning()
+        mujoco.set_mju_user_warning(caught.append)
+        try:
+            # Hand the solver's warm start across chunks, as consecutive mj_step calls would.
+            self._rollout.rollout(
+                [m],
+                [d],
+                self._state,
+                control,
+                control_spec=_CONTROL,
+                nstep=n,
+                skip_checks=True,
+                initial_warmstart=d.qacc_warmstart[None].copy(),
+                state=None,
+                sensordata=sensordata,
+            )
+        finally:
+            mujoco.set_mju_user_warning(previous)
+        if d.warning.number.any():
+            self._raise_unstable(t0, t0 + n * self.dt, caught)
         return sensordata[0]
+
+    def _raise_unstable(self, t0: float, t1: float, caught: list[str]) -> None:
+        """Raise :class:`SimulationUnstable` for the first warning MuJoCo counted in the chunk ``[t0, t1]`` s
+        (its simulated time read from MuJoCo's text in ``caught``), and clear the counters."""
+        numbers, info = self.data.warning.number.copy(), self.data.warning.lastinfo.copy()
+        self.data.warning.number[:] = 0
+        kind = int(np.flatnonzero(numbers)[0])
+        what, why = _MJ_WARNINGS.get(kind, (f"went wrong ({mujoco.mju_warningText(kind, int(info[kind]))})", ""))
+        times = [float(t) for msg in caught for t in _MJ_TIME.findall(msg)]
+        when = f"at sim time {times[0]:.3f} s" if times else "at a time MuJoCo did not report"
+        raise SimulationUnstable(
+            f"MuJoCo: the simulation {what.format(info=int(info[kind]))} {when}, in the chunk {t0:.3f}-{t1:.3f} s"
+            + (f": {why}" if why else "")
+        )
 
     def _sensed(self, sd: np.ndarray, t_k: np.ndarray, t_mid: float) -> tuple[np.ndarray, np.ndarray]:
         """The ideal per-step IMU readings: angular rate (rad/s) and specific force (m/s^2), IMU axes, (n, 3).

@@ -24,6 +24,13 @@ from . import earth, frames
 VEHICLE_DIR = Path(__file__).resolve().parent / "vehicle"
 SCENE_XML = VEHICLE_DIR / "scene.xml"
 
+#: Shortest and longest physics timestep, s.  Below 10 us nothing of the vehicle is resolved better (its
+#: fastest mode, the parking hold's 5 ms time constant, is resolved at 1 ms) and a run only gets slower.
+#: 50 ms is the edge of stability: over 20 s parked, the chassis wanders 0.2 mm at 1 ms, 20 mm at 40 ms
+#: and 0.6 m at 50 ms, and diverges at 100 ms.
+MIN_TIMESTEP_S = 1e-5
+MAX_TIMESTEP_S = 0.05
+
 #: Steepest ground the parking hold is rated for, deg (angle between the ground normal and the
 #: vertical).  Beyond it a real parked car slides or tips its load; the testbed refuses it.
 MAX_SLOPE_DEG = 15.0
@@ -210,13 +217,13 @@ def build_scene(site: Site | None = None, mount: ImuMount | None = None, timeste
     Raises
     ------
     ValueError
-        For a timestep outside (0, 0.05] s or bad site / mounting values.
+        For a timestep outside [:data:`MIN_TIMESTEP_S`, :data:`MAX_TIMESTEP_S`] or bad site / mounting values.
     """
     site = site or Site()
     mount = mount or ImuMount()
     ts = _finite("timestep", timestep, " s")
-    if not 0.0 < ts <= 0.05:
-        raise ValueError(f"timestep {timestep!r} s must be in (0, 0.05] s")
+    if not MIN_TIMESTEP_S <= ts <= MAX_TIMESTEP_S:
+        raise ValueError(f"timestep {ts:g} s is outside [{MIN_TIMESTEP_S:g}, {MAX_TIMESTEP_S:g}] s")
 
     spec = mujoco.MjSpec.from_file(str(SCENE_XML))
     spec.option.timestep = ts
