@@ -96,7 +96,7 @@ def test_every_mujoco_warning_raises_naming_what_and_when(kind, capfd):
 # ------------------------------------------------------------------------------ run-size bounds
 @pytest.mark.parametrize("timestep", [1e-300, 0.5 * MIN_TIMESTEP_S, 0.0, -1e-3, 1.01 * MAX_TIMESTEP_S, 1e308])
 def test_a_timestep_outside_its_range_is_refused_naming_value_and_range(timestep):
-    with pytest.raises(ValueError, match=rf"^timestep {re.escape(f'{timestep:g}')} s is outside \[1e-05, 0.05\] s$"):
+    with pytest.raises(ValueError, match=rf"^timestep {re.escape(f'{timestep:g}')} s is outside \[1e-05, 0.02\] s$"):
         build_scene(timestep=timestep)
     with pytest.raises(ValueError, match=rf"^timestep {re.escape(f'{timestep:g}')} s is outside"):
         ParkedVehicle(timestep=timestep)
@@ -173,7 +173,7 @@ def _user_imu(tmp_path, field: str, value: str):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--timestep", "1e-300"], "timestep 1e-300 s is outside [1e-05, 0.05] s"),
+        (["--timestep", "1e-300"], "timestep 1e-300 s is outside [1e-05, 0.02] s"),
         (["--imu-rate", "1e308"], "IMU rate 1e+308 Hz is outside [0.01, 1000] Hz"),
         (["--imu-rate", "1e-308"], "IMU rate 1e-308 Hz is outside [0.01, 1000] Hz"),
         (["--imu", ("bias_deg_h", "1e300")], "gyro.bias_deg_h: 1e+300 is outside the allowed [0, 100000] deg/h"),
