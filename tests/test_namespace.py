@@ -10,6 +10,7 @@ nothing is downloaded; that entry comes after its own site-packages, where the w
 from __future__ import annotations
 
 import os
+import shutil
 import subprocess
 import sys
 import sysconfig
@@ -35,8 +36,13 @@ def _package(folder: Path, name: str, who: str) -> None:
 def fresh_env(tmp_path_factory):
     """(python, ins-testbed script, site-packages, workdir) of a fresh venv with the wheel and dummy packages."""
     tmp = tmp_path_factory.mktemp("namespace")
+    # Build from a clean copy of the source: a build/ folder left in the checkout by an earlier build
+    # would put files deleted since into the wheel.
+    src = tmp / "src"
+    junk = (".venv", ".git", "build", "*.egg-info", "__pycache__", ".pytest_cache", ".hypothesis", "out", "*.rrd")
+    shutil.copytree(ROOT, src, ignore=shutil.ignore_patterns(*junk))
     out = _run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp), str(ROOT)],
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q", "-w", str(tmp), str(src)],
         cwd=tmp,
     )
     assert out.returncode == 0, out.stdout + out.stderr
