@@ -1,0 +1,448 @@
+"""Strapdown integration in the frozen body frame b0, the Earth's loci in i0, and the result of the sway methods.
+
+The shared numerical core of inertial-frame alignment (:mod:`align.inertial`) and Kalman fine alignment
+(:mod:`align.fine`).  Frames (see :mod:`models.frames` for ENU and ``dcm_nb``):
+
+* ``b``: the IMU frame; ``b0``: the IMU frame frozen (in inertial space) at the first sample's start, t = 0.
+* ``n``: local ENU, fixed to the Earth; ``i0``: the inertial frame that coincides with ``n`` at t = 0.
+  ``C_n^i0(t) = Rot(e_p, Omega t)``, a turn about the polar axis ``e_p = (0, cos lat, sin lat)``
+  (in i0 coordinates, the same as ENU at t = 0) at the Earth rate.
+
+Attitude ``C_b^b0(t)``
+    Gyro increments ``dtheta_k`` (rad, the integral of the inertial rate ``w_ib^b`` over sample k)
+    become rotation vectors with the two-sample (one-plus-previous) coning correction
+    ``phi_k = dtheta_k + (1/12) dtheta_{k-1} x dtheta_k`` (Savage, "Strapdown inertial navigation
+    integration algorithm design, part 1", JGCD 21(1), 1998, eq. 37; PSINS ``cnscl``), then unit
+    quaternions ``r_k``, and ``q_k = r_1 r_2 ... r_k`` (scalar first, as in :mod:`models.frames`;
+    ``q_k`` rotates b-vectors into b0).  The Earth rate is in the gyro data, so ``C_b^b0`` turns with the
+    Earth as well as with the sway.
+Velocity ``v^b0(t)`` and position ``p^b0(t)``
+    ``dv_k`` (m/s, the integral of the specific force) gets the rotation and sculling corrections
+    ``dv'_k = dv_k + (1/2) dtheta_k x dv_k + (1/12) (dtheta_{k-1} x dv_k + dv_{k-1} x dtheta_k)``
+    (Savage 1998, eqs. 53-56, one-plus-previous form), is resolved in b0 with ``q_{k-1}`` and summed:
+    ``v_k = v_{k-1} + q_{k-1} dv'_k``; ``p_k = p_{k-1} + (v_{k-1} + v_k) dt / 2`` (Wu and Pan,
+    "Velocity/position integration formula, part I", IEEE TAES 49(2), 2013, whose position form
+    integrates the velocity loci once more).
+
+Vectorised and chunk-invariant
+    The products ``q_k`` are formed in blocks of :data:`BLOCK` samples aligned on the absolute sample
+    index: inside a block by a Hillis-Steele scan (log2(BLOCK) vectorised quaternion products: sample
+    j of a block only combines samples 0..j of it, in an order that depends on j alone), across blocks
+    by one product (then normalised) per block.  ``v`` and ``p`` are sequential cumulative sums
+    (``np.cumsum`` adds left to right).  Any chunking of a record therefore gives bit-identical numbers
+    (:class:`StrapdownB0` buffers the current block's rotations).
+
+The loci of the Earth in i0 (per unit specific force ``g``; ``tau = Omega t``):
+
+    v^i0(t) / g = u sin(tau)/Omega + e cos(lat) (1 - cos tau)/Omega + e_p sin(lat) (tau - sin tau)/Omega
+    p^i0(t) / g = u (1 - cos tau)/Omega^2 + e cos(lat) (tau - sin tau)/Omega^2
+                  + e_p sin(lat) (tau^2/2 - 1 + cos tau)/Omega^2
+
+with ``u = (0, 0, 1)`` (up at t = 0), ``e = (1, 0, 0)`` (east at t = 0): the integrals of
+``f^i0(t) = g Rot(e_p, tau) u`` (gravity's reaction turns about the polar axis).  The differences
+``tau - sin tau`` and ``tau^2/2 - 1 + cos tau`` are taken from their series where ``|tau| < 1`` (no
+cancellation: they are tau^3/6 and tau^4/24 for the seconds to hours of an alignment).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from ins_testbed.models.earth import OMEGA_IE, check_latitude
+from ins_testbed.models.frames import quat_to_dcm
+
+from ._inputs import as_vectors
+
+#: Samples per block of the quaternion scan (a power of two): the unit of chunk invariance.
+BLOCK = 256
+#: Samples processed at once inside a batch (a multiple of BLOCK): bounds the memory of long records.
+SUBCHUNK = 1 << 16
+#: Largest time step accepted, s (1 Hz is already too slow for coning and sculling corrections to hold).
+MAX_DT = 1.0
+
+UP = np.array([0.0, 0.0, 1.0])
+EAST = np.array([1.0, 0.0, 0.0])
+
+
+# --------------------------------------------------------------------------------------------------
+# Input checks
+# --------------------------------------------------------------------------------------------------
+def check_dt(dt) -> float:
+    """The sample interval ``dt`` (s) as a float in (0, :data:`MAX_DT`]; ``ValueError`` naming it otherwise."""
+    try:
+        value = float(dt)
+    except (TypeError, ValueError):
+        raise ValueError(f"dt = {dt!r} must be a number of seconds") from None
+    if not np.isfinite(value) or value <= 0 or value > MAX_DT:
+        raise ValueError(f"dt = {dt!r} s must be finite, > 0 and <= {MAX_DT:g} s (one increment per sample)")
+    return value
+
+
+def check_increments(dtheta_b, dvel_b, *, allow_empty: bool = False):
+    """Gyro and accelerometer increments as float arrays (n, 3), finite, paired sample by sample.
+
+    Parameters
+    ----------
+    dtheta_b : array_like, shape (n, 3)
+        Delta angles, IMU frame, rad.
+    dvel_b : array_like, shape (n, 3)
+        Delta velocities (integrated specific force), IMU frame, m/s.
+    allow_empty : bool
+        Accept n = 0 (a streaming chunk may be empty).
+    """
+    arrays = []
+    for x, name, unit in ((dtheta_b, "dtheta_b", "rad"), (dvel_b, "dvel_b", "m/s")):
+        a = np.asarray(x, dtype=float)
+        if allow_empty and a.shape == (0, 3):
+            arrays.append(a.reshape(0, 3))
+            continue
+        if a.ndim != 2:
+            raise ValueError(f"{name} must have shape (n, 3), one row per sample, got shape {a.shape}")
+        arrays.append(as_vectors(a, name, unit))
+    th, dv = arrays
+    if th.shape != dv.shape:
+        raise ValueError(f"dtheta_b of shape {th.shape} and dvel_b of shape {dv.shape} must pair sample by sample")
+    return th, dv
+
+
+# --------------------------------------------------------------------------------------------------
+# Quaternions (scalar first, Hamilton product: q = a b rotates by b, then by a)
+# --------------------------------------------------------------------------------------------------
+def quat_mul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """Hamilton product ``a b`` of quaternions (..., 4), scalar first, elementwise (bit-reproducible)."""
+    a0, a1, a2, a3 = a[..., 0], a[..., 1], a[..., 2], a[..., 3]
+    b0, b1, b2, b3 = b[..., 0], b[..., 1], b[..., 2], b[..., 3]
+    return np.stack(
+        [
+            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+        ],
+        axis=-1,
+    )
+
+
+def quat_from_rotvec(phi: np.ndarray) -> np.ndarray:
+    """Unit quaternions (..., 4) of rotation vectors (..., 3), rad: ``(cos(|phi|/2), sin(|phi|/2) phi/|phi|)``."""
+    a2 = np.sum(phi * phi, axis=-1)
+    a = np.sqrt(a2)
+    small = a < 1e-3
+    # sin(a/2)/a by its series below 1e-3 rad (error < 1e-20), where the quotient loses digits
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(small, 0.5 - a2 / 48.0 + a2 * a2 / 3840.0, np.sin(0.5 * a) / a)
+    return np.concatenate([np.cos(0.5 * a)[..., None], k[..., None] * phi], axis=-1)
+
+
+def quat_rotate(q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """``q v q*`` for unit quaternions q (..., 4) and vectors v (..., 3): ``v + 2 w (r x v) + 2 r x (r x v)``."""
+    w, r = q[..., :1], q[..., 1:]
+    t = 2.0 * np.cross(r, v)
+    return v + w * t + np.cross(r, t)
+
+
+def quat_to_rotvec(q: np.ndarray) -> np.ndarray:
+    """Rotation vectors (..., 3), rad, of unit quaternions (..., 4) (angle in [0, pi])."""
+    q = q * np.where(q[..., :1] < 0, -1.0, 1.0)
+    s = np.linalg.norm(q[..., 1:], axis=-1)
+    angle = 2.0 * np.arctan2(s, q[..., 0])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        k = np.where(s < 1e-12, 2.0, angle / s)
+    return k[..., None] * q[..., 1:]
+
+
+def rotvec_to_dcm(phi: np.ndarray) -> np.ndarray:
+    """Rotation matrices (..., 3, 3) of rotation vectors (..., 3), rad."""
+    return quat_to_dcm(quat_from_rotvec(np.asarray(phi, dtype=float)))
+
+
+# Component-first forms for the hot path: arrays (4, ...) or (3, ...) whose rows are contiguous.
+def _qmul_cf(a, b):
+    """Hamilton product of component-first quaternions (4, ...)."""
+    a0, a1, a2, a3 = a
+    b0, b1, b2, b3 = b
+    return np.stack(
+        [
+            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
+            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
+            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
+            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
+        ]
+    )
+
+
+def _cross_cf(a, b):
+    """Cross product of component-first vectors (3, ...)."""
+    return np.stack([a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0]])
+
+
+def _block_scan(r: np.ndarray) -> np.ndarray:
+    """Inclusive prefix products inside blocks of :data:`BLOCK` of component-first quaternions r (4, m).
+
+    m is a multiple of BLOCK.  Hillis-Steele: after the step of span d, column j holds the product of
+    columns max(0, j - 2d + 1)..j of its block.
+    """
+    y = r.reshape(4, -1, BLOCK).copy()
+    d = 1
+    while d < BLOCK:
+        y[:, :, d:] = _qmul_cf(y[:, :, :-d], y[:, :, d:])
+        d *= 2
+    return y.reshape(4, -1)
+
+
+# --------------------------------------------------------------------------------------------------
+# Coning and sculling
+# --------------------------------------------------------------------------------------------------
+def coning_sculling(dtheta: np.ndarray, dvel: np.ndarray, prev_dtheta: np.ndarray, prev_dvel: np.ndarray):
+    """Rotation vectors and corrected velocity increments of samples, one-plus-previous form.
+
+    ``dtheta``, ``dvel``: component-first (3, m), rad and m/s; ``prev_*`` (3,) are the increments of
+    the sample before the first (zero before a record's first sample).  Returns ``phi`` (3, m), rad,
+    and ``dv'`` (3, m), m/s, in the IMU frame at each sample's start (formulas in the module docstring).
+    """
+    th0 = np.concatenate([prev_dtheta[:, None], dtheta[:, :-1]], axis=1)
+    dv0 = np.concatenate([prev_dvel[:, None], dvel[:, :-1]], axis=1)
+    phi = dtheta + _cross_cf(th0, dtheta) / 12.0
+    dvc = dvel + 0.5 * _cross_cf(dtheta, dvel) + (_cross_cf(th0, dvel) + _cross_cf(dv0, dtheta)) / 12.0
+    return phi, dvc
+
+
+@dataclass(frozen=True)
+class StrapdownSteps:
+    """The b0 strapdown solution after each sample of a chunk (m samples).
+
+    Attributes
+    ----------
+    index : ndarray of int, shape (m,)
+        Absolute sample count after each sample (1 for a record's first sample).
+    q : ndarray, shape (m, 4)
+        ``C_b^b0`` at each sample's end, unit quaternion (scalar first; norm 1 to 1e-13).
+    dv_b0 : ndarray, shape (m, 3)
+        Corrected velocity increment of each sample resolved in b0, m/s.
+    v_b0 : ndarray, shape (m, 3)
+        Integrated specific force in b0 at each sample's end, m/s.
+    p_b0 : ndarray, shape (m, 3)
+        Integral of ``v_b0``, m (trapezoidal).
+    """
+
+    index: np.ndarray
+    q: np.ndarray
+    dv_b0: np.ndarray
+    v_b0: np.ndarray
+    p_b0: np.ndarray
+
+
+class StrapdownB0:
+    """Streaming strapdown integrator in the frozen body frame b0 (formulas in the module docstring).
+
+    Feed increments chunk by chunk with :meth:`update`; any chunking gives bit-identical results.
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval, s.
+
+    Attributes
+    ----------
+    n : int
+        Samples integrated so far.
+    q : ndarray, shape (4,)
+        ``C_b^b0`` after the last sample.
+    v, p : ndarray, shape (3,)
+        ``v^b0`` (m/s) and ``p^b0`` (m) after the last sample.
+    """
+
+    def __init__(self, dt):
+        self.dt = check_dt(dt)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget every sample: the next one starts a new record (b0 = its IMU frame)."""
+        self.n = 0
+        self._q_block = np.array([1.0, 0.0, 0.0, 0.0])  # C_b^b0 at the start of the current block
+        self._pending = np.empty((4, 0))  # rotations r_k of the current block so far (component-first)
+        self._prev = np.zeros((2, 3))  # dtheta, dvel of the last sample
+        self.q = self._q_block.copy()
+        self.v = np.zeros(3)
+        self.p = np.zeros(3)
+
+    def update(self, dtheta_b, dvel_b) -> StrapdownSteps:
+        """Integrate the next samples (m, 3) each of delta angles (rad) and delta velocities (m/s)."""
+        th, dv = check_increments(dtheta_b, dvel_b, allow_empty=True)
+        parts = [self._chunk(th[s : s + SUBCHUNK], dv[s : s + SUBCHUNK]) for s in range(0, th.shape[0], SUBCHUNK)]
+        if not parts:
+            e3, e4 = np.empty((0, 3)), np.empty((0, 4))
+            return StrapdownSteps(np.empty(0, dtype=int), e4, e3, e3, e3)
+        return StrapdownSteps(*(np.concatenate([getattr(p, f) for p in parts]) for f in StrapdownSteps.__annotations__))
+
+    def _chunk(self, th: np.ndarray, dv: np.ndarray) -> StrapdownSteps:
+        m = th.shape[0]
+        phi, dvc = coning_sculling(th.T, dv.T, self._prev[0], self._prev[1])
+        lead = self._pending.shape[1]  # = n mod BLOCK: the columns start at a block boundary
+        cols = lead + m
+        nb = -(-cols // BLOCK)
+        r = np.zeros((4, nb * BLOCK))
+        r[0] = 1.0
+        r[:, :lead] = self._pending
+        r[:, lead:cols] = quat_from_rotvec(phi.T).T
+        pre = _block_scan(r)
+        starts = np.empty((nb + 1, 4))
+        starts[0] = self._q_block
+        ends = pre[:, BLOCK - 1 :: BLOCK].T
+        for b in range(nb):  # one product per block of BLOCK samples, not per sample
+            s = quat_mul(starts[b], ends[b])
+            starts[b + 1] = s / np.sqrt(np.sum(s * s))
+        after = _qmul_cf(np.repeat(starts[:nb].T, BLOCK, axis=1), pre)
+        before = np.concatenate([starts[:1].T, after[:, :-1]], axis=1)
+        before[:, ::BLOCK] = starts[:nb].T  # each block starts from its normalised start
+        q_new = after[:, lead:cols]
+        qb = before[:, lead:cols]
+        t = 2.0 * _cross_cf(qb[1:], dvc)  # dv' resolved in b0 by q_{k-1}: v + w t + r x t
+        dv_b0 = (dvc + qb[0] * t + _cross_cf(qb[1:], t)).T
+        v = np.cumsum(np.concatenate([self.v[None], dv_b0]), axis=0)
+        p = np.cumsum(np.concatenate([self.p[None], (v[:-1] + v[1:]) * (0.5 * self.dt)]), axis=0)
+        full = cols // BLOCK
+        self._q_block = starts[full].copy()
+        self._pending = r[:, full * BLOCK : cols].copy()
+        self._prev = np.stack([th[-1], dv[-1]])
+        index = np.arange(self.n + 1, self.n + m + 1)
+        self.n += m
+        q_new = np.ascontiguousarray(q_new.T)
+        self.q, self.v, self.p = q_new[-1].copy(), v[-1].copy(), p[-1].copy()
+        return StrapdownSteps(index, q_new, dv_b0, v[1:], p[1:])
+
+
+# --------------------------------------------------------------------------------------------------
+# The Earth in i0: the polar axis, C_n^i0(t), and the loci of gravity's reaction
+# --------------------------------------------------------------------------------------------------
+def polar_axis_n(lat) -> np.ndarray:
+    """Unit polar axis ``(0, cos lat, sin lat)`` in ENU (= i0 at t = 0), shape (..., 3)."""
+    lat = np.asarray(lat, dtype=float)
+    return np.stack(np.broadcast_arrays(np.zeros_like(lat), np.cos(lat), np.sin(lat)), axis=-1)
+
+
+def dcm_n_i0(t, lat, omega: float = OMEGA_IE) -> np.ndarray:
+    """``C_n^i0(t) = Rot(e_p, omega t)`` (..., 3, 3): ENU at time t (s) resolved in i0 (ENU at t = 0)."""
+    tau = omega * np.asarray(t, dtype=float)
+    e = polar_axis_n(lat)
+    k = np.zeros(np.broadcast_shapes(tau.shape, e.shape[:-1]) + (3, 3))
+    e = np.broadcast_to(e, k.shape[:-1])
+    k[..., 0, 1], k[..., 0, 2], k[..., 1, 2] = -e[..., 2], e[..., 1], -e[..., 0]
+    k[..., 1, 0], k[..., 2, 0], k[..., 2, 1] = e[..., 2], -e[..., 1], e[..., 0]
+    s, c1 = np.sin(tau)[..., None, None], (2.0 * np.sin(0.5 * tau) ** 2)[..., None, None]
+    return np.eye(3) + s * k + c1 * (k @ k)
+
+
+def _series(tau: np.ndarray, coeffs: np.ndarray, power: int, closed) -> np.ndarray:
+    """``tau^power sum_n coeffs[n] tau^(2n)`` by Horner where |tau| < 1, ``closed(tau)`` elsewhere."""
+    t2 = tau * tau
+    acc = np.full_like(tau, coeffs[-1])
+    for c in coeffs[-2::-1]:
+        acc = c + t2 * acc
+    with np.errstate(over="ignore", invalid="ignore"):
+        return np.where(np.abs(tau) < 1.0, tau**power * acc, closed(tau))
+
+
+_FACT = np.cumprod(np.concatenate([[1.0], np.arange(1.0, 30.0)]))
+#: tau - sin(tau) = sum_{n>=1} (-1)^(n+1) tau^(2n+1) / (2n+1)!  (12 terms: relative error < 1e-24 for |tau| < 1)
+_TMS = np.array([(-1.0) ** (n + 1) / _FACT[2 * n + 1] for n in range(1, 13)])
+#: tau^2/2 - (1 - cos tau) = sum_{n>=2} (-1)^n tau^(2n) / (2n)!
+_HTV = np.array([(-1.0) ** n / _FACT[2 * n] for n in range(2, 14)])
+
+
+def _tau_minus_sin(tau: np.ndarray) -> np.ndarray:
+    """``tau - sin(tau)`` without cancellation."""
+    return _series(tau, _TMS, 3, lambda x: x - np.sin(x))
+
+
+def _half_tau2_minus_versin(tau: np.ndarray) -> np.ndarray:
+    """``tau^2/2 - (1 - cos tau)`` without cancellation."""
+    return _series(tau, _HTV, 4, lambda x: 0.5 * x * x - 2.0 * np.sin(0.5 * x) ** 2)
+
+
+#: Kinds of loci the alignment can fit: integrated specific force (velocity) or its integral (position).
+OBSERVATIONS = ("velocity", "position")
+
+
+def loci_basis(t, observation: str = "velocity", omega: float = OMEGA_IE) -> np.ndarray:
+    """The three time functions (alpha, beta, gamma) of the Earth's loci, shape (..., 3).
+
+    ``r(t; lat) / g = alpha u + beta cos(lat) e + gamma sin(lat) e_p``, i.e. in i0 (ENU at t = 0)
+    ``(cos(lat) beta, sin(lat) cos(lat) gamma, alpha + sin(lat)^2 gamma)``: see the module docstring.
+    Units s (velocity) or s^2 (position).
+    """
+    tau = omega * np.asarray(t, dtype=float)
+    versin = 2.0 * np.sin(0.5 * tau) ** 2
+    if observation == "velocity":
+        return np.stack([np.sin(tau), versin, _tau_minus_sin(tau)], axis=-1) / omega
+    return np.stack([versin, _tau_minus_sin(tau), _half_tau2_minus_versin(tau)], axis=-1) / omega**2
+
+
+def loci_i0(basis: np.ndarray, lat) -> np.ndarray:
+    """The Earth's loci per unit g in i0, (..., 3), from :func:`loci_basis` and the latitude (rad)."""
+    s, c = np.sin(lat), np.cos(lat)
+    a, b, g = basis[..., 0], basis[..., 1], basis[..., 2]
+    return np.stack([c * b, s * c * g, a + s * s * g], axis=-1)
+
+
+def loci_i0_dlat(basis: np.ndarray, lat) -> np.ndarray:
+    """Derivative of :func:`loci_i0` with respect to the latitude, per rad, (..., 3)."""
+    s, c = np.sin(lat), np.cos(lat)
+    b, g = basis[..., 1], basis[..., 2]
+    return np.stack([-s * b, (c * c - s * s) * g, 2.0 * s * c * g], axis=-1)
+
+
+# --------------------------------------------------------------------------------------------------
+# The result of a sway method
+# --------------------------------------------------------------------------------------------------
+@dataclass(frozen=True)
+class SwayAlignment:
+    """Attitude (and latitude) from a sway-tolerant method.  Angles in rad, frames as in :mod:`models.frames`.
+
+    Attributes
+    ----------
+    method : str
+        ``"i0"`` (inertial frame, latitude given), ``"i0-nolat"`` (inertial frame, latitude estimated)
+        or ``"kf"`` (Kalman fine alignment).
+    latitude : float
+        Latitude, rad: estimated by ``"i0-nolat"``, the given value otherwise.
+    azimuth, pitch, roll : float
+        Euler angles of the IMU frame at the epoch of the estimate (:func:`models.frames.euler_from_dcm`).
+    dcm : ndarray, shape (3, 3)
+        IMU-to-ENU DCM at that epoch (the attitude at the window's end, not a window mean).
+    sigma : dict or None
+        Predicted 1-sigma, rad, keyed ``latitude, azimuth, roll, pitch`` (latitude 0 where it was given);
+        None without an error spec.
+    bias_error : dict or None
+        Predicted error (estimate - truth, rad) caused by the spec's deterministic biases, same keys;
+        None where not predicted.
+    phi_cov : ndarray (3, 3) or None
+        Covariance of the misalignment ``phi_n`` (PSINS convention, :mod:`align.errors`), rad^2.
+    duration : float
+        Time span of the data used, s (the epoch of the estimate from the first sample's start).
+    n_samples : int
+        Samples used.
+    """
+
+    method: str
+    latitude: float
+    azimuth: float
+    pitch: float
+    roll: float
+    dcm: np.ndarray
+    sigma: dict | None
+    bias_error: dict | None
+    phi_cov: np.ndarray | None
+    duration: float
+    n_samples: int
+
+
+def check_method_latitude(latitude) -> float:
+    """A latitude prior as a float, rad (finite, within [-pi/2, pi/2])."""
+    try:
+        value = float(latitude)
+    except (TypeError, ValueError):
+        raise ValueError(f"latitude = {latitude!r} must be a number of radians") from None
+    return float(check_latitude(value))
