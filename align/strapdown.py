@@ -159,18 +159,29 @@ def rotvec_to_dcm(phi: np.ndarray) -> np.ndarray:
 
 
 # Component-first forms for the hot path: arrays (4, ...) or (3, ...) whose rows are contiguous.
+#: Signs and factor indices of the Hamilton product: row k of ``a b`` is sum_j sign * a[i] * b[j].
+_QMUL = (
+    ((1, 0, 0), (-1, 1, 1), (-1, 2, 2), (-1, 3, 3)),
+    ((1, 0, 1), (1, 1, 0), (1, 2, 3), (-1, 3, 2)),
+    ((1, 0, 2), (-1, 1, 3), (1, 2, 0), (1, 3, 1)),
+    ((1, 0, 3), (1, 1, 2), (-1, 2, 1), (1, 3, 0)),
+)
+
+
 def _qmul_cf(a, b):
-    """Hamilton product of component-first quaternions (4, ...)."""
-    a0, a1, a2, a3 = a
-    b0, b1, b2, b3 = b
-    return np.stack(
-        [
-            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
-        ]
-    )
+    """Hamilton product of component-first quaternions (4, ...), accumulated in place (few temporaries)."""
+    out = np.empty(np.broadcast_shapes(a.shape, b.shape))
+    tmp = np.empty(out.shape[1:])
+    for k, terms in enumerate(_QMUL):
+        (_, i, j), rest = terms[0], terms[1:]
+        np.multiply(a[i], b[j], out=out[k])
+        for sign, i, j in rest:
+            np.multiply(a[i], b[j], out=tmp)
+            if sign > 0:
+                out[k] += tmp
+            else:
+                out[k] -= tmp
+    return out
 
 
 def _cross_cf(a, b):

@@ -1,0 +1,483 @@
+"""Kalman fine alignment with zero-velocity measurements, at rest or on a swaying base (PSINS ``alignvn``).
+
+Titterton and Weston, "Strapdown Inertial Navigation Technology", 2nd ed., ch. 10 (fine alignment) and
+ch. 12 (the error equations); Yan Gongmin's PSINS toolbox, ``alignvn``.  Frames and misalignment
+convention: :mod:`align.errors` (PSINS: the computed body-to-ENU DCM is ``(I - [phi x]) C_b^n``) and
+:mod:`align.strapdown` (b0, i0).
+
+Navigation solution
+-------------------
+The filter starts from a coarse attitude ``C_b^n(0)`` (:func:`align.coarse_align`, :func:`align.i0_align`
+on earlier data, or any guess within a few degrees) and runs the strapdown solution of a parked vehicle
+(no transport rate): ``C_b^n(t) = C_i0^n(t) X C_b^b0(t)``, ``X = C_b0^i0`` (initially ``C_b^n(0)``),
+``C_b^b0`` from :class:`align.strapdown.StrapdownB0`, and the ground velocity
+``v^n += C_i0^n(t_mid) X dv^b0 - g up dt`` per sample (WGS-84 normal gravity; Coriolis ``2 Omega x v``
+left out: below 1.5e-7 m/s^2 at v < 1 mm/s).  Over a block of k samples X is constant, so the block's
+velocity increment follows from three moments of the b0 increments about the block's middle
+(:meth:`KfAligner._cycle`), formed for all blocks at once: the per-sample work is vectorised, the filter
+runs once per block.
+
+Error states and model (12): ``x = (phi_n, dv_n, eps_b, nabla_b)``
+    phi'  = -w_ie^n x phi - C_b^n eps_b - C_b^n w_g             (w_g: gyro white noise, PSD ARW^2)
+    dv'   =  f^n x phi + C_b^n nabla_b + C_b^n w_a              (w_a: accelerometer white noise, PSD VRW^2)
+    eps', nabla' = 0                                             (random constants, prior bias sigmas)
+``F`` is constant, and so are its exact discretisation over a block (Van Loan's integrals,
+:meth:`KfAligner._precompute`) and ``Q_d``: its ``C_b^n`` is the start attitude and its ``f^n`` is
+``g up``.  A parked body turns only by its sway (tenths of a degree), which the model leaves out together
+with the little information that turn carries; any attitude that the filter computes instead would
+turn for no physical reason and read to the model as the body turning against its biases (the
+information of a multi-position alignment, which the body never had).  The fed-back estimate jumps
+by up to the starting error while the filter converges (the tilt sigma then fell 14 % below its limit
+with a 0.6 deg start error), and the start attitude carried by the gyros drifts by that error times
+the Earth rate (the tilt sigma fell by 97 %).  Likewise the measured specific force: the accelerometer
+noise of a block's mean (5 ug over 1 s for a navigation-grade VRW) would look like horizontal
+acceleration, through which ``f x phi`` makes the azimuth seem observable (2 % below its limit).
+
+Measurement
+    At the end of every block (``update_s``, default 1 s) the computed velocity is the measurement of
+    ``dv_n``: ``z = v^n``, ``H = [0 I 0 0]``, ``R = zupt_sigma^2 I``.  The filter assumes the IMU's true
+    velocity is zero-mean white noise of that sigma.  On a swaying base the IMU sits away from the pivot,
+    so it moves at ``w x l`` (lever arm l): the filter does not model the lever arm; it treats this
+    swinging velocity as measurement noise, so ``zupt_sigma`` must cover it (0.1 deg of rocking at 1 Hz
+    1 m from the pivot is 1.1e-2 m/s), and since a periodic sway is correlated from one update to the
+    next, the reported covariance is somewhat optimistic under strong sway.  A tilt step's lasting
+    lever-arm displacement (mm) is a velocity pulse, which the same noise covers.
+Closed loop
+    After each update ``phi`` is fed back into X (``X <- Rot(C_n^i0 phi) X``) and ``dv`` into ``v``, and
+    both are reset; the biases stay in the state (the increments are not compensated, the model carries
+    their effect).  The Joseph form keeps P symmetric and positive.
+
+What the covariance must show (and the tests check)
+    At rest the east gyro bias cannot be told from an azimuth error (both tilt the east axis at the
+    same rate), nor the horizontal accelerometer biases from tilt.  P therefore converges to the static
+    limits of :mod:`align.errors`: ``sigma_azimuth -> sqrt((sigma_eps_E / (Omega cos lat))^2 +
+    (sigma_nabla_E tan(lat) / g)^2)`` and ``sigma_tilt -> sigma_nabla / g``, from above.
+
+Batch and streaming
+    :func:`kf_align` feeds the record to a :class:`KfAligner`; the blocks are aligned on the absolute
+    sample index, so any chunking gives bit-identical numbers.  The estimate is that of the last
+    completed block: up to ``k - 1`` trailing samples wait for the next update.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ins_testbed.models.earth import OMEGA_IE, earth_rate_n, normal_gravity
+from ins_testbed.models.frames import euler_from_dcm, quat_to_dcm
+from ins_testbed.models.units import DEG_PER_H, MICRO_G
+
+from ._inputs import check_not_polar
+from .errors import ImuErrors, misalignment_to_euler_error
+from .strapdown import (
+    SUBCHUNK,
+    StrapdownB0,
+    SwayAlignment,
+    check_dt,
+    check_increments,
+    check_method_latitude,
+    dcm_n_i0,
+)
+
+#: Default error spec of the filter: the navigation-grade preset (models/imu/presets/navigation.toml,
+#: Honeywell HG9900 class): ARW 0.002 deg/sqrt(h), VRW 5 ug/sqrt(Hz), turn-on biases 0.003 deg/h and 25 ug.
+DEFAULT_ERRORS = ImuErrors(
+    gyro_bias_sigma=0.003 * DEG_PER_H,
+    accel_bias_sigma=25.0 * MICRO_G,
+    arw=np.deg2rad(0.002) / 60.0,
+    vrw=5.0 * MICRO_G,
+)
+#: Default 1-sigma of the starting misalignment (phi_E, phi_N, phi_U), rad: 0.1, 0.1 and 1 deg, the
+#: order of a coarse alignment on a still base.
+DEFAULT_PHI_SIGMA = np.deg2rad([0.1, 0.1, 1.0])
+#: Default 1-sigma of the IMU's velocity about zero, m/s (a still base with some residual vibration).
+DEFAULT_ZUPT_SIGMA = 1e-3
+
+_I12 = np.eye(12)
+_I3 = np.eye(3)
+
+
+@dataclass(frozen=True)
+class KalmanHistory:
+    """The filter after every update (m updates).
+
+    Attributes
+    ----------
+    time : ndarray (m,)
+        Epoch of each update, s from the first sample's start.
+    azimuth, pitch, roll : ndarray (m,)
+        Euler angles of the IMU frame, rad.
+    sigma_azimuth, sigma_pitch, sigma_roll : ndarray (m,)
+        Their predicted 1-sigma, rad.
+    phi_cov : ndarray (m, 3, 3)
+        Covariance of the misalignment phi_n, rad^2.
+    gyro_bias_b, accel_bias_b : ndarray (m, 3)
+        Bias estimates, IMU frame, rad/s and m/s^2.
+    state_sigma : ndarray (m, 12)
+        1-sigma of the 12 states (phi rad, dv m/s, eps rad/s, nabla m/s^2).
+    """
+
+    time: np.ndarray
+    azimuth: np.ndarray
+    pitch: np.ndarray
+    roll: np.ndarray
+    sigma_azimuth: np.ndarray
+    sigma_pitch: np.ndarray
+    sigma_roll: np.ndarray
+    phi_cov: np.ndarray
+    gyro_bias_b: np.ndarray
+    accel_bias_b: np.ndarray
+    state_sigma: np.ndarray
+
+
+@dataclass(frozen=True)
+class KalmanAlignment(SwayAlignment):
+    """Result of :func:`kf_align` and :meth:`KfAligner.estimate` (method ``"kf"``), at the last update.
+
+    Besides the fields of :class:`align.strapdown.SwayAlignment` (``latitude`` is the given one, its
+    sigma 0; ``bias_error`` is None: the filter estimates the biases):
+
+    Attributes
+    ----------
+    gyro_bias_b, accel_bias_b : ndarray (3,)
+        Estimated biases, IMU frame, rad/s and m/s^2.
+    gyro_bias_sigma_b, accel_bias_sigma_b : ndarray (3,)
+        Their 1-sigma.
+    velocity_n : ndarray (3,)
+        Computed ENU velocity after the update, m/s.
+    history : KalmanHistory
+        The filter after every update.
+    """
+
+    gyro_bias_b: np.ndarray
+    accel_bias_b: np.ndarray
+    gyro_bias_sigma_b: np.ndarray
+    accel_bias_sigma_b: np.ndarray
+    velocity_n: np.ndarray
+    history: KalmanHistory
+
+
+def _skew(v: np.ndarray) -> np.ndarray:
+    x, y, z = v.tolist()
+    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
+
+
+def _rodrigues(phi: np.ndarray) -> np.ndarray:
+    """Rotation matrix (3, 3) of a rotation vector phi (3,), rad: ``I + sin(a)/a K + (1 - cos a)/a^2 K^2``."""
+    a2 = float(phi @ phi)
+    k = _skew(phi)
+    if a2 < 1e-12:  # series: error below 1e-25
+        s, c = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
+    else:
+        a = math.sqrt(a2)
+        s, c = math.sin(a) / a, 2.0 * math.sin(0.5 * a) ** 2 / a2
+    return _I3 + s * k + c * (k @ k)
+
+
+def _inv3(m: np.ndarray) -> np.ndarray:
+    """Inverse of a 3x3 matrix by cofactors (no LAPACK call per filter cycle)."""
+    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
+    co = np.array([[e * i - f * h, c * h - b * i, b * f - c * e], [f * g - d * i, a * i - c * g, c * d - a * f]])
+    co = np.vstack([co, [d * h - e * g, b * g - a * h, a * e - b * d]])
+    return co / (a * co[0, 0] + b * co[1, 0] + c * co[2, 0])
+
+
+def _expm(a: np.ndarray) -> np.ndarray:
+    """Matrix exponential by scaling and squaring with a degree-12 Taylor sum (pure numpy).
+
+    The scaled matrix has norm <= 1/4, where the truncation error is below 4^-13 / 13! = 2e-18.
+    """
+    norm = np.max(np.sum(np.abs(a), axis=1))
+    s = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0 else 0
+    b = a / 2.0**s
+    out = np.eye(a.shape[0])
+    term = np.eye(a.shape[0])
+    for k in range(1, 13):
+        term = term @ b / k
+        out = out + term
+    for _ in range(s):
+        out = out @ out
+    return out
+
+
+def _start_dcm(start) -> np.ndarray:
+    dcm = getattr(start, "dcm", start)
+    a = np.asarray(dcm, dtype=float)
+    if a.shape != (3, 3) or not np.all(np.isfinite(a)):
+        raise ValueError(f"start must be a body-to-ENU DCM of shape (3, 3) or an alignment result, got {a!r}")
+    err = float(np.max(np.abs(a @ a.T - np.eye(3))))
+    if err > 1e-6 or np.linalg.det(a) < 0:
+        raise ValueError(f"start DCM is not a rotation (|C C^T - I| = {err:.3g}, det = {np.linalg.det(a):.6g})")
+    return a
+
+
+def _positive(value, name: str, unit: str, shape=()):
+    a = np.asarray(value, dtype=float)
+    if a.shape != shape and not (shape and a.ndim == 0):
+        raise ValueError(f"{name} must have shape {shape or 'scalar'}, got shape {a.shape}")
+    if not np.all(np.isfinite(a)) or np.any(a <= 0):
+        raise ValueError(f"{name} = {np.ravel(a).tolist() if a.ndim else float(a)} {unit} must be finite and > 0")
+    return np.broadcast_to(a, shape).astype(float) if shape else float(a)
+
+
+class KfAligner:
+    """Streaming Kalman fine alignment: feed increments in chunks, ask for the estimate at any time.
+
+    Formulas and assumptions in the module docstring.  Any chunking gives the same numbers, bit for bit,
+    as :func:`kf_align` on the whole record.
+
+    Parameters
+    ----------
+    dt : float
+        Sample interval, s.
+    latitude : float
+        Latitude, rad (given: the filter does not estimate it).
+    start : array_like (3, 3) or alignment result
+        Attitude (body-to-ENU DCM) at the first sample's start, or a result with ``.dcm`` (and, for the
+        sway methods, ``.phi_cov``, used as the starting covariance unless ``phi_sigma`` is given).
+    errors : ImuErrors, optional
+        Noise and bias spec of the filter: ``arw``, ``vrw`` (process noise), ``gyro_bias_sigma``,
+        ``accel_bias_sigma`` (prior of the bias states).  Default :data:`DEFAULT_ERRORS` (navigation grade).
+    phi_sigma : array_like (3,), optional
+        1-sigma of the starting misalignment (phi_E, phi_N, phi_U), rad.  Default: the start result's
+        ``phi_cov``, else :data:`DEFAULT_PHI_SIGMA`.
+    zupt_sigma : float
+        1-sigma of the IMU's true velocity about zero, m/s: the measurement noise (and the starting
+        velocity sigma).  On a swaying base at least the lever-arm speed.  Default 1e-3 m/s.
+    update_s : float
+        Interval between measurement updates, s (rounded to whole samples; default 1 s).
+    gravity : float, optional
+        Gravity magnitude, m/s^2; default WGS-84 normal gravity at ``latitude``.
+    omega : float
+        Earth rate, rad/s.
+    """
+
+    def __init__(
+        self,
+        dt,
+        latitude,
+        start,
+        *,
+        errors=None,
+        phi_sigma=None,
+        zupt_sigma=DEFAULT_ZUPT_SIGMA,
+        update_s=1.0,
+        gravity=None,
+        omega=OMEGA_IE,
+    ):
+        self.dt = check_dt(dt)
+        self.latitude = check_method_latitude(latitude)
+        check_not_polar(self.latitude, "azimuth")
+        self.start = _start_dcm(start)
+        if errors is None:
+            errors = DEFAULT_ERRORS
+        if not isinstance(errors, ImuErrors):
+            raise ValueError(f"errors must be an ImuErrors or None, got {type(errors).__name__}")
+        self.errors = errors
+        if phi_sigma is not None:
+            self._phi_cov0 = np.diag(np.square(_positive(phi_sigma, "phi_sigma", "rad", (3,))))
+        elif getattr(start, "phi_cov", None) is not None:
+            self._phi_cov0 = np.array(start.phi_cov, dtype=float)
+        else:
+            self._phi_cov0 = np.diag(np.square(DEFAULT_PHI_SIGMA))
+        self.zupt_sigma = _positive(zupt_sigma, "zupt_sigma", "m/s")
+        update = _positive(update_s, "update_s", "s")
+        if update < self.dt:
+            raise ValueError(f"update_s = {update_s!r} s must be >= dt = {self.dt:g} s")
+        self.k = int(round(update / self.dt))
+        self.g = float(normal_gravity(self.latitude)) if gravity is None else _positive(gravity, "gravity", "m/s^2")
+        self.omega = _positive(omega, "omega", "rad/s")
+        self._w_ie = earth_rate_n(self.latitude) * (self.omega / OMEGA_IE)
+        self._f_n = np.array([0.0, 0.0, self.g])
+        self._g_tau = np.array([0.0, 0.0, self.g * self.k * self.dt])
+        self._precompute()
+        self._phi, self._qd = self._discretise(self.start)
+        self._phi_t = self._phi.T.copy()
+        self._r = np.eye(3) * self.zupt_sigma**2
+        self._k_omega = self.omega * np.array(_skew(earth_rate_n(self.latitude) / OMEGA_IE))
+        self._sd = StrapdownB0(self.dt)
+        self.reset()
+
+    @property
+    def n_samples(self) -> int:
+        """Samples fed so far (the estimate uses the completed blocks: ``n_updates * k`` of them)."""
+        return self._sd.n
+
+    @property
+    def n_updates(self) -> int:
+        return len(self._hist)
+
+    def reset(self) -> None:
+        """Forget every sample and return to the starting attitude and covariance."""
+        self._sd.reset()
+        self._x_att = self.start.copy()  # X = C_b0^i0
+        self._v = np.zeros(3)
+        self._x = np.zeros(12)
+        e = self.errors
+        p = np.zeros((12, 12))
+        p[:3, :3] = self._phi_cov0
+        p[3:6, 3:6] = np.eye(3) * self.zupt_sigma**2
+        p[6:9, 6:9] = np.diag(np.square(e.gyro_bias_sigma))
+        p[9:12, 9:12] = np.diag(np.square(e.accel_bias_sigma))
+        self._p = p
+        self._pend_dv = np.empty((0, 3))  # b0 velocity increments of the current block so far
+        self._hist = []
+
+    def update(self, dtheta_b, dvel_b) -> None:
+        """Feed the next samples: delta angles (m, 3), rad, and delta velocities (m, 3), m/s, IMU frame."""
+        th, dv = check_increments(dtheta_b, dvel_b, allow_empty=True)
+        for s in range(0, th.shape[0], SUBCHUNK):  # bounded memory: S is 27 numbers per sample
+            self._update(th[s : s + SUBCHUNK], dv[s : s + SUBCHUNK])
+
+    def _update(self, th: np.ndarray, dv: np.ndarray) -> None:
+        st = self._sd.update(th, dv)
+        m = st.index.size
+        if m == 0:
+            return
+        n0 = st.index[0] - 1 - self._pend_dv.shape[0]  # absolute count before the buffered samples
+        dv_all = np.concatenate([self._pend_dv, st.dv_b0])
+        nb = dv_all.shape[0] // self.k
+        if nb:
+            # moments of each block's b0 increments about its middle, sample midpoints dt_i - t_c
+            dt_i = (np.arange(self.k) - 0.5 * (self.k - 1)) * self.dt
+            d = dv_all[: nb * self.k].reshape(nb, self.k, 3)
+            w = np.stack([np.ones(self.k), dt_i, 0.5 * dt_i * dt_i], axis=1)  # (k, 3)
+            # sequential sums over each block (cumsum adds in order): any chunking gives the same bits
+            mom = np.cumsum(d[:, :, None, :] * w[None, :, :, None], axis=1)[:, -1]  # (nb, 3 moments, 3)
+            ends = n0 + self.k * np.arange(1, nb + 1)
+            c_b_b0 = quat_to_dcm(st.q[ends - st.index[0]])
+            t_mid = (ends - 0.5 * self.k) * self.dt
+            c_n_i0 = dcm_n_i0(np.stack([ends * self.dt, t_mid], axis=1), self.latitude, self.omega)
+            for j in range(nb):  # one filter cycle per block
+                self._cycle(float(ends[j] * self.dt), mom[j], c_n_i0[j, 0], c_n_i0[j, 1], c_b_b0[j])
+        self._pend_dv = dv_all[nb * self.k :].copy()
+
+    def _precompute(self) -> None:
+        """The constant parts of the discrete model over one block of tau = k dt seconds.
+
+        The 6 navigation-error states obey ``x6' = F6 x6 + G(C) (eps, nabla) + G(C) w`` with
+        ``F6 = [[-w_ie x, 0], [f x, 0]]`` constant (f = g up) and ``G(C) = diag(-C, C)``.  So
+        ``Phi = [[Phi6, Psi G], [0, I]]`` with ``Phi6 = e^(F6 tau)``, ``Psi = int_0^tau e^(F6 s) ds``, and
+        ``vec Q6 = L vec(G D G^T)`` with ``L = int_0^tau e^(F6 s) (x) e^(F6 s) ds`` (D: the white-noise
+        PSDs): three exponentials once per filter (Van Loan's integrals), none per block.
+        """
+        tau = self.k * self.dt
+        f6 = np.zeros((6, 6))
+        f6[:3, :3] = -_skew(self._w_ie)
+        f6[3:, :3] = _skew(self._f_n)
+        aug = np.zeros((12, 12))
+        aug[:6, :6], aug[:6, 6:] = f6 * tau, np.eye(6) * tau
+        e = _expm(aug)
+        self._phi6, self._psi = e[:6, :6], e[:6, 6:]
+        kron = np.kron(f6, np.eye(6)) + np.kron(np.eye(6), f6)  # e^(F6 s) (x) e^(F6 s) = e^((F6 (+) F6) s)
+        aug = np.zeros((72, 72))
+        aug[:36, :36], aug[:36, 36:] = kron * tau, np.eye(36) * tau
+        self._lq = _expm(aug)[:36, 36:]
+        self._psd = np.concatenate([np.square(self.errors.arw), np.square(self.errors.vrw)])
+
+    def _discretise(self, c_nb: np.ndarray):
+        """Phi (12, 12) and Q_d (12, 12) of one block at attitude ``c_nb`` (see :meth:`_precompute`)."""
+        g = np.zeros((6, 6))
+        g[:3, :3], g[3:, 3:] = -c_nb, c_nb
+        phi = np.eye(12)
+        phi[:6, :6] = self._phi6
+        phi[:6, 6:] = self._psi @ g
+        qd = np.zeros((12, 12))
+        qd[:6, :6] = (self._lq @ ((g * self._psd) @ g.T).reshape(36)).reshape(6, 6)
+        return phi, qd
+
+    def _cycle(self, t_end, mom, c_n_i0, c_mid_i0, c_b_b0) -> None:
+        """Propagate over one block, update with the zero-velocity measurement, feed back.
+
+        ``mom`` (3, 3): rows ``sum dv^b0``, ``sum dt_i dv^b0``, ``sum dt_i^2/2 dv^b0`` about the block's
+        middle; with ``C_i0^n(t_c + dt) = E(dt) C_i0^n(t_c)``, ``E = I - Omega dt K + (Omega dt)^2/2 K^2``
+        (K = [e_p x]; the next term is (Omega tau)^3 / 6 = 6e-14 of the increment at tau = 1 s), the
+        block's specific-force increment in ENU is ``y0 - Omega K y1 + Omega^2 K^2 y2``, ``y = C_i0^n X mom``.
+        """
+        y = mom @ (c_mid_i0.T @ self._x_att).T  # rows: C_i0^n(t_c) X mom_m
+        ky1 = self._k_omega @ y[1]
+        dv_sf = y[0] - ky1 + self._k_omega @ (self._k_omega @ y[2])
+        v = self._v + dv_sf - self._g_tau
+        x = self._phi @ self._x
+        p = self._phi @ self._p @ self._phi_t + self._qd
+        gain = p[:, 3:6] @ _inv3(p[3:6, 3:6] + self._r)
+        x = x + gain @ (v - x[3:6])
+        a = _I12.copy()
+        a[:, 3:6] -= gain
+        p = a @ p @ a.T + self._r[0, 0] * (gain @ gain.T)
+        p = 0.5 * (p + p.T)
+        self._x_att = _rodrigues(c_n_i0 @ x[:3]) @ self._x_att
+        self._v = v - x[3:6]
+        x[:6] = 0.0
+        self._x, self._p = x, p
+        self._hist.append((t_end, c_n_i0.T @ self._x_att @ c_b_b0, p[:3, :3], x[6:], p.diagonal().copy(), self._v))
+
+    def estimate(self) -> KalmanAlignment:
+        """The alignment at the last update (the end of the last complete block of ``k`` samples)."""
+        if not self._hist:
+            raise ValueError(
+                f"kf alignment needs at least one update: {self.k} samples (update_s = {self.k * self.dt:g} s); "
+                f"got {self._sd.n}"
+            )
+        t, dcm, pphi, bias, pdiag, vel = (np.array(c) for c in zip(*self._hist))
+        ssig = np.sqrt(pdiag)
+        az, pitch, roll = euler_from_dcm(dcm)
+        m = np.swapaxes(misalignment_to_euler_error(dcm[:, None], np.eye(3)[None]), -1, -2)
+        eul_sigma = np.sqrt(np.einsum("mij,mjk,mik->mi", m, pphi, m))
+        hist = KalmanHistory(t, az, pitch, roll, *eul_sigma.T, pphi, bias[:, :3], bias[:, 3:], ssig)
+        sigma = {
+            "latitude": 0.0,
+            "azimuth": float(eul_sigma[-1, 0]),
+            "roll": float(eul_sigma[-1, 2]),
+            "pitch": float(eul_sigma[-1, 1]),
+        }
+        return KalmanAlignment(
+            "kf",
+            self.latitude,
+            float(az[-1]),
+            float(pitch[-1]),
+            float(roll[-1]),
+            dcm[-1],
+            sigma,
+            None,
+            pphi[-1],
+            float(t[-1]),
+            int(round(t[-1] / self.dt)),
+            bias[-1, :3],
+            bias[-1, 3:],
+            ssig[-1, 6:9],
+            ssig[-1, 9:12],
+            vel[-1],
+            hist,
+        )
+
+
+def kf_align(dtheta_b, dvel_b, dt, latitude, start, **options) -> KalmanAlignment:
+    """Kalman fine alignment of a record (PSINS ``alignvn``), batch form of :class:`KfAligner`.
+
+    Parameters
+    ----------
+    dtheta_b : array_like, shape (n, 3)
+        Gyro increments (delta angles), IMU frame, rad.
+    dvel_b : array_like, shape (n, 3)
+        Accelerometer increments (delta velocities), IMU frame, m/s.
+    dt : float
+        Sample interval, s.
+    latitude : float
+        Latitude, rad.
+    start : array_like (3, 3) or alignment result
+        Attitude at the first sample's start (see :class:`KfAligner`).
+    **options
+        ``errors``, ``phi_sigma``, ``zupt_sigma``, ``update_s``, ``gravity``, ``omega`` of :class:`KfAligner`.
+
+    Returns
+    -------
+    KalmanAlignment
+        Attitude and covariance at the last update, with the history of every update.
+    """
+    aligner = KfAligner(dt, latitude, start, **options)
+    aligner.update(dtheta_b, dvel_b)
+    return aligner.estimate()
