@@ -139,6 +139,15 @@ class InertialAlignment(SwayAlignment):
         Loci epochs used.
     observation : str
         ``"velocity"`` or ``"position"`` loci.
+    hemisphere_z : float or None
+        Without a latitude prior: the margin of the hemisphere decision, ``(J_other - J) / sd``, J the
+        residual sums of squares of the best fits with the latitude in either hemisphere and sd the
+        predicted 1-sigma of their difference, to first order (from ``errors``).  The sign of the latitude
+        lives in the ``t^3`` term alone (``|lat|`` is set by the ``t^2`` term), so it is decided far less
+        surely than ``sigma["latitude"]`` suggests on short or noisy windows.  A flag, not a calibrated
+        probability: in the tests' Monte Carlo no run took the wrong hemisphere at z >= 2.3 (60 runs each
+        at z = 2.3, 2.5, 4.4, 4.6), while at z = 0.2 to 0.9 a third did (first order, Phi(-z) says 0.18 to
+        0.41).  None with the latitude given or without an error spec; inf for a noise-free spec.
     """
 
     dcm_b0_i0: np.ndarray
@@ -146,6 +155,7 @@ class InertialAlignment(SwayAlignment):
     gravity: float
     epochs: int
     observation: str
+    hemisphere_z: float | None
 
 
 def _skew(v: np.ndarray) -> np.ndarray:
@@ -194,19 +204,12 @@ def _profile(lat: np.ndarray, yb: np.ndarray, gram: np.ndarray):
     return total * total / n, total / n
 
 
-def _fit_latitude(basis: np.ndarray, y: np.ndarray):
-    """Latitude, gravity and C_b0^i0 fitted to the loci y (K, 3) without a prior (see the module docstring).
-
-    ``basis`` and ``y`` come projected (:func:`_drift_projector`); the projection is linear, so the loci
-    model stays ``C y = g r(lat)`` with the projected basis.
-    """
-    scale = 1.0 / np.max(np.abs(y))
-    ys = y * scale
-    yb = basis.T @ ys
-    gram = basis.T @ basis
-    obj, _ = _profile(_LAT_GRID, yb, gram)
+def _fit_hemisphere(basis, ys, yb, gram, north: bool):
+    """The best fit (lat, g, C_b0^i0, residuals (K, 3)) with the latitude in one hemisphere (scaled loci)."""
+    grid = _LAT_GRID[_LAT_GRID > 0] if north else _LAT_GRID[_LAT_GRID < 0]
+    obj, _ = _profile(grid, yb, gram)
     i = int(np.argmax(obj))
-    a, b = _LAT_GRID[max(i - 1, 0)], _LAT_GRID[min(i + 1, _LAT_GRID.size - 1)]
+    a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
     ratio = (np.sqrt(5.0) - 1.0) / 2.0
     for _ in range(40):  # golden section: the bracket shrinks to 1e-10 of the grid step
         x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
@@ -227,7 +230,26 @@ def _fit_latitude(basis: np.ndarray, y: np.ndarray):
         if np.max(np.abs(step[:4])) < 1e-15:
             break
     lat = float(np.clip(lat, -np.pi / 2, np.pi / 2))
-    return lat, g / scale, x
+    return lat, g, x, ys @ x.T - g * loci_i0(basis, lat)
+
+
+def _fit_latitude(basis: np.ndarray, y: np.ndarray):
+    """Latitude, gravity and C_b0^i0 fitted to the loci y (K, 3) without a prior (see the module docstring).
+
+    ``basis`` and ``y`` come projected (:func:`_drift_projector`); the projection is linear, so the loci
+    model stays ``C y = g r(lat)`` with the projected basis.  Each hemisphere has its own optimum (the
+    sign of the latitude shows only in the ``t^3`` term); the better one is returned as
+    ``(lat, g, C_b0^i0)``, with the other's ``(C_b0^i0, residuals (K, 3), m or m/s)`` and the gap of the
+    two residual sums of squares (>= 0).
+    """
+    scale = 1.0 / np.max(np.abs(y))
+    ys = y * scale
+    yb, gram = basis.T @ ys, basis.T @ basis
+    fits = [_fit_hemisphere(basis, ys, yb, gram, north) for north in (True, False)]
+    loss = [float(np.sum(f[3] * f[3])) for f in fits]
+    best, other = (fits[0], fits[1]) if loss[0] <= loss[1] else (fits[1], fits[0])
+    gap = abs(loss[1] - loss[0]) / scale**2
+    return (best[0], best[1] / scale, best[2]), (other[2], other[3] / scale), gap
 
 
 def _sensitivities(interval, R, F, lam, observation):
@@ -260,6 +282,17 @@ def _sensitivities(interval, R, F, lam, observation):
     tail = np.cumsum(m_psibar[::-1], axis=0)[::-1] - m_psibar  # through psibar_m, m > i
     j_gyro = (0.5 * m_psibar + tail) @ R  # psibar_i = psi_{i-1} + R_i g_i / 2
     return j_gyro, j_accel, np.sum(j_gyro * dt, 0), np.sum(j_accel * dt, 0), R, np.sum(R * dt, 0)
+
+
+def _error_moments(errors, interval, out_g, out_a, out_eps, out_nab):
+    """Covariance (q, q) from the random errors, and mean (q,) from the deterministic biases, of outputs
+    whose linear maps are given per epoch interval (white noise) and for the constant biases."""
+    e = errors
+    cov = np.einsum("k,kia,a,kja->ij", interval, out_g, np.square(e.arw), out_g)
+    cov += np.einsum("k,kia,a,kja->ij", interval, out_a, np.square(e.vrw), out_a)
+    cov += (out_eps * np.square(e.gyro_bias_sigma)) @ out_eps.T
+    cov += (out_nab * np.square(e.accel_bias_sigma)) @ out_nab.T
+    return cov, out_eps @ np.asarray(e.gyro_bias) + out_nab @ np.asarray(e.accel_bias)
 
 
 def _euler_matrix(dcm: np.ndarray) -> np.ndarray:
@@ -360,19 +393,22 @@ class I0Aligner:
         project = _drift_projector(t, self.observation)
         y = project(p if self.observation == "position" else v)
         basis = project(loci_basis(t, self.observation, self.omega))
+        other = None
         if self.latitude is not None:
             lat = self.latitude
             g = float(normal_gravity(lat))
             x = _wahba(g * loci_i0(basis, lat), y)
         else:
-            lat, g, x = _fit_latitude(basis, y)
+            (lat, g, x), other, gap = _fit_latitude(basis, y)
             check_not_polar(lat, "azimuth")
         c_end = dcm_n_i0(t[-1], lat, self.omega).T
         dcm = c_end @ x @ quat_to_dcm(q[-1])
         azimuth, pitch, roll = (float(a) for a in euler_from_dcm(dcm))
-        sigma = bias_error = phi_cov = None
+        sigma = bias_error = phi_cov = hemisphere_z = None
         if self.errors is not None:
             sigma, bias_error, phi_cov = self._predict(t, q, v, basis, lat, g, x, dcm, c_end)
+            if other is not None:
+                hemisphere_z = self._hemisphere_z(t, q, v, x, other, gap)
         return InertialAlignment(
             self.method,
             lat,
@@ -390,7 +426,29 @@ class I0Aligner:
             g,
             k,
             self.observation,
+            hemisphere_z,
         )
+
+    def _intervals(self, t, q, v, x):
+        """Length (K,), s, ``C_b^i0`` (K, 3, 3) and mean ``f^i0`` (K, 3), m/s^2, of each epoch interval."""
+        interval = np.diff(np.concatenate([[0.0], t]))
+        f = np.diff(np.concatenate([np.zeros((1, 3)), v]), axis=0) @ x.T / interval[:, None]
+        return interval, x @ quat_to_dcm(q), f
+
+    def _hemisphere_z(self, t, q, v, x, other, gap) -> float:
+        """Margin of the hemisphere choice in units of its predicted noise (see :class:`InertialAlignment`).
+
+        The other hemisphere's residual sum exceeds the chosen one's by ``gap``; to first order the
+        errors move the gap by ``2 sum_k rho_k . e_k`` (rho: the other fit's residuals, in the chosen
+        i0 frame; the envelope theorem), whose variance follows from the same linear maps as sigma.
+        """
+        x_other, rho = other
+        lam = (rho @ x_other @ x.T)[:, None, :]  # (K, 1, 3): rho_k resolved in the chosen i0 frame
+        interval, R, F = self._intervals(t, q, v, x)
+        j_g, j_a, j_eps, j_nab, _, _ = _sensitivities(interval, R, F, lam, self.observation)
+        var, _ = _error_moments(self.errors, interval, j_g, j_a, j_eps, j_nab)
+        sd = 2.0 * float(np.sqrt(var[0, 0]))
+        return float(gap / sd) if sd > 0 else float("inf")
 
     def _predict(self, t, q, v, basis, lat, g, x, dcm, c_end):
         """sigma, bias_error and phi_cov by first-order propagation (module docstring)."""
@@ -405,21 +463,13 @@ class I0Aligner:
             a_theta = np.concatenate([-c_end, -mu[:, None], np.zeros((3, 1))], axis=1)
         normal = np.einsum("kiq,kir->qr", jac, jac)
         lam = -np.einsum("qr,kir->kqi", np.linalg.inv(normal), jac)
-        interval = np.diff(np.concatenate([[0.0], t]))
-        R = x @ quat_to_dcm(q)
-        F = np.diff(np.concatenate([np.zeros((1, 3)), v]), axis=0) @ x.T / interval[:, None]
+        interval, R, F = self._intervals(t, q, v, x)
         j_g, j_a, j_eps, j_nab, psi_g, psi_eps = _sensitivities(interval, R, F, lam, self.observation)
         out_g = np.concatenate([j_g, a_theta @ j_g - c_end @ psi_g], axis=1)
         out_a = np.concatenate([j_a, a_theta @ j_a], axis=1)
         out_eps = np.concatenate([j_eps, a_theta @ j_eps - c_end @ psi_eps], axis=0)
         out_nab = np.concatenate([j_nab, a_theta @ j_nab], axis=0)
-        e = self.errors
-        arw2, vrw2 = np.square(e.arw), np.square(e.vrw)
-        cov = np.einsum("k,kia,a,kja->ij", interval, out_g, arw2, out_g)
-        cov += np.einsum("k,kia,a,kja->ij", interval, out_a, vrw2, out_a)
-        cov += (out_eps * np.square(e.gyro_bias_sigma)) @ out_eps.T
-        cov += (out_nab * np.square(e.accel_bias_sigma)) @ out_nab.T
-        bias = out_eps @ np.asarray(e.gyro_bias) + out_nab @ np.asarray(e.accel_bias)
+        cov, bias = _error_moments(self.errors, interval, out_g, out_a, out_eps, out_nab)
         nq = a_theta.shape[1]
         phi_cov = cov[nq:, nq:]
         m = _euler_matrix(dcm)

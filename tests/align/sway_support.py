@@ -9,10 +9,12 @@ sway angles, body-fixed sequence):
 Each step rises with the quintic smootherstep ``x^3 (10 - 15 x + 6 x^2)`` over whole samples (C2, so
 Gauss-Legendre quadrature inside a sample stays exact to rounding).  Kinematics, all closed form:
 
-* body rate ``w_nb^b = vee(R^T R')``; the gyro senses ``w_ib^b = w_nb^b + C_n^b w_ie^n``;
-* the IMU sits at lever arm ``l`` (body frame) from the pivot: ``r^n = C0 R l``, ``v^n = C0 R' l``,
-  ``a^n = C0 R'' l``; the accelerometer senses ``f^b = C_n^b (a^n + 2 w_ie^n x v^n + g up)`` (g: WGS-84
-  normal gravity, the plumb-bob gravity that already holds the centripetal term at the pivot).
+* body rate ``w = vee(R^T R')`` from the Euler kinematics of the sway angles, and its derivative ``w'``;
+  the gyro senses ``w_ib^b = w + C_n^b w_ie^n``;
+* the IMU sits at lever arm ``l`` (body frame) from the pivot: ``r^n = C0 R l``, ``v^n = C_b^n (w x l)``,
+  ``a^n = C_b^n (w' x l + w x (w x l))``; the accelerometer senses
+  ``f^b = C_n^b (a^n + 2 w_ie^n x v^n + g up)`` (g: WGS-84 normal gravity, the plumb-bob gravity that
+  already holds the centripetal term at the pivot).
 
 Increments are the integrals of ``w_ib^b`` and ``f^b`` over each sample, by Gauss-Legendre quadrature
 with :data:`NODES` nodes (error below 1e-15 relative for sway under 2 Hz at 200 Hz).  White noise and
@@ -21,6 +23,7 @@ constant biases are added by :func:`add_errors`.
 
 from __future__ import annotations
 
+import functools
 from dataclasses import dataclass
 
 import numpy as np
@@ -29,10 +32,7 @@ from ins_testbed.models.earth import earth_rate_n, normal_gravity
 from ins_testbed.models.frames import dcm_from_euler, rot_x, rot_y, rot_z
 
 D = np.deg2rad
-NODES = 6
-_KX = np.array([[0.0, 0, 0], [0, 0, -1], [0, 1, 0]])
-_KY = np.array([[0.0, 0, 1], [0, 0, 0], [-1, 0, 0]])
-_KZ = np.array([[0.0, -1, 0], [1, 0, 0], [0, 0, 0]])
+NODES = 4
 
 
 @dataclass(frozen=True)
@@ -65,20 +65,26 @@ class Sway:
         return a, da, dda
 
 
-def _sway_dcm(sway: Sway, t: np.ndarray):
-    """R, R', R'' (..., 3, 3) of the sway rotation Rz(yaw) Ry(pitch) Rx(roll)."""
+def _sway_dcm(sway: Sway, t: np.ndarray) -> np.ndarray:
+    """Sway rotation R = Rz(yaw) Ry(pitch) Rx(roll), (..., 3, 3)."""
+    r, p, y = np.moveaxis(sway.angles(t)[0], -1, 0)
+    return rot_z(y) @ rot_y(p) @ rot_x(r)
+
+
+def _sway_kinematics(sway: Sway, t: np.ndarray):
+    """R (..., 3, 3), body rate w = vee(R^T R') and its derivative (..., 3), closed form (Euler kinematics)."""
     (r, p, y), (dr, dp, dy), (ddr, ddp, ddy) = (np.moveaxis(x, -1, 0) for x in sway.angles(t))
-    A, B, C = rot_z(y), rot_y(p), rot_x(r)
-    dA = A @ _KZ * dy[..., None, None]
-    dB = B @ _KY * dp[..., None, None]
-    dC = C @ _KX * dr[..., None, None]
-    ddA = A @ (_KZ * ddy[..., None, None] + _KZ @ _KZ * (dy * dy)[..., None, None])
-    ddB = B @ (_KY * ddp[..., None, None] + _KY @ _KY * (dp * dp)[..., None, None])
-    ddC = C @ (_KX * ddr[..., None, None] + _KX @ _KX * (dr * dr)[..., None, None])
-    R = A @ B @ C
-    dR = dA @ B @ C + A @ dB @ C + A @ B @ dC
-    ddR = ddA @ B @ C + A @ ddB @ C + A @ B @ ddC + 2 * (dA @ dB @ C + dA @ B @ dC + A @ dB @ dC)
-    return R, dR, ddR
+    sr, cr, sp, cp = np.sin(r), np.cos(r), np.sin(p), np.cos(p)
+    w = np.stack([dr - dy * sp, dp * cr + dy * sr * cp, -dp * sr + dy * cr * cp], axis=-1)
+    dw = np.stack(
+        [
+            ddr - ddy * sp - dy * dp * cp,
+            ddp * cr - dp * dr * sr + ddy * sr * cp + dy * dr * cr * cp - dy * dp * sr * sp,
+            -ddp * sr - dp * dr * cr + ddy * cr * cp - dy * dr * sr * cp - dy * dp * cr * sp,
+        ],
+        axis=-1,
+    )
+    return rot_z(y) @ rot_y(p) @ rot_x(r), w, dw
 
 
 @dataclass(frozen=True)
@@ -102,13 +108,13 @@ class SwayRecord:
 
     def dcm(self, t) -> np.ndarray:
         """True IMU-to-ENU DCM at time t (s from the first sample's start)."""
-        return self.c0 @ _sway_dcm(self.sway, np.asarray(t, dtype=float))[0]
+        return self.c0 @ _sway_dcm(self.sway, np.asarray(t, dtype=float))
 
     def lever_speed_max(self) -> float:
         """Largest IMU speed relative to the Earth over the record, m/s (sampled at 1 ms)."""
         t = np.arange(0.0, self.n * self.dt, 1e-3)
-        _, dR, _ = _sway_dcm(self.sway, t)
-        return float(np.max(np.linalg.norm(dR @ np.asarray(self.sway.lever_arm_b, float), axis=-1)))
+        _, w, _ = _sway_kinematics(self.sway, t)
+        return float(np.max(np.linalg.norm(np.cross(w, np.asarray(self.sway.lever_arm_b, float)), axis=-1)))
 
 
 #: Attitude of the body without sway: (azimuth, pitch, roll), rad.
@@ -129,25 +135,39 @@ def sway_record(lat, duration, *, dt=0.005, euler0=EULER0, sway=STILL, chunk=200
     c0 = dcm_from_euler(*euler0)
     w_ie_n = earth_rate_n(lat)
     g_up = np.array([0.0, 0.0, float(normal_gravity(lat))])
+    if not sway.rocking and not sway.steps:  # still: constant rate and specific force, exact increments
+        dth = np.broadcast_to(c0.T @ w_ie_n * dt, (n, 3)).copy()
+        return SwayRecord(float(dt), float(lat), dth, np.broadcast_to(c0.T @ g_up * dt, (n, 3)).copy(), c0, sway)
     lever = np.asarray(sway.lever_arm_b, dtype=float)
     x, w = np.polynomial.legendre.leggauss(NODES)
     dth, dvl = np.empty((n, 3)), np.empty((n, 3))
     for s in range(0, n, chunk):  # bounded memory, not per sample
         k = np.arange(s, min(n, s + chunk))
         t = (k[:, None] + 0.5 + 0.5 * x[None, :]) * dt  # (m, NODES) quadrature nodes
-        R, dR, ddR = _sway_dcm(sway, t)
-        c_nb = c0 @ R
-        c_bn = np.swapaxes(c_nb, -1, -2)
-        omega = np.swapaxes(R, -1, -2) @ dR
-        w_nb = np.stack([omega[..., 2, 1], omega[..., 0, 2], omega[..., 1, 0]], axis=-1)
+        R, w_nb, dw_nb = _sway_kinematics(sway, t)
+        c_bn = np.swapaxes(c0 @ R, -1, -2)
         w_ib = w_nb + np.einsum("...ij,j->...i", c_bn, w_ie_n)
-        v_n = np.einsum("ij,...jk,k->...i", c0, dR, lever)
-        a_n = np.einsum("ij,...jk,k->...i", c0, ddR, lever)
-        f_n = a_n + 2 * np.cross(w_ie_n, v_n) + g_up
-        f_b = np.einsum("...ij,...j->...i", c_bn, f_n)
+        # IMU at lever arm l from the pivot: v^n = C (w x l), a^n = C (w' x l + w x (w x l))
+        wl = np.cross(w_nb, lever)
+        v_n = np.einsum("...ij,...j->...i", c0 @ R, wl)
+        f_b = np.cross(dw_nb, lever) + np.cross(w_nb, wl)
+        f_b = f_b + np.einsum("...ij,...j->...i", c_bn, 2 * np.cross(w_ie_n, v_n) + g_up)
         dth[k] = 0.5 * dt * np.einsum("j,mjc->mc", w, w_ib)
         dvl[k] = 0.5 * dt * np.einsum("j,mjc->mc", w, f_b)
     return SwayRecord(float(dt), float(lat), dth, dvl, c0, sway)
+
+
+@functools.lru_cache(maxsize=8)
+def cached_record(lat_deg: float, duration: float, dt: float = 0.005, rocking: bool = False) -> SwayRecord:
+    """:func:`sway_record` at ``lat_deg`` with the body at :data:`EULER0`, still or :data:`ROCKING`, cached."""
+    return sway_record(D(lat_deg), duration, dt=dt, sway=ROCKING if rocking else STILL)
+
+
+def lever_displacement_max(rec: SwayRecord) -> float:
+    """Largest displacement of the IMU from where it was at t = 0, m (sampled at 1 ms)."""
+    t = np.arange(0.0, rec.n * rec.dt, 1e-3)
+    arm = np.asarray(rec.sway.lever_arm_b, dtype=float)
+    return float(np.max(np.linalg.norm(rec.dcm(t) @ arm - rec.dcm(0.0) @ arm, axis=-1)))
 
 
 def add_errors(rec: SwayRecord, rng, *, arw=0.0, vrw=0.0, gyro_bias=(0, 0, 0), accel_bias=(0, 0, 0)):
