@@ -19,6 +19,8 @@ from .errors import (
     misalignment_to_euler_error,
     predicted_sigma,
 )
+from .fine import KalmanAlignment, KalmanHistory, KfAligner, kf_align
+from .inertial import I0Aligner, InertialAlignment, i0_align, i0_align_nolat
 from .latitude import gyrocompass_latitude, latitude
 from .rhumb import isometric_latitude, longitude_error, rhumb_longitude
 from .stillness import (
@@ -31,6 +33,7 @@ from .stillness import (
     threshold_for_false_alarm,
     window_samples,
 )
+from .strapdown import StrapdownB0, SwayAlignment
 
 __all__ = [
     "ANGLES",
@@ -58,4 +61,15 @@ __all__ = [
     "score",
     "threshold_for_false_alarm",
     "window_samples",
+    # alignment on a swaying base: inertial frame (i0), Kalman fine alignment (kf), their shared core
+    "I0Aligner",
+    "InertialAlignment",
+    "KalmanAlignment",
+    "KalmanHistory",
+    "KfAligner",
+    "StrapdownB0",
+    "SwayAlignment",
+    "i0_align",
+    "i0_align_nolat",
+    "kf_align",
 ]

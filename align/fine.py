@@ -45,7 +45,8 @@ Measurement
 Closed loop
     After each update ``phi`` is fed back into X (``X <- Rot(C_n^i0 phi) X``) and ``dv`` into ``v``, and
     both are reset; the biases stay in the state (the increments are not compensated, the model carries
-    their effect).  The Joseph form keeps P symmetric and positive.
+    their effect).  The Joseph form keeps P symmetric and positive (with ``H = [0 I 0 0]`` it is
+    ``P - K H P - (K H P)^T + K S K^T``, S the innovation covariance: no 12x12 products with I - K H).
 
 What the covariance must show (and the tests check)
     At rest the east gyro bias cannot be told from an azimuth error (both tilt the east axis at the
@@ -95,9 +96,6 @@ DEFAULT_ERRORS = ImuErrors(
 DEFAULT_PHI_SIGMA = np.deg2rad([0.1, 0.1, 1.0])
 #: Default 1-sigma of the IMU's velocity about zero, m/s (a still base with some residual vibration).
 DEFAULT_ZUPT_SIGMA = 1e-3
-
-_I12 = np.eye(12)
-_I3 = np.eye(3)
 
 
 @dataclass(frozen=True)
@@ -167,22 +165,35 @@ def _skew(v: np.ndarray) -> np.ndarray:
 
 def _rodrigues(phi: np.ndarray) -> np.ndarray:
     """Rotation matrix (3, 3) of a rotation vector phi (3,), rad: ``I + sin(a)/a K + (1 - cos a)/a^2 K^2``."""
-    a2 = float(phi @ phi)
-    k = _skew(phi)
+    x, y, z = phi.tolist()
+    a2 = x * x + y * y + z * z
     if a2 < 1e-12:  # series: error below 1e-25
         s, c = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
     else:
         a = math.sqrt(a2)
         s, c = math.sin(a) / a, 2.0 * math.sin(0.5 * a) ** 2 / a2
-    return _I3 + s * k + c * (k @ k)
+    # I + s K + c K^2 with K^2 = phi phi^T - a2 I
+    return np.array(
+        [
+            [1.0 + c * (x * x - a2), c * x * y - s * z, c * x * z + s * y],
+            [c * x * y + s * z, 1.0 + c * (y * y - a2), c * y * z - s * x],
+            [c * x * z - s * y, c * y * z + s * x, 1.0 + c * (z * z - a2)],
+        ]
+    )
 
 
 def _inv3(m: np.ndarray) -> np.ndarray:
-    """Inverse of a 3x3 matrix by cofactors (no LAPACK call per filter cycle)."""
+    """Inverse of a 3x3 matrix by cofactors, in floats (no LAPACK call per filter cycle)."""
     (a, b, c), (d, e, f), (g, h, i) = m.tolist()
-    co = np.array([[e * i - f * h, c * h - b * i, b * f - c * e], [f * g - d * i, a * i - c * g, c * d - a * f]])
-    co = np.vstack([co, [d * h - e * g, b * g - a * h, a * e - b * d]])
-    return co / (a * co[0, 0] + b * co[1, 0] + c * co[2, 0])
+    c00, c10, c20 = e * i - f * h, f * g - d * i, d * h - e * g
+    r = 1.0 / (a * c00 + b * c10 + c * c20)
+    return np.array(
+        [
+            [c00 * r, (c * h - b * i) * r, (b * f - c * e) * r],
+            [c10 * r, (a * i - c * g) * r, (c * d - a * f) * r],
+            [c20 * r, (b * g - a * h) * r, (a * e - b * d) * r],
+        ]
+    )
 
 
 def _expm(a: np.ndarray) -> np.ndarray:
@@ -297,7 +308,8 @@ class KfAligner:
         self._phi, self._qd = self._discretise(self.start)
         self._phi_t = self._phi.T.copy()
         self._r = np.eye(3) * self.zupt_sigma**2
-        self._k_omega = self.omega * np.array(_skew(earth_rate_n(self.latitude) / OMEGA_IE))
+        k = self.omega * _skew(earth_rate_n(self.latitude) / OMEGA_IE)
+        self._e_mix = np.concatenate([np.eye(3), -k, k @ k], axis=1)  # [I, -Omega K, Omega^2 K^2]
         self._sd = StrapdownB0(self.dt)
         self.reset()
 
@@ -324,7 +336,8 @@ class KfAligner:
         p[9:12, 9:12] = np.diag(np.square(e.accel_bias_sigma))
         self._p = p
         self._pend_dv = np.empty((0, 3))  # b0 velocity increments of the current block so far
-        self._hist = []
+        self._hist = []  # per update: time, X, P, x, v
+        self._hist_frames = []  # per chunk: C_i0^n and C_b^b0 at its updates
 
     def update(self, dtheta_b, dvel_b) -> None:
         """Feed the next samples: delta angles (m, 3), rad, and delta velocities (m, 3), m/s, IMU frame."""
@@ -353,6 +366,7 @@ class KfAligner:
             c_n_i0 = dcm_n_i0(np.stack([ends * self.dt, t_mid], axis=1), self.latitude, self.omega)
             for j in range(nb):  # one filter cycle per block
                 self._cycle(float(ends[j] * self.dt), mom[j], c_n_i0[j, 0], c_n_i0[j, 1], c_b_b0[j])
+            self._hist_frames.append((c_n_i0[:, 0], c_b_b0))
         self._pend_dv = dv_all[nb * self.k :].copy()
 
     def _precompute(self) -> None:
@@ -397,23 +411,22 @@ class KfAligner:
         (K = [e_p x]; the next term is (Omega tau)^3 / 6 = 6e-14 of the increment at tau = 1 s), the
         block's specific-force increment in ENU is ``y0 - Omega K y1 + Omega^2 K^2 y2``, ``y = C_i0^n X mom``.
         """
-        y = mom @ (c_mid_i0.T @ self._x_att).T  # rows: C_i0^n(t_c) X mom_m
-        ky1 = self._k_omega @ y[1]
-        dv_sf = y[0] - ky1 + self._k_omega @ (self._k_omega @ y[2])
-        v = self._v + dv_sf - self._g_tau
+        y = c_mid_i0.T @ self._x_att @ mom.T  # columns: C_i0^n(t_c) X mom_m
+        v = self._v + self._e_mix @ y.T.reshape(9) - self._g_tau
         x = self._phi @ self._x
         p = self._phi @ self._p @ self._phi_t + self._qd
-        gain = p[:, 3:6] @ _inv3(p[3:6, 3:6] + self._r)
+        s = p[3:6, 3:6] + self._r
+        gain = p[:, 3:6] @ _inv3(s)
         x = x + gain @ (v - x[3:6])
-        a = _I12.copy()
-        a[:, 3:6] -= gain
-        p = a @ p @ a.T + self._r[0, 0] * (gain @ gain.T)
+        # Joseph form (I - K H) P (I - K H)^T + K R K^T, with H = [0 I 0 0]: P - KHP - (KHP)^T + K S K^T
+        khp = gain @ p[3:6]
+        p = p - khp - khp.T + gain @ s @ gain.T
         p = 0.5 * (p + p.T)
         self._x_att = _rodrigues(c_n_i0 @ x[:3]) @ self._x_att
         self._v = v - x[3:6]
         x[:6] = 0.0
         self._x, self._p = x, p
-        self._hist.append((t_end, c_n_i0.T @ self._x_att @ c_b_b0, p[:3, :3], x[6:], p.diagonal().copy(), self._v))
+        self._hist.append((t_end, self._x_att, p, x, self._v))
 
     def estimate(self) -> KalmanAlignment:
         """The alignment at the last update (the end of the last complete block of ``k`` samples)."""
@@ -422,8 +435,11 @@ class KfAligner:
                 f"kf alignment needs at least one update: {self.k} samples (update_s = {self.k * self.dt:g} s); "
                 f"got {self._sd.n}"
             )
-        t, dcm, pphi, bias, pdiag, vel = (np.array(c) for c in zip(*self._hist))
-        ssig = np.sqrt(pdiag)
+        t, x_att, p, x, vel = (np.array(c) for c in zip(*self._hist))
+        c_n_i0, c_b_b0 = (np.concatenate(c) for c in zip(*self._hist_frames))
+        dcm = np.swapaxes(c_n_i0, -1, -2) @ x_att @ c_b_b0
+        pphi, bias = p[:, :3, :3], x[:, 6:]
+        ssig = np.sqrt(np.diagonal(p, axis1=1, axis2=2))
         az, pitch, roll = euler_from_dcm(dcm)
         m = np.swapaxes(misalignment_to_euler_error(dcm[:, None], np.eye(3)[None]), -1, -2)
         eul_sigma = np.sqrt(np.einsum("mij,mjk,mik->mi", m, pphi, m))
