@@ -51,8 +51,13 @@ Closed loop
 What the covariance must show (and the tests check)
     At rest the east gyro bias cannot be told from an azimuth error (both tilt the east axis at the
     same rate), nor the horizontal accelerometer biases from tilt.  P therefore converges to the static
-    limits of :mod:`align.errors`: ``sigma_azimuth -> sqrt((sigma_eps_E / (Omega cos lat))^2 +
-    (sigma_nabla_E tan(lat) / g)^2)`` and ``sigma_tilt -> sigma_nabla / g``, from above.
+    limits of :mod:`align.errors`, from above: ``sigma_azimuth -> sqrt((sigma_eps_E / (Omega cos lat))^2
+    + (sigma_nabla_E tan(lat) / g)^2)``.  Exactly, the unobservable directions are ``phi`` with
+    ``nabla_E = g phi_N``, ``nabla_N = -g phi_E``, ``eps_n = -w_ie x phi`` and P tends to the inverse of
+    the information the bias and start priors hold on them: the tilt limit is ``sigma_nabla / g``
+    lowered a little by the gyro-bias prior (``eps_N = -Omega sin(lat) phi_E`` ties phi_E to it too:
+    10.28 instead of 10.31 arcsec for 50 ug and 0.01 deg/h), the azimuth limit lowered by the start
+    prior (a 1/4000 share for a 20 deg start sigma).
 
 Batch and streaming
     :func:`kf_align` feeds the record to a :class:`KfAligner`; the blocks are aligned on the absolute

@@ -64,11 +64,12 @@ norm of the least-squares weight function on [0, 1] (20/sqrt(3) = 11.55 and 34.9
     |d lat| <= 210 D_p / (g Omega |sin lat| T^3)       (position loci)
 
 The latitude error falls as ``1/T^2`` or ``1/T^3`` at a given disturbance.  At 45 deg over 300 s
-(``g Omega sin(lat) T^3 = 1.36e4 m s``) a still ideal IMU (integration residual D_p ~ 3e-7 m) is
-bounded to 5e-9 rad, and the 4 mm lasting displacement of the tests' tilt steps (0.3 deg at 0.8 m)
-to 6e-5 rad (13 arcsec) with the position loci.  The bound is a worst case for a disturbance that
-conspires with the fit: one that swings averages far below it (the velocity bound at 5 mm/s of sway
-is 2.5e-3 rad; the error found is 8e-6 rad).
+(``g Omega sin(lat) T^3 = 1.36e4 m s``) a still ideal IMU (integration residual D_p ~ 1e-7 m) is
+bounded to 2e-9 rad, and the tests' rocking base (IMU 0.8 m from the pivot, largest displacement
+from its start 5.8 mm) to 9e-5 rad (18 arcsec) with the position loci; the errors found are 1e-13 rad
+and 1.8 arcsec.  The bound is a worst case for a disturbance that conspires with the fit: one that
+swings averages far below it (the velocity bound at the tests' 10 mm/s of sway is 5e-3 rad; the error
+found is 8e-6 rad).
 
 White noise gives (Cramer-Rao, same model; ARW N in rad/sqrt(s), VRW in m/s/sqrt(s))
 ``sigma_lat >= N / (Omega |sin lat| sqrt(T))`` from the gyros and
@@ -103,9 +104,11 @@ from ._inputs import check_not_polar
 from .errors import ImuErrors, misalignment_to_euler_error
 from .strapdown import (
     OBSERVATIONS,
+    SUBCHUNK,
     StrapdownB0,
     SwayAlignment,
     check_dt,
+    check_increments,
     check_method_latitude,
     dcm_n_i0,
     loci_basis,
@@ -365,10 +368,12 @@ class I0Aligner:
 
     def update(self, dtheta_b, dvel_b) -> None:
         """Feed the next samples: delta angles (m, 3), rad, and delta velocities (m, 3), m/s, IMU frame."""
-        st = self._sd.update(dtheta_b, dvel_b)
-        sel = st.index % self.epoch_k == 0
-        if np.any(sel):
-            self._epochs.append((st.index[sel], st.q[sel], st.v_b0[sel], st.p_b0[sel]))
+        th, dv = check_increments(dtheta_b, dvel_b, allow_empty=True)
+        for s in range(0, th.shape[0], SUBCHUNK):  # bounded memory: only the epochs are kept
+            st = self._sd.update(th[s : s + SUBCHUNK], dv[s : s + SUBCHUNK])
+            sel = st.index % self.epoch_k == 0
+            if np.any(sel):
+                self._epochs.append((st.index[sel], st.q[sel], st.v_b0[sel], st.p_b0[sel]))
 
     def _gather(self):
         parts = list(self._epochs)
