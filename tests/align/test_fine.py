@@ -26,8 +26,10 @@ def perturbed(dcm, phi):
 
 
 def test_still_ideal_converges_within_2_arcsec():
-    """From a (0.05, -0.05, 0.5) deg start; the azimuth keeps the share of the start error that the
-    unobservable east gyro bias can absorb: 0.5 deg * (58 arcsec / 1 deg)^2 = 0.5 arcsec."""
+    """From a (0.05, -0.05, 0.5) deg start.  At 600 s the azimuth still errs 1.8 arcsec (its sigma is
+    114): the gyrocompass transient, paced by the white noise the filter expects, plus the share of the
+    start error that the unobservable east gyro bias absorbs for good, 0.5 deg * (58 arcsec / 1 deg)^2
+    = 0.5 arcsec; the tilt is within 0.05 arcsec."""
     lat = D(45.0)
     rec = cached_record(45.0, 600.0)
     a = kf_align(rec.dtheta_b, rec.dvel_b, rec.dt, lat, perturbed(rec.dcm(0.0), D([0.05, -0.05, 0.5])))
