@@ -1,0 +1,116 @@
+"""Does the rollout's chunk boundary leave a step in the physics or in the IMU output? (issue 15, item 7)
+
+:class:`ins_testbed.envs.sim.ParkedVehicle` steps MuJoCo one chunk of ``chunk_s`` s per rollout call.
+At each chunk it re-sets ``opt.gravity`` to the gravity at the chunk's mid-time and gives the sprung
+mass (chassis, seats, boot) the difference ``M (g(t) - g_mid)`` as a force, so the sprung mass feels
+gravity turning smoothly; the four wheels get no correction, and it hands the solver's warm start
+across.  This script runs the parked vehicle, calm, with an ideal IMU, over the same simulated time
+at several chunk lengths and in three variants:
+
+* ``as is``: :class:`ParkedVehicle` unchanged;
+* ``wheels corrected``: the same, with the gravity correction applied to the wheels too (the fix
+  proposed for ``envs/sim.py``; here a diagnostic subclass, sim.py is not changed);
+* ``no warm start``: the same as ``as is`` without ``initial_warmstart`` handed to the rollout.
+
+It prints the largest disturbance kinetic energy (``energy_j``, J), the step of the IMU output from a
+chunk's last sample to the next chunk's first against the steps elsewhere (rate, deg/h; specific
+force, ug; median of |x[i] - x[i-1]| after removing the median step), the mean of the IMU output's
+difference from the ``wheels corrected`` run (what an alignment averaging the run would see), and
+the wall time of the run.
+
+Usage: ``python tools/chunk_boundary.py [--settle 10] [--duration 30] [--chunks 0.5 2 10]``
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+
+import mujoco
+import numpy as np
+
+from ins_testbed.envs import sim
+from ins_testbed.models.units import DEG_PER_H, MICRO_G
+
+
+class WheelsCorrected(sim.ParkedVehicle):
+    """:class:`ParkedVehicle` with the per-step gravity correction on every massive body outside the
+    sprung mass (the wheels) too: each gets ``m (g(t) - g_mid)`` at its centre of mass."""
+
+    def _controls(self, t_k, g_mid):
+        control, active = super()._controls(t_k, g_mid)
+        m, n = self.model, t_k.shape[0]
+        xfrc = control[0, :, : 6 * m.nbody].reshape(n, m.nbody, 6)
+        dg = self.scene.gravity_world(t_k) - g_mid
+        for b in range(1, m.nbody):
+            if b not in self.sprung_bodies and m.body_mocapid[b] < 0 and m.body_mass[b] > 0:
+                xfrc[:, b, :3] += m.body_mass[b] * dg
+        return control, active
+
+
+class NoWarmStart(sim.ParkedVehicle):
+    """:class:`ParkedVehicle` whose rollout is given no ``initial_warmstart``."""
+
+    def _step(self, control):
+        m, d = self.model, self.data
+        n = control.shape[1]
+        sd = np.empty((1, n, m.nsensordata))
+        mujoco.mj_getState(m, d, self._state[0], sim._FULL)
+        self._rollout.rollout(
+            [m], [d], self._state, control, control_spec=sim._CONTROL, nstep=n, skip_checks=True, sensordata=sd
+        )
+        return sd[0]
+
+
+VARIANTS = {"as is": sim.ParkedVehicle, "wheels corrected": WheelsCorrected, "no warm start": NoWarmStart}
+
+
+def run(cls, chunk_s: float, settle_s: float, duration_s: float, timestep: float):
+    """The record of ``duration_s`` after ``settle_s``, its chunk-end mask and the wall time, s."""
+    tb = cls(imu=None, chunk_s=chunk_s, timestep=timestep)
+    t0 = time.perf_counter()
+    rec = tb.run(duration_s, settle=settle_s)
+    wall = time.perf_counter() - t0
+    k = np.rint(rec.t / tb.dt_out).astype(np.int64)  # output index from t = 0
+    return rec, k % tb.outputs_per_chunk == 0, wall
+
+
+def _steps(x: np.ndarray) -> np.ndarray:
+    """|x[i] - x[i-1]| for i >= 1 after removing the median step (the slow trend), (n - 1,)."""
+    d = np.diff(x, axis=0)
+    return np.linalg.norm(d - np.median(d, axis=0), axis=1)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--settle", type=float, default=10.0, help="settling before the measured time, s")
+    ap.add_argument("--duration", type=float, default=30.0, help="measured time, s")
+    ap.add_argument("--timestep", type=float, default=1e-3, help="physics timestep, s")
+    ap.add_argument("--chunks", type=float, nargs="+", default=[0.5, 2.0, 10.0], help="chunk lengths, s")
+    a = ap.parse_args(argv)
+    print(f"parked vehicle, calm, ideal IMU, timestep {a.timestep:g} s, {a.duration:g} s after {a.settle:g} s settling")
+    print(
+        f"{'chunk s':>7s} {'variant':17s} {'E max [J]':>10s} {'w step end':>11s} {'w step else':>11s} "
+        f"{'f step end':>11s} {'f step else':>11s} {'mean dw':>9s} {'mean df':>9s} {'wall [s]':>8s}"
+    )
+    for c in a.chunks:
+        runs = {name: run(cls, c, a.settle, a.duration, a.timestep) for name, cls in VARIANTS.items()}
+        ref = runs["wheels corrected"][0]
+        for name, (rec, ends, wall) in runs.items():
+            w, f = rec.rate / DEG_PER_H, rec.specific_force / MICRO_G
+            cross = ends[:-1]  # the step into sample i crosses a boundary when sample i - 1 ended a chunk
+            sw, sf = _steps(w), _steps(f)
+            mw = np.linalg.norm((w - ref.rate / DEG_PER_H).mean(axis=0))
+            mf = np.linalg.norm((f - ref.specific_force / MICRO_G).mean(axis=0))
+            print(
+                f"{c:7g} {name:17s} {rec.extras['energy_j'].max():10.2e} {np.median(sw[cross]):11.2e} "
+                f"{np.median(sw[~cross]):11.2e} {np.median(sf[cross]):11.2e} {np.median(sf[~cross]):11.2e} "
+                f"{mw:9.1e} {mf:9.1e} {wall:8.2f}"
+            )
+    print("w: rate, deg/h; f: specific force, ug; 'step end': from a chunk's last sample to the next chunk's first;")
+    print("mean dw, df: |mean over the run of the difference from 'wheels corrected'|")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
