@@ -3,8 +3,10 @@
 Bodies are entities (root bodies with a free joint under ``world/vehicle``, mocap roots such as the
 Earth under ``world``; their descendants nested with their static offsets), geoms are boxes,
 cylinders, spheres, ellipsoids or capsules under their body (a geom named like its body sits on the
-body's entity).  The IMU gets its mounting, its axes and a placeholder for the estimated directions;
-the Earth body gets the true north and up at the IMU.
+body's entity); the IMU's body (the chassis) is drawn translucent.  The IMU gets its mounting, its
+axes and a placeholder for the estimated north; the Earth body gets the true north.  The markers are
+drawn from the IMU's position lifted above the roof (:data:`MARKER_ABOVE_ROOF_M`), where the body
+does not hide them, and only the axes and the true north are labelled.
 
 Wheels are drawn at their static offset on the chassis (suspension at its static ride height,
 q = 0): suspension travel is not in :class:`ins_testbed.envs.sim.ImuRecord` (it is sub-millimetre
@@ -20,7 +22,17 @@ import rerun as rr
 
 from ins_testbed.models import frames
 
-from .entities import AXES_LEN_M, AXIS_COLORS, CHASSIS_ENTITY, DIR_LEN_M, EST_COLOR, TIMELINE, TRUE_COLOR
+from .entities import (
+    AXES_LEN_M,
+    AXIS_COLORS,
+    BODY_ALPHA,
+    CHASSIS_ENTITY,
+    DIR_LEN_M,
+    EST_COLOR,
+    MARKER_ABOVE_ROOF_M,
+    TIMELINE,
+    TRUE_COLOR,
+)
 
 
 def log_scene_geometry(
@@ -42,9 +54,10 @@ def log_scene_geometry(
     paths = _body_paths(model)
     _log_body_offsets(rec, model, paths, _bodies_drawn(model, imu_site))
     chassis_origin_n = _log_rest_poses(rec, model, paths)
-    _log_geoms(rec, model, paths)
-    imu_entity = _log_imu(rec, model, paths, imu_site)
-    _log_truth_directions(rec, model, paths, imu_site)
+    _log_geoms(rec, model, paths, translucent={int(model.site(imu_site).bodyid[0])})
+    marker_b = _marker_point(model, imu_site)
+    imu_entity = _log_imu(rec, model, paths, imu_site, marker_b)
+    _log_truth_directions(rec, model, paths, imu_site, marker_b)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
     return chassis_origin_n, imu_entity
 
@@ -75,50 +88,71 @@ def _log_rest_poses(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict)
     return chassis_origin_n
 
 
-def _log_geoms(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict) -> None:
-    """Every geom of a supported type, under its body (on the body's entity when named like it)."""
+def _log_geoms(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, translucent: set[int]) -> None:
+    """Every geom of a supported type, under its body (on the body's entity when named like it); the
+    geoms of the ``translucent`` bodies with the opacity :data:`BODY_ALPHA`."""
     for g in range(model.ngeom):
         b = int(model.geom_bodyid[g])
         name = model.geom(g).name or f"geom_{g}"
         entity = paths[b] if name == model.body(b).name else f"{paths[b]}/{name}"
-        arch = _geom_archetype(model, g)
+        arch = _geom_archetype(model, g, BODY_ALPHA if b in translucent else None)
         if arch is not None:
             rec.log(entity, arch, static=True)
 
 
-def _log_imu(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str) -> str:
-    """The IMU site's mounting on its body, its x, y, z axes and the (empty) estimated directions; its entity."""
+def _marker_point(model: mujoco.MjModel, imu_site: str) -> np.ndarray:
+    """Where the IMU markers start, in the IMU body's frame, m: above the IMU, ``MARKER_ABOVE_ROOF_M``
+    over the highest point of the body's geoms (box tops; other geoms' bounding spheres)."""
+    s = model.site(imu_site)
+    b = int(s.bodyid[0])
+    tops = [
+        model.geom_pos[g][2]
+        + (model.geom_size[g][2] if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_BOX else model.geom_rbound[g])
+        for g in range(model.ngeom)
+        if model.geom_bodyid[g] == b
+    ]
+    roof = max(tops, default=float(s.pos[2]))
+    return np.array([s.pos[0], s.pos[1], max(roof, s.pos[2]) + MARKER_ABOVE_ROOF_M])
+
+
+def _log_imu(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str, marker_b) -> str:
+    """The IMU site's mounting on its body, its x, y, z axes and the (empty) estimated north, drawn
+    from the marker point ``marker_b`` (body frame, m); its entity."""
     s = model.site(imu_site)
     imu_entity = f"{paths[int(s.bodyid[0])]}/imu"
     rec.log(imu_entity, rr.Transform3D(translation=s.pos, quaternion=frames.quat_wxyz_to_xyzw(s.quat)), static=True)
+    origin_s = frames.quat_to_dcm(s.quat).T @ (np.asarray(marker_b) - s.pos)  # the marker point, IMU frame
     rec.log(
         f"{imu_entity}/axes",
-        rr.Arrows3D(vectors=AXES_LEN_M * np.eye(3), colors=AXIS_COLORS, labels=["x", "y", "z"], radii=0.012),
+        rr.Arrows3D(
+            origins=[origin_s] * 3,
+            vectors=AXES_LEN_M * np.eye(3),
+            colors=AXIS_COLORS,
+            labels=["x", "y", "z"],
+            radii=0.025,
+        ),
         static=True,
     )
     rec.log(
         f"{imu_entity}/estimate",
-        rr.Arrows3D.from_fields(colors=[EST_COLOR, EST_COLOR], labels=["north (est.)", "up (est.)"], radii=0.02),
+        rr.Arrows3D.from_fields(origins=[origin_s], colors=[EST_COLOR], radii=0.04),
         static=True,
     )
     return imu_entity
 
 
-def _log_truth_directions(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str) -> None:
-    """True north and up, drawn from the IMU's rest position in the Earth (ENU) frame."""
+def _log_truth_directions(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str, marker_b) -> None:
+    """True north in the Earth (ENU) frame, drawn from the marker point ``marker_b`` (IMU body frame, m)
+    at the rest pose."""
     d = mujoco.MjData(model)
     mujoco.mj_kinematics(model, d)
     ref = _earth_body(model)
-    p_n = d.xmat[ref].reshape(3, 3).T @ (d.site_xpos[model.site(imu_site).id] - d.xpos[ref])
+    b = int(model.site(imu_site).bodyid[0])
+    p_w = d.xpos[b] + d.xmat[b].reshape(3, 3) @ np.asarray(marker_b)
+    p_n = d.xmat[ref].reshape(3, 3).T @ (p_w - d.xpos[ref])
     rec.log(
         f"{paths[ref]}/truth_directions",
-        rr.Arrows3D(
-            origins=[p_n, p_n],
-            vectors=[[0.0, DIR_LEN_M, 0.0], [0.0, 0.0, DIR_LEN_M]],
-            colors=[TRUE_COLOR, TRUE_COLOR],
-            labels=["north (true)", "up (true)"],
-            radii=0.015,
-        ),
+        rr.Arrows3D(origins=[p_n], vectors=[[0.0, DIR_LEN_M, 0.0]], colors=[TRUE_COLOR], labels=["north"], radii=0.02),
         static=True,
     )
 
@@ -162,10 +196,13 @@ def _earth_body(model: mujoco.MjModel) -> int:
     return 0
 
 
-def _geom_archetype(model: mujoco.MjModel, g: int):
-    """A Rerun archetype for geom ``g`` in its body's frame (None for unsupported types)."""
+def _geom_archetype(model: mujoco.MjModel, g: int, alpha: int | None = None):
+    """A Rerun archetype for geom ``g`` in its body's frame (None for unsupported types); ``alpha``
+    (0-255) replaces the geom's opacity."""
     size = model.geom_size[g]
     color = np.clip(np.round(model.geom_rgba[g] * 255), 0, 255).astype(np.uint8)
+    if alpha is not None:
+        color[3] = alpha
     pose = dict(
         centers=[model.geom_pos[g]],
         quaternions=[frames.quat_wxyz_to_xyzw(model.geom_quat[g])],

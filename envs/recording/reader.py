@@ -22,6 +22,7 @@ class Recording:
 
     path: Path
     batches: dict = field(default_factory=dict)  # entity path -> list of (is_static, pyarrow.RecordBatch)
+    application_id: str | None = None
 
     @property
     def entity_paths(self) -> list[str]:
@@ -149,13 +150,15 @@ def load_recording(path, entities: Sequence[str] | None = None) -> Recording:
         with warnings.catch_warnings():
             # A file without a footer (a writer killed hard) is still read by a whole-file scan.
             warnings.filterwarnings("ignore", message=".*no footer.*")
-            stream = RrdReader(p).stream()
+            reader = RrdReader(p)
+            stores = reader.recordings()
+            stream = reader.stream()
             if entities is not None:
                 stream = stream.filter(content=list(entities))
             chunks = stream.to_chunks()
     except (RuntimeError, ValueError, OSError) as exc:
         raise ValueError(f"{str(p)!r} is not a readable Rerun recording (.rrd): {exc}") from None
-    out = Recording(p)
+    out = Recording(p, application_id=stores[0].application_id if stores else None)
     for c in chunks:
         out.batches.setdefault(c.entity_path, []).append((c.is_static, c.to_record_batch()))
     return out

@@ -22,7 +22,7 @@ def window_errors(spec):
     return lambda t_avg_s, f_mean_b, w_mean_b: imu_errors(spec, t_avg_s, f_mean_b, w_mean_b)
 
 
-def record_experiment(exp, path, progress=None, n_points: int = 200) -> tuple[dict, ImuRecord]:
+def record_experiment(exp, path, progress=None, n_points: int = 200, kind: str = "align") -> tuple[dict, ImuRecord]:
     """Run an :class:`ins_testbed.envs.experiment.Experiment` and write its recording to ``path`` (``align --rrd``).
 
     Writes the static metadata, the scene geometry, the whole simulated stream with its truth
@@ -37,13 +37,16 @@ def record_experiment(exp, path, progress=None, n_points: int = 200) -> tuple[di
     estimates are then computed on the accepted samples after the run (their times are those of
     the accepted samples), and the detector's decisions are logged as ``align/window/accepted`` (0/1).
 
+    ``kind`` is the kind of recording (``align``, or ``montecarlo`` for one run of a Monte Carlo):
+    its application id and blueprint.
+
     Returns what :func:`ins_testbed.envs.experiment.run_experiment` returns.
     """
     sim = Simulation.of(exp)
     spec = sim.vehicle.imu_spec
     errors = window_errors(spec)
     streamed = exp.window == "all"
-    with RunRecorder(path) as recorder:
+    with RunRecorder(path, kind=kind) as recorder:
         recorder.log_static(exp.describe(), exp.imu)
         recorder.log_scene_geometry(sim.vehicle.model)
         recorder.schedule_events(sim.scenario.events())

@@ -1,13 +1,16 @@
 """The writer of a run's recording: :class:`RunRecorder`, one ``.rrd`` file per run.
 
 :class:`RunRecorder` writes through its own :class:`rerun.RecordingStream` (never the global one)
-with a default blueprint, on the timeline ``sim_time`` (simulated seconds from the start of the run,
-settling included).  Data go in as whole columns with ``send_columns``: the chunks a
-:class:`ins_testbed.envs.sim.ParkedVehicle` streams are buffered for ``flush_every_s`` simulated
-seconds and then sent as one column per entity, so an hour of 200 Hz data costs a few hundred
-calls.  The same writer serves a gymnasium environment as its render mode (call
-:meth:`RunRecorder.log_chunk` per step chunk and :meth:`RunRecorder.log_events` for the agent's
-decisions).
+with the application id and default blueprint of its kind of recording (``align``, ``detect``,
+``montecarlo``, ``align-timing``), on the timeline ``sim_time`` (simulated seconds from the start of
+the run, settling included).  Data go in as whole columns with ``send_columns``: the chunks a
+:class:`ins_testbed.envs.sim.ParkedVehicle` streams, the events and a gym agent's steps are buffered
+for ``flush_every_s`` simulated seconds and then sent as one column per entity, so an hour of 200 Hz
+data costs a few hundred calls; on close the file is compacted (Rerun's own chunk optimiser).
+
+The same writer serves the gymnasium environment as its render mode: :meth:`RunRecorder.start_episode`,
+:meth:`RunRecorder.log_chunk` per simulated chunk, :meth:`RunRecorder.log_agent_step` per step (the
+action, reward terms and observation as scalars) and :meth:`RunRecorder.log_episode_end`.
 
 The scenario's named events (:meth:`ins_testbed.envs.scenarios.Scenario.events`, e.g. ``door fl
 slam, 37.5 N s``) are handed to :meth:`RunRecorder.schedule_events` before the run and written as
@@ -18,7 +21,9 @@ from __future__ import annotations
 
 import json
 import math
+import os
 import uuid
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import mujoco
@@ -29,19 +34,29 @@ import rerun.blueprint as rrb
 import ins_testbed
 from ins_testbed.align.window import WindowEstimates, WindowTracker, growing_window_estimates
 from ins_testbed.models import frames
-from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
+from ins_testbed.models.units import ARCSEC_PER_RAD, DEG_PER_H, wrap_pi
 
 from ..detect import SCORE_KEYS
 from ..report.review import format_or_na
 from ..sim import ImuRecord
 from .blueprint import default_blueprint
+from .documents import episode_markdown, result_markdown, scenario_markdown
 from .entities import (
+    ACTION_STATES,
+    APPLICATION_IDS,
+    AXIS_COLORS,
     CHASSIS_ENTITY,
     DIR_LEN_M,
+    ENERGY_FLOOR_J,
     EST_COLOR,
     EVENTS_ENTITY,
+    FLAG_STATES,
+    FORCE_ENTITY,
     IMU_ENTITY,
     PROPERTY,
+    RATE_ENTITY,
+    RESULT_DOC,
+    SCENARIO_DOC,
     SIGMA_COLOR,
     THRESHOLD_COLOR,
     TIMELINE,
@@ -57,14 +72,26 @@ class RunRecorder:
     ----------
     path : str or Path
         The ``.rrd`` file to write (overwritten).
-    application_id : str
-        Rerun application id (default ``ins-testbed``).
+    kind : str, optional
+        The kind of recording: ``align``, ``detect``, ``montecarlo`` or ``align-timing`` (a gym
+        episode).  It sets the application id (``ins-testbed-<kind>``: the viewer keeps one active
+        blueprint per application id) and the default blueprint.  None: the kind of ``blueprint``
+        (one of :func:`default_blueprint`'s), else ``align``.
+    application_id : str, optional
+        Rerun application id, overriding the kind's.
     blueprint : rerun.blueprint.Blueprint, optional
-        Default layout (:func:`default_blueprint` if None).
+        Default layout (:func:`default_blueprint` of the kind if None).
     flush_every_s : float
         Simulated seconds of chunks buffered by :meth:`log_chunk` before they are sent, s (default
         20).  Larger means fewer, longer columns (faster); the buffer is always sent on
         :meth:`flush` and :meth:`close`, so an interrupted run loses nothing it simulated.
+    include_increments : bool
+        Also write the IMU's raw increments (``imu/dtheta_rad``, ``imu/dvel_m_s``) and its
+        saturation flag per sample (``imu/saturated``), which no view shows (default False:
+        saturation is an event either way).
+    compact : bool
+        On a normal close, rewrite the file with Rerun's chunk optimiser (fewer, larger chunks;
+        default True).  An interrupted run's file is left as written.
 
     Use as a context manager: leaving the block (normally, by an exception or Ctrl-C) sends what is
     buffered and closes the file with its footer, so it stays readable.
@@ -74,32 +101,47 @@ class RunRecorder:
         self,
         path,
         *,
-        application_id: str = "ins-testbed",
+        kind: str | None = None,
+        application_id: str | None = None,
         blueprint: rrb.Blueprint | None = None,
         flush_every_s: float = 20.0,
+        include_increments: bool = False,
+        compact: bool = True,
     ):
         self.path = Path(path)
         if not math.isfinite(flush_every_s) or flush_every_s < 0:
             raise ValueError(f"flush interval {flush_every_s!r} s must be finite and >= 0")
+        self.kind = kind or getattr(blueprint, "kind", None) or "align"
+        if self.kind not in APPLICATION_IDS:
+            raise ValueError(f"recording kind {self.kind!r} is not one of {', '.join(APPLICATION_IDS)}")
+        self.application_id = application_id or APPLICATION_IDS[self.kind]
         self.flush_every_s = float(flush_every_s)
-        self._rec = rr.RecordingStream(application_id, recording_id=uuid.uuid4(), send_properties=True)
+        self.include_increments = bool(include_increments)
+        self.compact = bool(compact)
+        self._blueprint = blueprint or default_blueprint(kind=self.kind)
+        self._rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4(), send_properties=True)
         try:
-            self._rec.save(str(self.path), default_blueprint=blueprint or default_blueprint())
+            self._rec.save(str(self.path), default_blueprint=self._blueprint)
         except RuntimeError as exc:  # Rerun reports I/O failures as RuntimeError
             raise OSError(f"cannot write the recording {self.path}: {exc}") from None
         self._closed = False
         self._pending: list[ImuRecord] = []
         self._pending_s = 0.0
+        self._events: list[tuple[float, str, str]] = []  # (sim time, text, level) not yet sent
         self._chassis_origin_n = np.zeros(3)
         self._imu_entity = IMU_ENTITY
         self._window: WindowTracker | None = None
         self._window_spec: tuple | None = None
         self._window_started = False
-        self._disturbed_prev = False
+        self._flags_prev: dict[str, bool] = {}  # last value of each flag whose changes are events
+        self._states_prev: dict[str, int] = {}  # last state of each state lane
         self._scheduled: list[tuple[float, str]] = []  # (sim time, text) of named events not yet reached
         self._scheduled_level = "WARN"
+        self._static: tuple[dict, str] | None = None  # (scenario, IMU name) for the scenario document
+        self._scenario_events: list = []
         self._last_t = 0.0
         self._series_logged: set[str] = set()
+        self._episode: _Episode | None = None
 
     # ------------------------------------------------------------------ context
     def __enter__(self) -> RunRecorder:
@@ -112,7 +154,7 @@ class RunRecorder:
                 self._flush_pending()
                 self.log_events([self._last_t], [f"run {what} at sim time {self._last_t:.3f} s"], level="WARN")
             finally:
-                self.close()
+                self.close(compact=False)
         else:
             self.close()
 
@@ -121,22 +163,27 @@ class RunRecorder:
         """Scenario (JSON-ready dict), IMU preset name and the software versions as static metadata.
 
         Stored as the recording property :data:`PROPERTY` (``scenario_json``, ``imu``, ``version``,
-        ``rerun_version``) and shown as a text document at ``meta/scenario``.
+        ``rerun_version``, ``kind``) and shown as a Markdown document at ``meta/scenario`` (the run,
+        the IMU's figures, the scenario's events handed to :meth:`schedule_events`, the JSON).
         """
         text = json.dumps(scenario, indent=2, sort_keys=True, default=float)
-        version = ins_testbed.version()
         self._rec.send_property(
             PROPERTY,
-            rr.AnyValues(scenario_json=text, imu=str(imu_name), version=str(version), rerun_version=rr.__version__),
-        )
-        self._rec.log(
-            "meta/scenario",
-            rr.TextDocument(
-                f"# ins-testbed {version}\n\nIMU: `{imu_name}`\n\n```json\n{text}\n```\n",
-                media_type=rr.MediaType.MARKDOWN,
+            rr.AnyValues(
+                scenario_json=text,
+                imu=str(imu_name),
+                version=str(ins_testbed.version()),
+                rerun_version=rr.__version__,
+                kind=self.kind,
             ),
-            static=True,
         )
+        self._static = (json.loads(text), str(imu_name))
+        self._log_scenario_doc()
+
+    def _log_scenario_doc(self) -> None:
+        if self._static is not None:
+            doc = scenario_markdown(*self._static, self._scenario_events, str(ins_testbed.version()))
+            self._rec.log(SCENARIO_DOC, rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
 
     def log_scene_geometry(self, model: mujoco.MjModel, imu_site: str = "imu") -> None:
         """The compiled scene's geometry, static (:func:`ins_testbed.envs.recording.geometry.log_scene_geometry`).
@@ -152,23 +199,30 @@ class RunRecorder:
     def log_record(self, rec: ImuRecord) -> None:
         """IMU output and truth of a record as whole columns on ``sim_time`` (no buffering).
 
-        Rates (rad/s), specific force (m/s^2), increments (rad, m/s), saturation (0/1), the chassis
-        pose (``Transform3D`` columns: translation = rest origin + ``pos_n``, m; quaternion from
-        ``q_nb`` through :func:`ins_testbed.models.frames.quat_wxyz_to_xyzw`) and every ``extras`` array.
+        Rates (deg/h) and specific force (m/s^2), x, y, z in fixed colours; the chassis pose
+        (``Transform3D`` columns: translation = rest origin + ``pos_n``, m; quaternion from ``q_nb``
+        through :func:`ins_testbed.models.frames.quat_wxyz_to_xyzw`); every numeric ``extras`` array
+        as ``truth/<key>`` (the 0/1 flags also as state lanes, ``energy_j`` also as its log10);
+        saturation starts and ends as events; with ``include_increments`` the increments (rad, m/s)
+        and the saturation flag (0/1) per sample.
         """
         if len(rec) == 0:
             return
-        idx = [rr.TimeColumn(TIMELINE, duration=rec.t)]
+        t = np.asarray(rec.t, dtype=float)
+        idx = [rr.TimeColumn(TIMELINE, duration=t)]
         send = self._rec.send_columns
-        for entity, values, names in (
-            ("imu/rate_rad_s", rec.rate, "xyz"),
-            ("imu/specific_force_m_s2", rec.specific_force, "xyz"),
-            ("imu/dtheta_rad", rec.dtheta, "xyz"),
-            ("imu/dvel_m_s", rec.dvel, "xyz"),
-            ("imu/saturated", rec.saturated.astype(float), None),
-        ):
-            self._series(entity, names)
+        columns = [(RATE_ENTITY, rec.rate / DEG_PER_H), (FORCE_ENTITY, rec.specific_force)]
+        if self.include_increments:
+            columns += [
+                ("imu/dtheta_rad", rec.dtheta),
+                ("imu/dvel_m_s", rec.dvel),
+                ("imu/saturated", rec.saturated.astype(float)),
+            ]
+        for entity, values in columns:
+            xyz = values.ndim == 2
+            self._series(entity, ["x", "y", "z"] if xyz else None, AXIS_COLORS if xyz else None)
             send(entity, idx, rr.Scalars.columns(scalars=values))
+        self._flag_events("saturated", t, rec.saturated, "IMU saturated (an axis beyond its range)", "WARN")
         send(
             CHASSIS_ENTITY,
             idx,
@@ -182,7 +236,13 @@ class RunRecorder:
                 entity = f"truth/{key}"
                 self._series(entity, None)
                 send(entity, idx, rr.Scalars.columns(scalars=v.astype(float)))
-        self._last_t = max(self._last_t, float(rec.t[-1]))
+                if key in FLAG_STATES:
+                    self._flag_states(entity, t, v.astype(bool))
+                if key == "energy_j":
+                    self._series("truth/log10_energy_j", [f"log10 energy / J (floor {ENERGY_FLOOR_J:g} J)"])
+                    log_e = np.log10(np.maximum(v.astype(float), ENERGY_FLOOR_J))
+                    send("truth/log10_energy_j", idx, rr.Scalars.columns(scalars=log_e))
+        self._last_t = max(self._last_t, float(t[-1]))
 
     def log_estimates(self, t, estimates: dict, truth: dict, sigma: dict | None = None, dcm_ns=None) -> None:
         """Growing-window estimates against the truth, whole columns.
@@ -196,11 +256,12 @@ class RunRecorder:
         sigma : dict of (m,) float, optional
             Predicted 1-sigma, rad (zeros if None).
         dcm_ns : (m, 3, 3) float, optional
-            Estimated IMU-to-ENU DCMs: logged as the estimated north and up arrows in the IMU frame.
+            Estimated IMU-to-ENU DCMs: logged as the estimated north arrow in the IMU frame.
 
         Logged per quantity ``q``: ``align/q/value_deg`` = (estimate, truth) in deg (azimuth in
         [0, 360) for the truth and unwrapped next to it for the estimate) and
-        ``align/q/error_arcsec`` = (estimate - truth, +sigma, -sigma) in arcsec.
+        ``align/q/error_arcsec`` = (estimate - truth, +sigma, -sigma) in arcsec (the band's two
+        lines share one legend entry, ``+-1 sigma``).
         """
         t = np.asarray(t, dtype=float)
         if t.size == 0:
@@ -218,9 +279,10 @@ class RunRecorder:
                 idx,
                 rr.Scalars.columns(scalars=np.stack([tru_deg + np.degrees(err), tru_deg], axis=1)),
             )
+            # The same name twice: the viewer's legend shows the band once.
             self._series(
                 f"align/{q}/error_arcsec",
-                ["estimate - truth", "+1 sigma", "-1 sigma"],
+                ["estimate - truth", "+-1 sigma", "+-1 sigma"],
                 [EST_COLOR, SIGMA_COLOR, SIGMA_COLOR],
             )
             e = err * ARCSEC_PER_RAD
@@ -230,35 +292,46 @@ class RunRecorder:
             )
         if dcm_ns is not None:
             dcm = np.asarray(dcm_ns, dtype=float)
-            vec = DIR_LEN_M * dcm[:, 1:3, :].reshape(-1, 3)  # rows north, up of each DCM, IMU coordinates
+            vec = DIR_LEN_M * dcm[:, 1, :]  # the north row of each DCM: north in IMU coordinates
             self._rec.send_columns(
-                f"{self._imu_entity}/estimate", idx, rr.Arrows3D.columns(vectors=vec).partition(np.full(len(t), 2))
+                f"{self._imu_entity}/estimate", idx, rr.Arrows3D.columns(vectors=vec).partition(np.ones(len(t), int))
             )
 
     def log_events(self, times, texts, level: str = "INFO") -> None:
-        """Text events at sim times ``times`` (s) on the ``events`` entity; ``level`` one or per event."""
+        """Text events at sim times ``times`` (s) on the ``events`` entity; ``level`` one or per event.
+
+        Buffered and sent as one column with the next flush (and on close).
+        """
         times = np.atleast_1d(np.asarray(times, dtype=float))
         texts = [str(x) for x in ([texts] if isinstance(texts, str) else texts)]
         if len(texts) != len(times):
             raise ValueError(f"{len(texts)} event texts for {len(times)} event times")
-        if not texts:
-            return
         levels = [level] * len(texts) if isinstance(level, str) else list(level)
-        self._rec.send_columns(
-            EVENTS_ENTITY, [rr.TimeColumn(TIMELINE, duration=times)], rr.TextLog.columns(text=texts, level=levels)
-        )
+        self._events += [(float(a), b, str(c)) for a, b, c in zip(times, texts, levels)]
+
+    def _send_events(self) -> None:
+        if self._events:
+            ev, self._events = self._events, []
+            self._rec.send_columns(
+                EVENTS_ENTITY,
+                [rr.TimeColumn(TIMELINE, duration=[e[0] for e in ev])],
+                rr.TextLog.columns(text=[e[1] for e in ev], level=[e[2] for e in ev]),
+            )
 
     def log_accepted(self, t, accepted, method: str) -> None:
-        """A stillness detector's decisions per sample (sim times ``t``, s; bool) as ``align/window/accepted``."""
+        """A stillness detector's decisions per sample (sim times ``t``, s; bool) as ``align/window/accepted``
+        (0/1, and a state lane)."""
         accepted = np.asarray(accepted, dtype=bool)
+        t = np.asarray(t, float)
         self._series("align/window/accepted", [f"accepted by {method}"])
         self._rec.send_columns(
             "align/window/accepted",
-            [rr.TimeColumn(TIMELINE, duration=np.asarray(t, float))],
+            [rr.TimeColumn(TIMELINE, duration=t)],
             rr.Scalars.columns(scalars=accepted.astype(float)),
         )
+        self._flag_states("align/window/accepted", t, accepted)
         self.log_events(
-            [float(np.asarray(t)[-1])], [f"window {method!r} accepted {int(accepted.sum())} of {accepted.size} samples"]
+            [float(t[-1])], [f"window {method!r} accepted {int(accepted.sum())} of {accepted.size} samples"]
         )
 
     def log_detectors(self, t, scores: dict) -> None:
@@ -272,29 +345,32 @@ class RunRecorder:
             :func:`ins_testbed.envs.detect.score_detectors`'s result: per detector name ``statistic`` (n,),
             ``threshold``, ``still`` (n,) bool and the score fields of :data:`ins_testbed.envs.detect.SCORE_KEYS`.
 
-        Logged per detector: ``detect/<name>/statistic``, ``/threshold``, ``/still`` (0/1) and
-        ``/log10`` as whole columns, ``/score`` static, and one event with its score at the last time.
+        Logged per detector: ``detect/<name>/statistic``, ``/threshold``, ``/still`` (0/1, and a
+        state lane) and ``/log10`` as whole columns, ``/score`` static, and one event with its score
+        at the last time.
         """
         t = np.asarray(t, dtype=float)
         if t.size == 0:
             return
         idx = [rr.TimeColumn(TIMELINE, duration=t)]
-        texts = [self._log_detector(name, s, idx, t.shape) for name, s in scores.items()]
+        texts = [self._log_detector(name, s, idx, t) for name, s in scores.items()]
         self.log_events(np.full(len(texts), t[-1]), texts)
 
-    def _log_detector(self, name: str, s: dict, idx: list, shape: tuple) -> str:
+    def _log_detector(self, name: str, s: dict, idx: list, t: np.ndarray) -> str:
         """One detector's columns and static score (see :meth:`log_detectors`); the text of its event."""
         stat = np.asarray(s["statistic"], dtype=float)
         gamma = float(s["threshold"])
-        if stat.shape != shape:
-            raise ValueError(f"detector {name!r}: statistic of shape {stat.shape} for {shape[0]} sample times")
-        base, send, n = f"detect/{name}", self._rec.send_columns, shape[0]
+        if stat.shape != t.shape:
+            raise ValueError(f"detector {name!r}: statistic of shape {stat.shape} for {t.size} sample times")
+        base, send, n = f"detect/{name}", self._rec.send_columns, t.size
         self._series(f"{base}/statistic", [f"{name} statistic"])
         send(f"{base}/statistic", idx, rr.Scalars.columns(scalars=stat))
         self._series(f"{base}/threshold", [f"{name} threshold"], [THRESHOLD_COLOR])
         send(f"{base}/threshold", idx, rr.Scalars.columns(scalars=np.full(n, gamma)))
+        still = np.asarray(s["still"], dtype=bool)
         self._series(f"{base}/still", [f"{name} declares still"])
-        send(f"{base}/still", idx, rr.Scalars.columns(scalars=np.asarray(s["still"], dtype=bool).astype(float)))
+        send(f"{base}/still", idx, rr.Scalars.columns(scalars=still.astype(float)))
+        self._flag_states(f"{base}/still", t, still)
         with np.errstate(divide="ignore", invalid="ignore"):
             # Non-positive or infinite values have no place on a log axis: gaps (NaN).
             log_stat = np.where(np.isfinite(stat) & (stat > 0), np.log10(stat), np.nan)
@@ -311,7 +387,8 @@ class RunRecorder:
         )
 
     def log_final(self, result: dict, t_s: float | None = None) -> None:
-        """Final result of ``ins-testbed align`` (its ``--json`` object): static ``align/final`` values, an event."""
+        """Final result of ``ins-testbed align`` (its ``--json`` object): static ``align/final`` values,
+        the ``meta/result`` document and an event."""
         values = {}
         for part in ("estimate", "truth", "error", "predicted_sigma"):  # keys carry their units (_deg, _arcsec)
             for key, v in result.get(part, {}).items():
@@ -319,9 +396,164 @@ class RunRecorder:
         for key, v in result.get("window", {}).items():
             values[f"window_{key}"] = v
         self._rec.log("align/final", rr.AnyValues(**values), static=True)
+        doc = result_markdown(values)
+        self._rec.log(RESULT_DOC, rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
         err = result.get("error", {})
         text = "final errors: " + ", ".join(f'{k.removesuffix("_arcsec")} {v:+.3f}"' for k, v in err.items())
         self.log_events([self._last_t if t_s is None else t_s], [text])
+
+    # ------------------------------------------------------------------ a gym episode
+    def start_episode(
+        self,
+        scenario: dict,
+        imu_name: str,
+        model: mujoco.MjModel | None = None,
+        events=(),
+        *,
+        decision_s: float,
+        env: Mapping | None = None,
+        action_names: Sequence[str] = tuple(a for a, _ in ACTION_STATES),
+    ) -> None:
+        """Start recording a gym episode (``kind="align-timing"``): its metadata, scene and events.
+
+        Parameters
+        ----------
+        scenario : dict
+            The episode's run (:meth:`ins_testbed.envs.experiment.Experiment.describe`), JSON-ready.
+        imu_name : str
+            IMU preset or file.
+        model : mujoco.MjModel, optional
+            The compiled scene, for the 3D view.
+        events : sequence of (start_s, end_s, text)
+            The scenario's named events (:meth:`ins_testbed.envs.scenarios.Scenario.events`), logged
+            as the stream reaches them (WARN, as ``align --rrd`` logs them).
+        decision_s : float
+            Seconds of data each step is about, s: an action's state lane covers the stretch before
+            its decision.
+        env : mapping, optional
+            The environment's settings (``decision_s``, ``max_time_s``, ...), JSON-ready.
+        action_names : sequence of str
+            Name of each action index (default skip, collect, finish).
+        """
+        if not (math.isfinite(decision_s) and decision_s > 0):
+            raise ValueError(f"decision_s {decision_s!r} must be finite and > 0")
+        settings = {"decision_s": float(decision_s), **dict(env or {})}
+        self.log_static({**scenario, "command": "align-timing", "env": settings}, imu_name)
+        if model is not None:
+            self.log_scene_geometry(model)
+        self.schedule_events(events)
+        self._episode = _Episode(float(decision_s), tuple(str(a) for a in action_names))
+        colors = {a: c for a, c in ACTION_STATES}
+        self._rec.log(
+            "agent/action",
+            rr.StateConfiguration(
+                values=list(self._episode.action_names),
+                labels=list(self._episode.action_names),
+                colors=[colors.get(a, SIGMA_COLOR) for a in self._episode.action_names],
+            ),
+            static=True,
+        )
+        self._series("agent/action", ["action (" + ", ".join(f"{i} {a}" for i, a in enumerate(action_names)) + ")"])
+
+    def log_agent_step(
+        self,
+        t_s: float,
+        action: int,
+        reward_terms: Mapping[str, float],
+        obs,
+        obs_names: Sequence[str],
+        *,
+        collected_s: float | None = None,
+    ) -> None:
+        """One step of the gym agent, buffered and sent as columns with the IMU stream.
+
+        Parameters
+        ----------
+        t_s : float
+            Sim time of the decision, s: the end of the stretch of data the agent acted on.
+        action : int
+            The action taken (an index into :meth:`start_episode`'s ``action_names``).
+        reward_terms : mapping of str to float
+            The step's reward by term (the same names every step); their sum is the step's reward.
+        obs : (k,) array
+            The observation the agent acted on.
+        obs_names : sequence of str
+            Name of each observation feature (``agent/observation/<name>``).
+        collected_s : float, optional
+            Averaging time collected so far, s.
+
+        Logged: ``agent/action`` (the index, and a state lane over the stretch the action is
+        about), ``agent/reward`` (each term, then ``total``), ``agent/return`` (the running sum),
+        ``agent/collected_s`` and ``agent/observation/<name>``.
+        """
+        ep = self._episode
+        if ep is None:
+            raise RuntimeError("call start_episode() before log_agent_step()")
+        obs = np.asarray(obs, dtype=float).ravel()
+        if obs.size != len(obs_names):
+            raise ValueError(f"{obs.size} observation values for {len(obs_names)} names")
+        terms = tuple(str(k) for k in reward_terms)
+        if ep.terms is None:
+            ep.terms, ep.obs_names = terms, tuple(str(n) for n in obs_names)
+        elif terms != ep.terms or tuple(obs_names) != ep.obs_names:
+            raise ValueError(f"reward terms {terms} and observation names must be those of the first step {ep.terms}")
+        if not 0 <= int(action) < len(ep.action_names):
+            raise ValueError(f"action {action!r} is not an index of {ep.action_names}")
+        reward = [float(v) for v in reward_terms.values()]
+        ep.ret += sum(reward)
+        ep.rows.append((float(t_s), int(action), [*reward, sum(reward)], ep.ret, collected_s, obs))
+        self._last_t = max(self._last_t, float(t_s))
+
+    def log_episode_end(self, result: Mapping) -> None:
+        """The episode's outcome: static ``agent/result`` values, the ``meta/result`` document, an event.
+
+        ``result`` holds plain values (numbers, strings, booleans), e.g. ``azimuth_error_arcsec``,
+        ``terminated``, ``truncated``; ``steps``, ``return`` and ``t_s`` (the last step's time) are
+        added when missing.
+        """
+        ep = self._episode
+        values = {"steps": len(ep.rows) + ep.sent if ep else 0, "return": ep.ret if ep else 0.0}
+        values["t_s"] = self._last_t
+        values.update(
+            {str(k): _plain(v) if isinstance(v, (bool, int, float, np.generic)) else str(v) for k, v in result.items()}
+        )
+        self._flush_agent()
+        self._rec.log("agent/result", rr.AnyValues(**values), static=True)
+        doc = episode_markdown({"steps": values["steps"], "return": values["return"], "result": values})
+        self._rec.log(RESULT_DOC, rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
+        err = values.get("azimuth_error_arcsec")
+        self.log_events(
+            [values["t_s"]],
+            [
+                f"episode ends after {values['steps']} steps: return {values['return']:+.4g}, azimuth error "
+                f'{format_or_na(err, "+.3f")}"'
+            ],
+        )
+
+    def _flush_agent(self) -> None:
+        ep = self._episode
+        if ep is None or not ep.rows:
+            return
+        rows, ep.rows = ep.rows, []
+        ep.sent += len(rows)
+        t = np.array([r[0] for r in rows])
+        idx = [rr.TimeColumn(TIMELINE, duration=t)]
+        send = self._rec.send_columns
+        actions = np.array([r[1] for r in rows])
+        send("agent/action", idx, rr.Scalars.columns(scalars=actions.astype(float)))
+        self._states("agent/action", t - ep.decision_s, actions, ep.action_names)
+        self._series("agent/reward", [*ep.terms, "total"])
+        send("agent/reward", idx, rr.Scalars.columns(scalars=np.array([r[2] for r in rows])))
+        self._series("agent/return", ["return"])
+        send("agent/return", idx, rr.Scalars.columns(scalars=np.array([r[3] for r in rows])))
+        collected = np.array([math.nan if r[4] is None else float(r[4]) for r in rows])
+        if np.isfinite(collected).any():
+            self._series("agent/collected_s", ["collected, s"])
+            send("agent/collected_s", idx, rr.Scalars.columns(scalars=collected))
+        obs = np.stack([r[5] for r in rows])
+        for k, name in enumerate(ep.obs_names):
+            self._series(f"agent/observation/{name}", [name])
+            send(f"agent/observation/{name}", idx, rr.Scalars.columns(scalars=obs[:, k]))
 
     # ------------------------------------------------------------------ streaming
     def start_window(
@@ -369,12 +601,14 @@ class RunRecorder:
         self._log_window_estimates(est)
 
     def schedule_events(self, events, level: str = "WARN") -> None:
-        """A scenario's named events, logged by :meth:`log_chunk` as the stream reaches them.
+        """A scenario's named events, logged by :meth:`log_chunk` as the stream reaches them, and
+        listed in the scenario document.
 
         ``events`` are (start_s, end_s, text) tuples as :meth:`ins_testbed.envs.scenarios.Scenario.events` gives
         them (sim times, s; an infinite or missing end lasts to the end of the run): each becomes
         ``"<text>: starts"`` at its start and ``"<text>: ends"`` at its end.
         """
+        events = list(events)
         out = []
         for start, end, text in events:
             last = end is None or not math.isfinite(end)
@@ -384,6 +618,9 @@ class RunRecorder:
                 out.append((float(end), f"{text}: ends"))
         self._scheduled = sorted(self._scheduled + out, key=lambda e: e[0])
         self._scheduled_level = level
+        if events:
+            self._scenario_events += events
+            self._log_scenario_doc()
 
     def log_chunk(self, chunk: ImuRecord) -> None:
         """Log one streamed chunk (buffered; see ``flush_every_s``), with its window estimates and events."""
@@ -396,7 +633,9 @@ class RunRecorder:
             k = next((i for i, e in enumerate(self._scheduled) if e[0] > self._last_t + 1e-9), len(self._scheduled))
             due, self._scheduled = self._scheduled[:k], self._scheduled[k:]
             self.log_events([e[0] for e in due], [e[1] for e in due], level=self._scheduled_level)
-        self._disturbance_events(chunk)
+        d = chunk.extras.get("disturbed")
+        if d is not None:
+            self._flag_events("disturbed", chunk.t, d, "disturbed (truth)", "WARN")
         if self._window_spec is not None:
             self._update_window(chunk)
         if self._pending_s >= self.flush_every_s:
@@ -427,16 +666,38 @@ class RunRecorder:
                 ],
             )
 
-    def _disturbance_events(self, chunk: ImuRecord) -> None:
-        d = chunk.extras.get("disturbed")
-        if d is None:
-            return
-        d = np.asarray(d, dtype=bool)
-        change = np.nonzero(np.diff(np.concatenate([[self._disturbed_prev], d]).astype(np.int8)))[0]
-        self._disturbed_prev = bool(d[-1])
+    def _flag_events(self, key: str, t, flag, what: str, level: str) -> None:
+        """Events where a per-sample flag (bool, at sim times ``t``) changes: ``<what> starts|ends``."""
+        f = np.asarray(flag, dtype=bool)
+        change = np.nonzero(np.diff(np.concatenate([[self._flags_prev.get(key, False)], f]).astype(np.int8)))[0]
+        self._flags_prev[key] = bool(f[-1])
         if change.size:
-            self.log_events(
-                chunk.t[change], [f"disturbed (truth) {'starts' if d[i] else 'ends'}" for i in change], level="WARN"
+            self.log_events(np.asarray(t)[change], [f"{what} {'starts' if f[i] else 'ends'}" for i in change], level)
+
+    def _flag_states(self, entity: str, t, flag) -> None:
+        """A 0/1 flag's state lane: the labels of :data:`FLAG_STATES` (by the entity's last name)."""
+        (on, on_color), (off, off_color) = FLAG_STATES[entity.rsplit("/", 1)[-1]]
+        if entity not in self._states_prev:
+            self._rec.log(
+                entity,
+                rr.StateConfiguration(values=[on, off], labels=[on, off], colors=[on_color, off_color]),
+                static=True,
+            )
+        self._states(entity, t, np.where(np.asarray(flag, dtype=bool), 0, 1), (on, off))
+
+    def _states(self, entity: str, t, codes, labels: Sequence[str]) -> None:
+        """``StateChange`` rows where ``codes`` (indices into ``labels``) change, continuing the lane."""
+        codes = np.asarray(codes, dtype=int)
+        if codes.size == 0:
+            return
+        prev = self._states_prev.get(entity, -1)
+        change = np.flatnonzero(np.diff(np.concatenate([[prev], codes])) != 0)
+        self._states_prev[entity] = int(codes[-1])
+        if change.size:
+            self._rec.send_columns(
+                entity,
+                [rr.TimeColumn(TIMELINE, duration=np.asarray(t, dtype=float)[change])],
+                rr.StateChange.columns(state=[labels[c] for c in codes[change]]),
             )
 
     def _flush_pending(self) -> None:
@@ -446,16 +707,19 @@ class RunRecorder:
         est = self._window.drain() if self._window is not None else None
         if est is not None and self._window_spec[-1]:  # streamed estimates wanted
             self._log_window_estimates(est)
+        self._flush_agent()
+        self._send_events()
 
     def flush(self) -> None:
-        """Send what :meth:`log_chunk` buffered and wait until it is written to the file."""
+        """Send what is buffered (chunks, events, agent steps) and wait until it is written to the file."""
         if self._closed:
             return
         self._flush_pending()
         self._rec.flush()
 
-    def close(self) -> None:
-        """Flush and close the file (writing its footer); idempotent."""
+    def close(self, compact: bool | None = None) -> None:
+        """Flush and close the file (writing its footer), then compact it (``compact``, default the
+        recorder's); idempotent."""
         if self._closed:
             return
         try:
@@ -463,6 +727,26 @@ class RunRecorder:
         finally:
             self._closed = True
             self._rec.disconnect()
+        if self.compact if compact is None else compact:
+            self._compact()
+
+    def _compact(self) -> None:
+        """Rewrite the file through Rerun's chunk optimiser: the same rows in fewer, larger chunks, with
+        the same application and recording ids and default blueprint (atomic: a new file, renamed)."""
+        from rerun.chunk import OptimizationProfile, RrdReader
+
+        reader = RrdReader(self.path)
+        (entry,) = reader.recordings()
+        store = reader.stream().collect(optimize=OptimizationProfile.OBJECT_STORE)
+        tmp = self.path.with_name(self.path.name + ".compacting")
+        out = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id, send_properties=False)
+        try:
+            out.save(str(tmp), default_blueprint=self._blueprint)
+            out.send_chunks(store)
+            out.flush()
+        finally:
+            out.disconnect()
+        os.replace(tmp, self.path)
 
     # ------------------------------------------------------------------ helpers
     def _log_window_estimates(self, est: WindowEstimates) -> None:
@@ -475,6 +759,19 @@ class RunRecorder:
         self._series_logged.add(entity)
         if names is not None:
             self._rec.log(entity, rr.SeriesLines(names=list(names), colors=colors), static=True)
+
+
+class _Episode:
+    """What :class:`RunRecorder` keeps of a gym episode: settings, names, the running return and the
+    steps not yet sent (t_s, action, reward terms and total, return, collected s, observation)."""
+
+    def __init__(self, decision_s: float, action_names: tuple[str, ...]):
+        self.decision_s, self.action_names = decision_s, action_names
+        self.terms: tuple[str, ...] | None = None
+        self.obs_names: tuple[str, ...] = ()
+        self.ret = 0.0
+        self.rows: list[tuple] = []
+        self.sent = 0
 
 
 def _plain(v):

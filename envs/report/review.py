@@ -2,7 +2,8 @@
 
 The facts come from :func:`ins_testbed.envs.recording.summarize`; this module only lays them out:
 the run's scenario, the IMU stream, the final errors against their predicted 1-sigma, the
-detectors' scores and the events.
+detectors' scores, a gym episode's agent and outcome, and the events.  The recording's own
+Markdown documents (:mod:`ins_testbed.envs.recording.documents`) use the same lines.
 """
 
 from __future__ import annotations
@@ -16,12 +17,17 @@ _FINAL_QUANTITIES = ("latitude", "longitude", "azimuth", "roll", "pitch")
 def format_summary(s: dict) -> str:
     """Human-readable text of :func:`ins_testbed.envs.recording.summarize`'s dict."""
     sc = s["scenario"]
-    is_detect = bool(sc) and sc.get("command") == "detect"
-    lines = [f"recording {s['path']}: ins-testbed {s['version'] or '?'} (Rerun {s['rerun_version'] or '?'})"]
+    command = (sc or {}).get("command")
+    is_detect = command == "detect"
+    kind = f", {s['kind']}" if s.get("kind") else ""
+    lines = [f"recording {s['path']}: ins-testbed {s['version'] or '?'} (Rerun {s['rerun_version'] or '?'}){kind}"]
     if sc:
-        lines.append(_scenario_line(sc, s["imu"]))
+        lines.append(scenario_line(sc, s["imu"]))
     lines.append(_stream_line(s))
-    lines += _final_lines(s["final"], is_detect)
+    if command == "align-timing" or s.get("episode"):
+        lines += ["", *episode_lines(s.get("episode") or {})]
+    else:
+        lines += _final_lines(s["final"], is_detect)
     lines += _detector_lines(s.get("detectors") or {}, is_detect)
     lines.append("")
     lines.append(f"events ({len(s['events'])}):")
@@ -37,10 +43,19 @@ def format_or_na(v, spec: str) -> str:
     return format(v, spec)
 
 
-def _scenario_line(sc: dict, imu) -> str:
-    """The run's scenario: site, IMU and times, and the detector settings (``detect``) or the slope,
-    disturbances and window (an alignment run)."""
+def scenario_line(sc: dict, imu) -> str:
+    """The run's scenario: site, IMU and times, and the detector settings (``detect``), the agent's
+    settings (``align-timing``, a gym episode) or the slope, disturbances and window (an alignment run)."""
     site, nan = sc.get("site", {}), float("nan")
+    if sc.get("command") == "align-timing":
+        env = sc.get("env", {})
+        return (
+            f"gym episode: lat {site.get('lat_deg', nan):g} deg, vehicle azimuth {site.get('azimuth_deg', nan):g} deg, "
+            f"slope {site.get('slope_pitch_deg', 0):g}/{site.get('slope_roll_deg', 0):g} deg; IMU {imu}; "
+            f"disturbances {sc.get('scenario', '?')}, seed {sc.get('seed', '?')}; a decision every "
+            f"{env.get('decision_s', nan):g} s after {sc.get('settle', nan):g} s settling, time limit "
+            f"{env.get('max_time_s', nan):g} s"
+        )
     if sc.get("command") == "detect":
         return (
             f"detect run: scenario {sc.get('scenario', '?')}, lat {site.get('lat_deg', nan):g} deg, vehicle "
@@ -70,29 +85,67 @@ def _stream_line(s: dict) -> str:
 
 def _final_lines(fin: dict, is_detect: bool) -> list[str]:
     """The window aligned on and the table of truth, estimate, error and 1-sigma (or why there is none)."""
-    lines = []
-    if "window_samples" in fin:
-        frac = 100 * fin.get("window_accepted_fraction", 1.0)
-        lines.append(
-            f"aligned on {fin['window_samples']:g} samples ({frac:.1f}% accepted by window "
-            f"{fin.get('window_method', '?')})"
-        )
+    window = window_line(fin)
+    lines = [window] if window else []
     if not fin:
         return lines if is_detect else [*lines, "final errors: none recorded (the run did not finish)"]
-    lines += [
-        "",
-        f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",
-    ]
+    return [*lines, "", *final_table(fin)]
+
+
+def window_line(fin: dict) -> str | None:
+    """How many samples the alignment used and which window accepted them (None if not recorded)."""
+    if "window_samples" not in fin:
+        return None
+    frac = 100 * fin.get("window_accepted_fraction", 1.0)
+    return (
+        f"aligned on {fin['window_samples']:g} samples ({frac:.1f}% accepted by window {fin.get('window_method', '?')})"
+    )
+
+
+def final_table(fin: dict) -> list[str]:
+    """The table of truth, estimate, error and 1-sigma per quantity (empty without final values)."""
+    if not any(f"error_{q}_arcsec" in fin for q in _FINAL_QUANTITIES):
+        return []
 
     def g(key):
         return fin.get(key, math.nan)
 
+    lines = [f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}"]
     for q in _FINAL_QUANTITIES:
         if f"error_{q}_arcsec" in fin:
             lines.append(
                 f"{q:10s} {g(f'truth_{q}_deg'):15.7f} {g(f'estimate_{q}_deg'):15.7f} "
                 f"{g(f'error_{q}_arcsec'):15.4f} {g(f'predicted_sigma_{q}_arcsec'):17.4f}"
             )
+    return lines
+
+
+def episode_lines(ep: dict) -> list[str]:
+    """A gym episode: the agent's steps and actions, the time it collected, its return by reward term,
+    and the outcome (final azimuth error; or why there is none).
+
+    ``ep`` is :func:`ins_testbed.envs.recording.summarize`'s ``episode``: ``steps``, ``actions``
+    (count per action name), ``collected_s``, ``return``, ``reward_terms`` (sum per term) and
+    ``result`` (the values :meth:`~ins_testbed.envs.recording.RunRecorder.log_episode_end` wrote).
+    """
+    if not ep.get("steps"):
+        lines = ["agent: no steps recorded"]
+    else:
+        actions = ", ".join(f"{n} {name}" for name, n in ep.get("actions", {}).items())
+        terms = ", ".join(f"{k} {v:+.4g}" for k, v in ep.get("reward_terms", {}).items())
+        lines = [
+            f"agent: {ep['steps']} steps ({actions}), {format_or_na(ep.get('collected_s'), '.3g')} s collected; "
+            f"return {format_or_na(ep.get('return'), '+.4g')}" + (f" ({terms})" if terms else "")
+        ]
+    res = ep.get("result") or {}
+    if not res:
+        return [*lines, "episode result: none recorded (the episode did not finish)"]
+    how = "terminated (finish)" if res.get("terminated") else "truncated (time limit)" if res.get("truncated") else ""
+    lines.append(
+        f"episode result: azimuth error {format_or_na(res.get('azimuth_error_arcsec'), '+.4f')} arcsec"
+        + (f", {how}" if how else "")
+        + (f" at {res['t_s']:.3f} s" if isinstance(res.get("t_s"), float) else "")
+    )
     return lines
 
 

@@ -14,9 +14,11 @@ from ins_testbed.envs import sim
 from ins_testbed.envs.cli import main
 from ins_testbed.envs.experiment import Experiment, run_experiment
 from ins_testbed.envs.recording import RunRecorder, load_recording, summarize
+from ins_testbed.envs.recording.entities import ENERGY_FLOOR_J
 from ins_testbed.envs.sim import ImuRecord
 from ins_testbed.models import frames
 from ins_testbed.models.scene import Site
+from ins_testbed.models.units import DEG_PER_H
 
 DURATION, SETTLE, RATE = 5.0, 1.0, 200.0
 IMU = "navigation"
@@ -56,18 +58,20 @@ def test_entity_tree(recording):
         "/world/vehicle/chassis/imu",
         "/world/vehicle/chassis/imu/axes",
         "/world/vehicle/chassis/imu/estimate",
-        "/imu/rate_rad_s",
+        "/imu/rate_deg_h",
         "/imu/specific_force_m_s2",
-        "/imu/dtheta_rad",
-        "/imu/dvel_m_s",
-        "/imu/saturated",
+        "/truth/energy_j",
+        "/truth/log10_energy_j",
         *(f"/align/{q}/{k}" for q in ("latitude", "azimuth", "roll", "pitch") for k in ("value_deg", "error_arcsec")),
         "/align/final",
         "/events",
         "/meta/scenario",
+        "/meta/result",
         "/__properties/ins_testbed",
     }
     assert expected <= set(recording.entity_paths)
+    # The raw increments and the per-sample saturation flag are left out by default (no view shows them).
+    assert not {"/imu/dtheta_rad", "/imu/dvel_m_s", "/imu/saturated", "/imu/rate_rad_s"} & set(recording.entity_paths)
     assert recording.has("/world/earth/ground", "Boxes3D:half_sizes")
     assert recording.has("/world/vehicle/chassis/wheel_fl", "Cylinders3D:radii")
     # The ground slab of the MJCF (40 x 40 x 0.5 m half sizes) comes through.
@@ -82,7 +86,7 @@ def test_default_blueprint_is_in_the_file(run_rrd):
 
 
 def test_sample_counts(recording):
-    t, rate = recording.temporal("imu/rate_rad_s", "Scalars:scalars")
+    t, rate = recording.temporal("imu/rate_deg_h", "Scalars:scalars")
     assert rate.shape == (round((SETTLE + DURATION) * RATE), 3)
     assert np.count_nonzero(t > SETTLE + 1e-9) == round(DURATION * RATE)
     assert t[0] == pytest.approx(1 / RATE) and t[-1] == pytest.approx(SETTLE + DURATION)
@@ -96,14 +100,17 @@ def test_values_match_the_run(run_rrd, recording):
     _, result = run_rrd
     exp = Experiment(imu=IMU, duration=DURATION, settle=SETTLE)
     _, rec = run_experiment(exp)  # the same seed: the same stream
-    t, rate = recording.temporal("imu/rate_rad_s", "Scalars:scalars")
+    t, rate = recording.temporal("imu/rate_deg_h", "Scalars:scalars")
     _, f = recording.temporal("imu/specific_force_m_s2", "Scalars:scalars")
     window = t > SETTLE + 1e-9
-    np.testing.assert_array_equal(rate[window][0], rec.rate[0])  # the first gyro sample of the window
-    np.testing.assert_array_equal(rate[window], rec.rate)
+    rate_deg_h = rec.rate / DEG_PER_H  # the rate a navigation engineer reads
+    np.testing.assert_array_equal(rate[window][0], rate_deg_h[0])  # the first gyro sample of the window
+    np.testing.assert_array_equal(rate[window], rate_deg_h)
     np.testing.assert_array_equal(f[window], rec.specific_force)
     _, energy = recording.temporal("truth/energy_j", "Scalars:scalars")
     np.testing.assert_array_equal(energy[window, 0], rec.extras["energy_j"])
+    _, log_e = recording.temporal("truth/log10_energy_j", "Scalars:scalars")
+    np.testing.assert_array_equal(log_e[window, 0], np.log10(np.maximum(rec.extras["energy_j"], ENERGY_FLOOR_J)))
 
     # The last growing-window point is the whole window: the run's final estimate, error and sigma.
     _, lat = recording.temporal("align/latitude/value_deg", "Scalars:scalars")
@@ -236,7 +243,7 @@ def test_keyboard_interrupt_leaves_readable_rrd(verify_rrd, tmp_path):
                 r.log_chunk(chunk)
     verify_rrd(path)
     rec = load_recording(path)
-    t, rate = rec.temporal("imu/rate_rad_s", "Scalars:scalars")
+    t, rate = rec.temporal("imu/rate_deg_h", "Scalars:scalars")
     assert len(t) == k * tb.outputs_per_chunk and t[-1] == pytest.approx(k * 0.5)
     _, text = rec.temporal("events", "TextLog:text")
     assert any("interrupted" in s for s in text)

@@ -97,7 +97,7 @@ def test_detect_entity_tree(detect_recording):
         "/world/earth/ground",
         "/world/vehicle/chassis",
         "/world/vehicle/chassis/imu/axes",
-        "/imu/rate_rad_s",
+        "/imu/rate_deg_h",
         "/imu/specific_force_m_s2",
         "/truth/energy_j",
         "/truth/still",
@@ -114,7 +114,7 @@ def test_detect_entity_tree(detect_recording):
 
 
 def test_detect_sample_counts(detect_recording):
-    t_imu = detect_recording.times("imu/rate_rad_s")
+    t_imu = detect_recording.times("imu/rate_deg_h")
     assert t_imu.size == round((SETTLE + DURATION) * RATE)
     for n in DETECTORS:
         for k in ("statistic", "threshold", "still"):
@@ -268,7 +268,7 @@ def test_montecarlo_rrd_is_the_chosen_run(verify_rrd, mc_runs):
     exp = mc.experiment(1)
     scenario = json.loads(r.static("/__properties/ins_testbed", "scenario_json"))
     assert scenario["seed"] == exp.seed and scenario["site"]["lat_deg"] == exp.site.lat_deg
-    assert r.times("imu/rate_rad_s").size == round((SETTLE + DURATION) * RATE)
+    assert r.times("imu/rate_deg_h").size == round((SETTLE + DURATION) * RATE)
     t, lat = r.temporal("align/latitude/value_deg", "Scalars:scalars")
     assert len(t) == 200 and t[-1] == pytest.approx(SETTLE + DURATION)
     rows = (d / "plain" / "runs.csv").read_text().splitlines()

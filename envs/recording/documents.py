@@ -1,0 +1,92 @@
+"""The Markdown documents of a recording's ``run`` tab: the scenario (site and run, the IMU's
+datasheet figures, the scenario's events) and the result (final errors, or a gym episode's outcome).
+
+The lines of text are :mod:`ins_testbed.envs.report.review`'s, the ones ``ins-testbed review`` prints,
+so the viewer and the terminal say the same thing.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+
+from ins_testbed.models.imu import resolve_imu
+
+from ..report.review import episode_lines, final_table, scenario_line, window_line
+
+#: The IMU figures table: (row label, gyro field, gyro unit, accelerometer field, accelerometer unit),
+#: fields of :class:`ins_testbed.models.imu.GyroSpec` and :class:`~ins_testbed.models.imu.AccelSpec`.
+_IMU_ROWS = (
+    ("turn-on bias", "bias_deg_h", "deg/h", "bias_ug", "ug"),
+    ("bias instability", "bias_instability_deg_h", "deg/h", "bias_instability_ug", "ug"),
+    ("flicker correlation time", "bias_corr_time_s", "s", "bias_corr_time_s", "s"),
+    ("white noise (ARW, VRW)", "arw_deg_rth", "deg/sqrt(h)", "vrw_ug_rthz", "ug/sqrt(Hz)"),
+    ("rate random walk", "rrw_deg_h_rth", "deg/h/sqrt(h)", "rrw_ug_rts", "ug/sqrt(s)"),
+    ("scale factor", "scale_ppm", "ppm", "scale_ppm", "ppm"),
+    ("misalignment", "misalign_arcsec", "arcsec", "misalign_arcsec", "arcsec"),
+    ("g-sensitivity", "g_sens_deg_h_per_g", "deg/h/g", None, ""),
+    ("range (+-, 0: unlimited)", "range_deg_s", "deg/s", "range_g", "g"),
+    ("increment LSB", "quant_rad", "rad", "quant_m_s", "m/s"),
+)
+
+
+def scenario_markdown(scenario: dict, imu_name: str, events, version: str) -> str:
+    """The scenario document: title, the run in one paragraph, the IMU's figures, the events, the JSON.
+
+    ``events`` are (start_s, end_s, text) tuples (an end of None or infinity lasts to the end of the run).
+    """
+    parts = [
+        f"# ins-testbed {version}: {_title(scenario)}",
+        scenario_line(scenario, imu_name),
+        _imu_markdown(imu_name),
+        _events_markdown(events),
+        "## The scenario as JSON\n\n```json\n"
+        + json.dumps(scenario, indent=2, sort_keys=True, default=float)
+        + "\n```",
+    ]
+    return "\n\n".join(parts) + "\n"
+
+
+def result_markdown(final: dict) -> str:
+    """The result document of an alignment: the window and the table of truth, estimate, error, 1-sigma."""
+    window = window_line(final)
+    table = final_table(final)
+    body = "```\n" + "\n".join(table) + "\n```" if table else "none recorded (the run did not finish)"
+    return "# Result\n\n" + (f"{window}\n\n" if window else "") + body + "\n"
+
+
+def episode_markdown(episode: dict) -> str:
+    """The result document of a gym episode: steps, actions, collected time, rewards, final error."""
+    return "# Episode result\n\n" + "\n\n".join(episode_lines(episode)) + "\n"
+
+
+def _title(scenario: dict) -> str:
+    command = scenario.get("command", "align")
+    return {"detect": "stillness detectors", "align-timing": "gym episode (AlignTiming)"}.get(command, "alignment run")
+
+
+def _imu_markdown(imu_name: str) -> str:
+    """The IMU's datasheet figures as a Markdown table (or why there is none)."""
+    try:
+        spec = resolve_imu(imu_name)
+    except ValueError as exc:
+        return f"## IMU `{imu_name}`\n\nfigures unavailable here: {exc}"
+    if spec is None:
+        return f"## IMU `{imu_name}`\n\nideal: MuJoCo's readings as they are (no errors)."
+    rows = ["| 1-sigma | gyro | accelerometer |", "|---|---|---|"]
+    for label, g_field, g_unit, a_field, a_unit in _IMU_ROWS:
+        a = f"{getattr(spec.accel, a_field):g} {a_unit}" if a_field else "-"
+        rows.append(f"| {label} | {getattr(spec.gyro, g_field):g} {g_unit} | {a} |")
+    return f"## IMU `{spec.name}`: {spec.description}\n\n" + "\n".join(rows) + f"\n\nsource: {spec.source}"
+
+
+def _events_markdown(events) -> str:
+    """The scenario's named events as a Markdown table, in time order."""
+    events = sorted(events, key=lambda e: e[0])
+    if not events:
+        return "## Scenario events\n\nnone: the car stands still."
+    rows = [f"## Scenario events ({len(events)})", "", "| start, s | end, s | event |", "|---:|---:|---|"]
+    for start, end, text in events:
+        end_s = "end of run" if end is None or not math.isfinite(end) else f"{end:.3f}"
+        rows.append(f"| {start:.3f} | {end_s} | {text} |")
+    return "\n".join(rows)
