@@ -13,6 +13,7 @@ mesa-vulkan-drivers``.  Each screenshot takes one to two minutes with the softwa
 Usage::
 
     python tools/screenshots.py [--out docs/img] [--rrd-dir DIR] [--kinds align detect montecarlo align-timing]
+                                [--tab IMU]
 """
 
 from __future__ import annotations
@@ -43,7 +44,7 @@ def record(kind: str, path: Path) -> None:
     elif kind == "montecarlo":
         from ins_testbed.envs.montecarlo import MonteCarlo
 
-        mc = MonteCarlo(imu=IMU, runs=10, duration=DURATION_S, settle=SETTLE_S, scenario=SCENARIO)
+        mc = MonteCarlo(imu=IMU, runs=10, duration=DURATION_S, settle=SETTLE_S, scenario=SCENARIO, window="auto")
         record_experiment(mc.experiment(3), path, kind="montecarlo")
     elif kind == "detect":
         from ins_testbed.envs.cli import main
@@ -61,6 +62,16 @@ def record(kind: str, path: Path) -> None:
         record_scripted_episode(path, imu=IMU, scenario=SCENARIO, settle_s=5.0, max_time_s=65.0, target_s=20.0)
     else:
         raise ValueError(f"unknown kind {kind!r}")
+
+
+def show_tab(kind: str, rrd: Path, tab: str) -> None:
+    """Rewrite ``rrd`` with its kind's default blueprint opening on another tab (to look at it)."""
+    from ins_testbed.envs.recording import default_blueprint
+    from ins_testbed.envs.recording.scripted import OBS_NAMES
+    from ins_testbed.envs.recording.writer import compact_rrd
+
+    options = {"detect": {"detectors": ()}, "align-timing": {"obs_names": OBS_NAMES}}.get(kind, {})
+    compact_rrd(rrd, default_blueprint(kind=kind, active_tab=tab, **options))
 
 
 def screenshot(rrd: Path, png: Path, timeout_s: float = 400.0) -> None:
@@ -104,15 +115,19 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, default=Path("docs/img"), help="folder for the PNGs (default docs/img)")
     ap.add_argument("--rrd-dir", type=Path, help="keep the recordings here (default: a temporary folder)")
     ap.add_argument("--kinds", nargs="+", default=["align", "detect", "montecarlo", "align-timing"])
+    ap.add_argument("--tab", help="open on this tab instead of the first (to look at it; the name goes in the PNG's)")
     a = ap.parse_args(argv)
     a.out.mkdir(parents=True, exist_ok=True)
     with tempfile.TemporaryDirectory() as tmp:
         folder = a.rrd_dir or Path(tmp)
         folder.mkdir(parents=True, exist_ok=True)
         for kind in a.kinds:
-            rrd, png = folder / f"{kind}.rrd", a.out / f"rerun_{kind.replace('-', '_')}.png"
+            tab = f"_{a.tab.lower().replace(' ', '_')}" if a.tab else ""
+            rrd, png = folder / f"{kind}.rrd", a.out / f"rerun_{kind.replace('-', '_')}{tab}.png"
             t0 = time.monotonic()
             record(kind, rrd)
+            if a.tab:
+                show_tab(kind, rrd, a.tab)
             t1 = time.monotonic()
             screenshot(rrd, png)
             size_kb, shot_s = png.stat().st_size // 1024, time.monotonic() - t1

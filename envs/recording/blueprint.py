@@ -23,6 +23,7 @@ from collections.abc import Sequence
 import rerun as rr
 import rerun.blueprint as rrb
 
+from ins_testbed.align.stillness import DETECTORS
 from ins_testbed.align.window import WINDOW_QUANTITIES
 
 from .entities import (
@@ -56,6 +57,7 @@ def default_blueprint(
     *,
     kind: str | None = None,
     obs_names: Sequence[str] = (),
+    active_tab: int | str = 0,
 ) -> RunBlueprint:
     """The layout a reviewer sees first for a kind of recording.
 
@@ -64,16 +66,20 @@ def default_blueprint(
     detectors : sequence of str
         Stillness detectors whose ``detect/<name>/...`` statistics the recording holds: a first tab
         with their decisions beside the truth and one plot per detector.  Given, the kind defaults
-        to ``detect``.
+        to ``detect``; kind ``detect`` without them shows all four.
     alignment : bool
         Include the alignment tabs (errors with their 1-sigma band, estimates against the truth);
-        ignored for ``align-timing``.
+        ignored for ``detect`` (never) and ``align-timing``.
     kind : str, optional
         ``align`` (default without detectors), ``detect``, ``montecarlo`` or ``align-timing``.
     obs_names : sequence of str
         ``align-timing``: the observation features, one plot each (one plot of them all if empty).
+    active_tab : int or str
+        The tab shown first (index or name; default the first).
     """
     kind = kind or ("detect" if detectors else "align")
+    if kind == "detect":
+        detectors, alignment = tuple(detectors) or DETECTORS, False
     if kind == "align-timing":
         tabs = [_agent_tab(), _observation_tab(obs_names), _imu_tab(accepted=False)]
     else:
@@ -82,11 +88,17 @@ def default_blueprint(
             *(_alignment_tabs() if alignment else []),
             _imu_tab(accepted=alignment and not detectors),
         ]
+    tabs.append(_run_tab())
+    if isinstance(active_tab, str):  # Rerun matches names of views only, not of containers
+        names = [t.name for t in tabs]
+        if active_tab not in names:
+            raise ValueError(f"tab {active_tab!r} is not one of {', '.join(names)}")
+        active_tab = names.index(active_tab)
     return RunBlueprint(
         kind,
         rrb.Horizontal(
             rrb.Vertical(_scene_view(), _events_view(), row_shares=[3, 2]),
-            rrb.Tabs(*tabs, _run_tab(), active_tab=0),
+            rrb.Tabs(*tabs, active_tab=active_tab),
             column_shares=[2, 3],
         ),
         rrb.BlueprintPanel(state="collapsed"),
@@ -112,8 +124,8 @@ def _scene_view() -> rrb.Spatial3DView:
     """The 3D scene in the site's ENU frame, seen from the south-east and above, looking at the car."""
     return rrb.Spatial3DView(
         origin="world",
-        name="scene (ENU; white: true north, orange: estimated)",
-        eye_controls=rrb.EyeControls3D(position=[6.5, -7.5, 4.5], look_target=[0.0, 0.0, 1.2], eye_up=[0.0, 0.0, 1.0]),
+        name="scene, ENU: IMU x y z red green blue; north true white, estimated orange",
+        eye_controls=rrb.EyeControls3D(position=[4.6, -5.4, 3.4], look_target=[0.0, 0.0, 1.0], eye_up=[0.0, 0.0, 1.0]),
     )
 
 
@@ -152,7 +164,7 @@ def _imu_tab(accepted: bool) -> rrb.Vertical:
         plot(FORCE_ENTITY, "specific force x, y, m/s^2 (IMU)", visible=[True, True, False]),
         plot(FORCE_ENTITY, "specific force z, m/s^2 (IMU)", visible=[False, False, True]),
         plot("truth/log10_energy_j", "truth: log10 disturbance kinetic energy / J"),
-        row_shares=[1.2, 2, 2, 2, 2],
+        row_shares=[1.8, 2, 2, 2, 2],
         name="IMU",
     )
 
@@ -162,7 +174,9 @@ def _detector_tabs(detectors: Sequence[str]) -> list[rrb.Vertical]:
     decisions, then each statistic against its threshold on a log10 scale."""
     if not detectors:
         return []
-    lanes = states(["truth/still", *[f"detect/{n}/still" for n in detectors]], "still: truth, then each detector")
+    lanes = states(
+        ["truth/still", *[f"detect/{n}/still" for n in detectors]], "still or moving: each detector, the truth"
+    )
     plots = [plot(f"detect/{n}/log10", f"{n.upper()}: log10 statistic, log10 threshold") for n in detectors]
     return [rrb.Vertical(lanes, *plots, row_shares=[1.5, *[1] * len(plots)], name="stillness detectors")]
 
@@ -174,7 +188,7 @@ def _agent_tab() -> rrb.Vertical:
         plot("agent/collected_s", "collected averaging time, s"),
         plot("agent/reward", "reward per step: its terms"),
         plot("agent/return", "return (reward summed over the steps)"),
-        row_shares=[1.2, 1, 1, 1],
+        row_shares=[0.9, 1, 1, 1],
         name="agent",
     )
 

@@ -4,9 +4,9 @@ Bodies are entities (root bodies with a free joint under ``world/vehicle``, moca
 Earth under ``world``; their descendants nested with their static offsets), geoms are boxes,
 cylinders, spheres, ellipsoids or capsules under their body (a geom named like its body sits on the
 body's entity); the IMU's body (the chassis) is drawn translucent.  The IMU gets its mounting, its
-axes and a placeholder for the estimated north; the Earth body gets the true north.  The markers are
+axes; the Earth body gets the true north (the estimated north comes with the estimates).  The markers are
 drawn from the IMU's position lifted above the roof (:data:`MARKER_ABOVE_ROOF_M`), where the body
-does not hide them, and only the axes and the true north are labelled.
+does not hide them; only the true north is labelled (the axes are red, green, blue for x, y, z).
 
 Wheels are drawn at their static offset on the chassis (suspension at its static ride height,
 q = 0): suspension travel is not in :class:`ins_testbed.envs.sim.ImuRecord` (it is sub-millimetre
@@ -28,7 +28,6 @@ from .entities import (
     BODY_ALPHA,
     CHASSIS_ENTITY,
     DIR_LEN_M,
-    EST_COLOR,
     MARKER_ABOVE_ROOF_M,
     TIMELINE,
     TRUE_COLOR,
@@ -37,7 +36,7 @@ from .entities import (
 
 def log_scene_geometry(
     rec: rr.RecordingStream, model: mujoco.MjModel, imu_site: str = "imu"
-) -> tuple[np.ndarray | None, str]:
+) -> tuple[np.ndarray | None, str, np.ndarray]:
     """Log the scene of ``model`` to ``rec``, static, in the entity tree of :mod:`ins_testbed.envs.recording`.
 
     Free-joint roots get their rest pose at sim time 0 (their poses over time come with the IMU
@@ -50,16 +49,19 @@ def log_scene_geometry(
         the streamed chassis positions are offsets from it.
     imu_entity : str
         Entity path of the IMU site.
+    marker_s : (3,) float
+        Where the IMU's markers start, in the IMU frame, m (above the roof): the estimated north,
+        logged with the estimates, is drawn from there too.
     """
     paths = _body_paths(model)
     _log_body_offsets(rec, model, paths, _bodies_drawn(model, imu_site))
     chassis_origin_n = _log_rest_poses(rec, model, paths)
     _log_geoms(rec, model, paths, translucent={int(model.site(imu_site).bodyid[0])})
     marker_b = _marker_point(model, imu_site)
-    imu_entity = _log_imu(rec, model, paths, imu_site, marker_b)
+    imu_entity, marker_s = _log_imu(rec, model, paths, imu_site, marker_b)
     _log_truth_directions(rec, model, paths, imu_site, marker_b)
     rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-    return chassis_origin_n, imu_entity
+    return chassis_origin_n, imu_entity, marker_s
 
 
 def _log_body_offsets(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, drawn: set[int]) -> None:
@@ -115,9 +117,9 @@ def _marker_point(model: mujoco.MjModel, imu_site: str) -> np.ndarray:
     return np.array([s.pos[0], s.pos[1], max(roof, s.pos[2]) + MARKER_ABOVE_ROOF_M])
 
 
-def _log_imu(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str, marker_b) -> str:
-    """The IMU site's mounting on its body, its x, y, z axes and the (empty) estimated north, drawn
-    from the marker point ``marker_b`` (body frame, m); its entity."""
+def _log_imu(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str, marker_b) -> tuple:
+    """The IMU site's mounting on its body and its x, y, z axes, drawn from the marker point
+    ``marker_b`` (body frame, m); its entity and the marker point in the IMU frame, m."""
     s = model.site(imu_site)
     imu_entity = f"{paths[int(s.bodyid[0])]}/imu"
     rec.log(imu_entity, rr.Transform3D(translation=s.pos, quaternion=frames.quat_wxyz_to_xyzw(s.quat)), static=True)
@@ -127,18 +129,12 @@ def _log_imu(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_si
         rr.Arrows3D(
             origins=[origin_s] * 3,
             vectors=AXES_LEN_M * np.eye(3),
-            colors=AXIS_COLORS,
-            labels=["x", "y", "z"],
+            colors=AXIS_COLORS,  # x, y, z red, green, blue: unlabelled, as the view's name says
             radii=0.025,
         ),
         static=True,
     )
-    rec.log(
-        f"{imu_entity}/estimate",
-        rr.Arrows3D.from_fields(origins=[origin_s], colors=[EST_COLOR], radii=0.04),
-        static=True,
-    )
-    return imu_entity
+    return imu_entity, origin_s
 
 
 def _log_truth_directions(rec: rr.RecordingStream, model: mujoco.MjModel, paths: dict, imu_site: str, marker_b) -> None:

@@ -130,6 +130,7 @@ class RunRecorder:
         self._events: list[tuple[float, str, str]] = []  # (sim time, text, level) not yet sent
         self._chassis_origin_n = np.zeros(3)
         self._imu_entity = IMU_ENTITY
+        self._marker_s = np.zeros(3)  # where the estimated north starts, IMU frame, m
         self._window: WindowTracker | None = None
         self._window_spec: tuple | None = None
         self._window_started = False
@@ -191,7 +192,7 @@ class RunRecorder:
         Free-joint roots get their rest pose at sim time 0; their poses over time come from
         :meth:`log_record`, as offsets from the chassis's rest position.
         """
-        origin_n, self._imu_entity = log_scene_geometry(self._rec, model, imu_site)
+        origin_n, self._imu_entity, self._marker_s = log_scene_geometry(self._rec, model, imu_site)
         if origin_n is not None:
             self._chassis_origin_n = origin_n
 
@@ -293,6 +294,11 @@ class RunRecorder:
         if dcm_ns is not None:
             dcm = np.asarray(dcm_ns, dtype=float)
             vec = DIR_LEN_M * dcm[:, 1, :]  # the north row of each DCM: north in IMU coordinates
+            entity = f"{self._imu_entity}/estimate"
+            if entity not in self._series_logged:  # its style, once, when there are estimates to draw
+                self._series_logged.add(entity)
+                style = rr.Arrows3D.from_fields(origins=[self._marker_s], colors=[EST_COLOR], radii=0.04)
+                self._rec.log(entity, style, static=True)
             self._rec.send_columns(
                 f"{self._imu_entity}/estimate", idx, rr.Arrows3D.columns(vectors=vec).partition(np.ones(len(t), int))
             )
@@ -728,25 +734,7 @@ class RunRecorder:
             self._closed = True
             self._rec.disconnect()
         if self.compact if compact is None else compact:
-            self._compact()
-
-    def _compact(self) -> None:
-        """Rewrite the file through Rerun's chunk optimiser: the same rows in fewer, larger chunks, with
-        the same application and recording ids and default blueprint (atomic: a new file, renamed)."""
-        from rerun.chunk import OptimizationProfile, RrdReader
-
-        reader = RrdReader(self.path)
-        (entry,) = reader.recordings()
-        store = reader.stream().collect(optimize=OptimizationProfile.OBJECT_STORE)
-        tmp = self.path.with_name(self.path.name + ".compacting")
-        out = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id, send_properties=False)
-        try:
-            out.save(str(tmp), default_blueprint=self._blueprint)
-            out.send_chunks(store)
-            out.flush()
-        finally:
-            out.disconnect()
-        os.replace(tmp, self.path)
+            compact_rrd(self.path, self._blueprint)
 
     # ------------------------------------------------------------------ helpers
     def _log_window_estimates(self, est: WindowEstimates) -> None:
@@ -759,6 +747,30 @@ class RunRecorder:
         self._series_logged.add(entity)
         if names is not None:
             self._rec.log(entity, rr.SeriesLines(names=list(names), colors=colors), static=True)
+
+
+def compact_rrd(path, blueprint: rrb.Blueprint | None = None) -> None:
+    """Rewrite a closed recording through Rerun's chunk optimiser: the same rows in fewer, larger chunks.
+
+    The application and recording ids stay; ``blueprint`` is written as the default blueprint (Rerun's
+    reader gives a file's recording store, not its blueprint).  Atomic: a new file, then renamed over
+    ``path``.
+    """
+    from rerun.chunk import OptimizationProfile, RrdReader
+
+    path = Path(path)
+    reader = RrdReader(path)
+    (entry,) = reader.recordings()
+    store = reader.stream().collect(optimize=OptimizationProfile.OBJECT_STORE)
+    tmp = path.with_name(path.name + ".compacting")
+    out = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id, send_properties=False)
+    try:
+        out.save(str(tmp), default_blueprint=blueprint)
+        out.send_chunks(store)
+        out.flush()
+    finally:
+        out.disconnect()
+    os.replace(tmp, path)
 
 
 class _Episode:
