@@ -4,7 +4,7 @@ Records one run of each kind (``align``, ``detect``, ``montecarlo``: one run of 
 ``align-timing``: a gym episode of the scripted agent of :mod:`ins_testbed.envs.recording.scripted`),
 opens each in the native viewer of the installed rerun-sdk under a virtual X server, with its
 default blueprint and nothing touched, saves the viewer's own screenshot, and scales it to the
-window size (the viewer renders at twice the window's points) as a small PNG.
+window size (the viewer renders at twice the window's points) as a small 256-colour PNG.
 
 Needs ``Xvfb``, ``xdotool`` (to move the pointer off the views, where it would leave a hover
 tooltip) and a Vulkan driver (Mesa's software one does): ``apt-get install -y xvfb xdotool
@@ -106,7 +106,9 @@ def screenshot(rrd: Path, png: Path, timeout_s: float = 400.0) -> None:
     from PIL import Image
 
     with Image.open(raw) as im:
-        im.convert("RGB").resize(WINDOW, Image.LANCZOS).save(png, optimize=True)
+        # The viewer's flat colours survive a 256-colour palette: a third of the size, the text as sharp.
+        small = im.convert("RGB").resize(WINDOW, Image.LANCZOS)
+        small.quantize(colors=256, method=Image.Quantize.MEDIANCUT, dither=Image.Dither.NONE).save(png, optimize=True)
     raw.unlink()
 
 

@@ -30,13 +30,23 @@ _IMU_ROWS = (
 )
 
 
-def scenario_markdown(scenario: dict, imu_name: str, events, version: str) -> str:
+#: The document's title for each kind of recording.
+_TITLES = {
+    "align": "alignment run",
+    "montecarlo": "one run of a Monte Carlo",
+    "detect": "stillness detectors",
+    "align-timing": "gym episode (AlignTiming)",
+}
+
+
+def scenario_markdown(scenario: dict, imu_name: str, events, version: str, kind: str = "align") -> str:
     """The scenario document: title, the run in one paragraph, the IMU's figures, the events, the JSON.
 
-    ``events`` are (start_s, end_s, text) tuples (an end of None or infinity lasts to the end of the run).
+    ``events`` are (start_s, end_s, text) tuples (an end of None or infinity lasts to the end of the
+    run); ``kind`` is the kind of recording (its title).
     """
     parts = [
-        f"# ins-testbed {version}: {_title(scenario)}",
+        f"# ins-testbed {version}: {_TITLES.get(kind, kind)}",
         scenario_line(scenario, imu_name),
         _imu_markdown(imu_name),
         _events_markdown(events),
@@ -58,11 +68,6 @@ def result_markdown(final: dict) -> str:
 def episode_markdown(episode: dict) -> str:
     """The result document of a gym episode: steps, actions, collected time, rewards, final error."""
     return "# Episode result\n\n" + "\n\n".join(episode_lines(episode)) + "\n"
-
-
-def _title(scenario: dict) -> str:
-    command = scenario.get("command", "align")
-    return {"detect": "stillness detectors", "align-timing": "gym episode (AlignTiming)"}.get(command, "alignment run")
 
 
 def _imu_markdown(imu_name: str) -> str:

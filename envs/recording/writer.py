@@ -23,6 +23,7 @@ import json
 import math
 import os
 import uuid
+import warnings
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
@@ -183,7 +184,7 @@ class RunRecorder:
 
     def _log_scenario_doc(self) -> None:
         if self._static is not None:
-            doc = scenario_markdown(*self._static, self._scenario_events, str(ins_testbed.version()))
+            doc = scenario_markdown(*self._static, self._scenario_events, str(ins_testbed.version()), self.kind)
             self._rec.log(SCENARIO_DOC, rr.TextDocument(doc, media_type=rr.MediaType.MARKDOWN), static=True)
 
     def log_scene_geometry(self, model: mujoco.MjModel, imu_site: str = "imu") -> None:
@@ -548,7 +549,8 @@ class RunRecorder:
         actions = np.array([r[1] for r in rows])
         send("agent/action", idx, rr.Scalars.columns(scalars=actions.astype(float)))
         self._states("agent/action", t - ep.decision_s, actions, ep.action_names)
-        self._series("agent/reward", [*ep.terms, "total"])
+        colors = [_TERM_COLORS[i % len(_TERM_COLORS)] for i in range(len(ep.terms))]
+        self._series("agent/reward", [*ep.terms, "total"], [*colors, TRUE_COLOR])
         send("agent/reward", idx, rr.Scalars.columns(scalars=np.array([r[2] for r in rows])))
         self._series("agent/return", ["return"])
         send("agent/return", idx, rr.Scalars.columns(scalars=np.array([r[3] for r in rows])))
@@ -734,7 +736,10 @@ class RunRecorder:
             self._closed = True
             self._rec.disconnect()
         if self.compact if compact is None else compact:
-            compact_rrd(self.path, self._blueprint)
+            try:
+                compact_rrd(self.path, self._blueprint)
+            except (OSError, RuntimeError, ValueError) as exc:  # the file as written stays, complete
+                warnings.warn(f"recording {self.path} left as written (not compacted): {exc}", stacklevel=2)
 
     # ------------------------------------------------------------------ helpers
     def _log_window_estimates(self, est: WindowEstimates) -> None:
@@ -765,12 +770,19 @@ def compact_rrd(path, blueprint: rrb.Blueprint | None = None) -> None:
     tmp = path.with_name(path.name + ".compacting")
     out = rr.RecordingStream(entry.application_id, recording_id=entry.recording_id, send_properties=False)
     try:
-        out.save(str(tmp), default_blueprint=blueprint)
-        out.send_chunks(store)
-        out.flush()
+        try:
+            out.save(str(tmp), default_blueprint=blueprint)
+            out.send_chunks(store)
+            out.flush()
+        finally:
+            out.disconnect()
+        os.replace(tmp, path)
     finally:
-        out.disconnect()
-    os.replace(tmp, path)
+        tmp.unlink(missing_ok=True)
+
+
+#: Colours of a gym episode's reward terms (their total is drawn in the truth's white).
+_TERM_COLORS = [EST_COLOR, [70, 130, 230], [60, 180, 75], [200, 90, 200], THRESHOLD_COLOR]
 
 
 class _Episode:

@@ -231,6 +231,20 @@ def test_compaction_keeps_every_row(tmp_path):
     assert len(rows) > 30 and _rows(compacted) == rows
 
 
+def test_compaction_failure_leaves_the_file_as_written(verify_rrd, tmp_path, monkeypatch):
+    from ins_testbed.envs.recording import writer
+
+    def fail(path, blueprint=None):
+        raise OSError("disk full")
+
+    monkeypatch.setattr(writer, "compact_rrd", fail)
+    path = tmp_path / "kept.rrd"
+    with pytest.warns(UserWarning, match="kept.rrd left as written .not compacted.: disk full"):
+        _tiny_run(path)
+    verify_rrd(path)
+    assert load_recording(path).times("imu/rate_deg_h").size == 400
+
+
 # ---------------------------------------------------------------------------- a gym episode
 ACTIONS = [0, 1, 1, 0, 1, 2]
 OBS = np.arange(len(ACTIONS) * 3, dtype=float).reshape(-1, 3) / 7.0
