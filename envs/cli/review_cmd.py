@@ -12,10 +12,10 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "review",
         help="summarise a run's Rerun recording (.rrd), or open it in the viewer",
-        description="Read a recording written by `ins-testbed align|detect|montecarlo --rrd` with Rerun's own "
-        "reader and print "
-        "its scenario, IMU stream length, final errors and events.  With --open, also start the Rerun viewer "
-        "on it (the `rerun` executable must be installed).",
+        description="Read a recording written by `ins-testbed align|detect|montecarlo --rrd` or by the gym "
+        "environment's render_mode='rerun' with Rerun's own reader and print its kind, scenario, IMU stream "
+        "length, final errors (a gym episode: the agent's steps, actions, return and outcome) and events.  With "
+        "--open, also start the Rerun viewer on it (the `rerun` executable must be installed).",
     )
     p.add_argument("file", metavar="FILE.rrd", help="the recording to review")
     p.add_argument("--open", action="store_true", help="open the recording in the Rerun viewer")
