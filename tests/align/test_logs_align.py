@@ -1,7 +1,5 @@
 """Aligning recorded logs: estimate against the log, the shipped samples, the reader's refusals, the CLI."""
 
-import json
-
 import numpy as np
 import pytest
 
@@ -10,6 +8,7 @@ from ins_testbed.envs.cli import main
 from ins_testbed.models.earth import OMEGA_IE
 from ins_testbed.models.frames import dcm_from_euler
 from ins_testbed.models.units import ARCSEC, DEG_PER_H
+from tests.cli import strict_json as json
 
 from .logs_support import (
     CSV,

@@ -1,6 +1,5 @@
 """The command line: help works, good runs print what the README says, bad input is one line and exit 2."""
 
-import json
 import subprocess
 import sys
 from pathlib import Path
@@ -8,6 +7,7 @@ from pathlib import Path
 import pytest
 
 from ins_testbed.envs.cli import main
+from tests.cli import strict_json as json
 
 EXE = str(Path(sys.executable).with_name("ins-testbed"))
 
