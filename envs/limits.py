@@ -17,6 +17,15 @@ MAX_PHYSICS_STEPS = 200_000_000
 MAX_SCENARIO_EVENTS = 10_000
 #: Most runs of one Monte Carlo.
 MAX_RUNS = 100_000
+#: Shortest and longest physics timestep, s: below 10 us a run is all stepping and little simulated time;
+#: 50 ms is the longest :func:`ins_testbed.models.scene.build_scene` compiles.
+MIN_TIMESTEP_S = 1e-5
+MAX_TIMESTEP_S = 0.05
+#: Highest sample rate, Hz, of the IMU and of a log: the physics rate at the shortest timestep (an IMU rate
+#: must divide the physics rate), far above any IMU's output rate.
+MAX_RATE_HZ = 100_000.0  # 1 / MIN_TIMESTEP_S
+#: Most worker processes of one Monte Carlo: more than cores only adds memory (each holds a MuJoCo model).
+MAX_JOBS = 256
 
 
 def check_run_length(name: str, seconds: float, limit: float = MAX_RUN_S) -> float:

@@ -2,7 +2,8 @@
 
 Each run ``i`` draws its latitude, azimuth and ground slope, and the seed of its IMU errors, from
 ``numpy.random.default_rng([seed, i])`` alone, so a run's result does not depend on which worker ran
-it or how many there were: results are bit-identical for any ``--jobs``.
+it or how many there were: results are bit-identical for any ``--jobs``.  An interruption (Ctrl-C,
+SIGTERM, an error) ends the worker processes at once, without waiting for the runs in flight.
 """
 
 from __future__ import annotations
@@ -10,6 +11,7 @@ from __future__ import annotations
 import math
 import os
 from concurrent.futures import ProcessPoolExecutor
+from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing import get_context
 
@@ -22,6 +24,7 @@ from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
 from .experiment import QUANTITIES, Experiment, Simulation, imu_errors, run_experiment, truth_attitude
+from .signals import worker_signals
 
 #: Averaging times of the grade comparison, s.
 GRADE_TIMES_S = (10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
@@ -119,14 +122,44 @@ def _worker_count(jobs: int) -> int:
     return jobs
 
 
+@contextmanager
 def _map_runs(fn, tasks: list, jobs: int, chunksize: int = 1):
-    """``fn`` over ``tasks``, results in task order: in this process for one job, else on a pool of
-    ``min(jobs, len(tasks))`` worker processes."""
+    """A context giving ``fn`` over ``tasks``, results in task order: in this process for one job, else on a
+    pool of ``min(jobs, len(tasks))`` worker processes.
+
+    Leaving the context by an exception (Ctrl-C, SIGTERM, an error in a run) ends the workers at once;
+    a pool's own ``shutdown`` would wait for the runs in flight, minutes or hours.
+    """
     if jobs == 1:
-        yield from map(fn, tasks)
+        yield map(fn, tasks)
         return
-    with ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_mp_context()) as pool:
-        yield from pool.map(fn, tasks, chunksize=chunksize)
+    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_mp_context(), initializer=worker_signals)
+    try:
+        yield pool.map(fn, tasks, chunksize=chunksize)
+    except BaseException:
+        _end_workers(pool)
+        raise
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
+
+
+def _end_workers(pool: ProcessPoolExecutor) -> None:
+    """Cancel the pool's pending runs and terminate its worker processes, waiting until they have ended.
+
+    ``ProcessPoolExecutor.terminate_workers`` does this from Python 3.14; before, the same steps on the
+    pool's process table.
+    """
+    terminate = getattr(pool, "terminate_workers", None)
+    procs = list((getattr(pool, "_processes", None) or {}).values())
+    if terminate is not None:
+        terminate()
+    else:
+        pool.shutdown(wait=False, cancel_futures=True)
+        for proc in procs:
+            if proc.is_alive():
+                proc.terminate()
+    for proc in procs:
+        proc.join()
 
 
 def _run_one(args):
@@ -148,21 +181,24 @@ def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None) -> list[dict]:
     jobs = _worker_count(jobs)
     tasks = [(mc, i) for i in range(mc.runs)]
     results: list = [None] * mc.runs
-    for i, r in _map_runs(_run_one, tasks, jobs, chunksize=max(1, mc.runs // (8 * jobs))):
-        results[i] = r
-        if progress:
-            progress(1)
+    with _map_runs(_run_one, tasks, jobs, chunksize=max(1, mc.runs // (8 * jobs))) as done:
+        for i, r in done:
+            results[i] = r
+            if progress:
+                progress(1)
     return results
 
 
 def statistics(results: list[dict]) -> dict:
-    """``{quantity_arcsec: {mean, std, predicted_sigma, normalized_std}}``.
+    """``{quantity_arcsec: {mean, std, predicted_sigma, normalized_std[, normalized_std_note]}}``.
 
-    ``mean`` and ``std`` are the sample mean and standard deviation of each error; ``predicted_sigma``
-    the RMS over runs of the error model's 1-sigma (runs differ in latitude and attitude, so their
-    predictions differ); ``normalized_std`` the standard deviation of each run's error divided by its
-    own predicted 1-sigma: 1 when the model is right, whatever the mix of latitudes (the pooled
-    ``std`` is dominated by the few runs with the largest sigma, e.g. longitude near the poles).
+    ``mean`` and ``std`` are the sample mean and standard deviation of each error (``std`` 0 for one
+    run); ``predicted_sigma`` the RMS over runs of the error model's 1-sigma (runs differ in latitude
+    and attitude, so their predictions differ); ``normalized_std`` the standard deviation of each
+    run's error divided by its own predicted 1-sigma: 1 when the model is right, whatever the mix of
+    latitudes (the pooled ``std`` is dominated by the few runs with the largest sigma, e.g. longitude
+    near the poles).  Where it is undefined (one run; a run predicted 0, an ideal IMU) it is None and
+    ``normalized_std_note`` says why: JSON has no NaN.
     """
     out = {}
     for q in QUANTITIES:
@@ -170,13 +206,18 @@ def statistics(results: list[dict]) -> dict:
         e = np.array([r["error"][key] for r in results])
         s = np.array([r["predicted_sigma"][key] for r in results])
         n = len(e)
-        z = e / s if np.all(s > 0) else np.full(n, np.nan)
         out[key] = {
             "mean": float(e.mean()),
             "std": float(e.std(ddof=1)) if n > 1 else 0.0,
             "predicted_sigma": float(np.sqrt(np.mean(s**2))),
-            "normalized_std": float(z.std(ddof=1)) if n > 1 else float("nan"),
+            "normalized_std": None,
         }
+        if n < 2:
+            out[key]["normalized_std_note"] = "needs at least 2 runs"
+        elif not np.all(s > 0):
+            out[key]["normalized_std_note"] = "a run's predicted 1-sigma is 0 (an ideal IMU): no error to divide by"
+        else:
+            out[key]["normalized_std"] = float((e / s).std(ddof=1))
     return out
 
 
@@ -208,10 +249,11 @@ def _grade_errors(mc: MonteCarlo, times, jobs: int, progress=None) -> np.ndarray
     """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, shape
     (runs, len(times), 2); NaN where the azimuth is undefined."""
     errs = np.full((mc.runs, len(times), 2), np.nan)
-    for i, e in _map_runs(_grade_one, [(mc, i, tuple(times)) for i in range(mc.runs)], jobs):
-        errs[i] = e
-        if progress:
-            progress(1)
+    with _map_runs(_grade_one, [(mc, i, tuple(times)) for i in range(mc.runs)], jobs) as done:
+        for i, e in done:
+            errs[i] = e
+            if progress:
+                progress(1)
     return errs
 
 

@@ -20,23 +20,28 @@ def _wrap_deg(a: float) -> float:
     return (a + 180.0) % 360.0 - 180.0
 
 
-def align_log(path, rate_hz=None, units=None) -> dict:
+def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None) -> dict:
     """Align a recorded IMU log at rest: latitude (formula (4)) and analytic coarse alignment.
 
-    The whole record is averaged (:meth:`ImuLog.mean`) and passed to :func:`align.coarse_align`.
-    Nothing is known of the truth: the position and attitude the file records, if any, are shown
-    beside the estimate with the difference ``estimate - log``.
+    The window of the record (:meth:`ImuLog.window`) is averaged (:meth:`ImuLog.mean`) and passed
+    to :func:`align.coarse_align`.  Nothing is known of the truth: the position and attitude the file
+    records, if any, are shown beside the estimate with the difference ``estimate - log``.
 
     Parameters
     ----------
     path, rate_hz, units
         As for :func:`read_log`.
+    settle_s : float
+        Seconds skipped at the start of the log (default 0).
+    duration_s : float, optional
+        Seconds averaged after them (default: the rest of the log).
 
     Returns
     -------
     dict
         JSON-ready: ``log`` (``path, format, samples, duration_s, rate_hz, body_frame``, and the
-        norms ``mean_specific_force_mps2``, ``mean_rate_deg_h``), ``estimate`` (``latitude_deg,
+        norms ``mean_specific_force_mps2``, ``mean_rate_deg_h``, all of the samples averaged),
+        ``window`` (``settle_s, duration_s``, and the whole log's ``log_duration_s``), ``estimate`` (``latitude_deg,
         azimuth_deg, roll_deg, pitch_deg``), ``log_position`` (``latitude_deg, longitude_deg,
         height_m``; the last two may be None) or None, ``log_attitude`` (``azimuth_deg, pitch_deg,
         roll_deg``) or None, ``difference`` (``latitude_arcsec`` when the log has a position;
@@ -48,10 +53,11 @@ def align_log(path, rate_hz=None, units=None) -> dict:
     Raises
     ------
     ValueError
-        From :func:`read_log`, or when the mean readings cannot be aligned (zero, parallel, polar),
-        naming the file.
+        From :func:`read_log`, for a window outside the log, or when the mean readings cannot be aligned
+        (zero, parallel, polar), naming the file.
     """
-    log = read_log(path, rate_hz=rate_hz, units=units)
+    whole = read_log(path, rate_hz=rate_hz, units=units)
+    log = whole.window(settle_s, duration_s)
     f_mean, w_mean = log.mean()
     try:
         a = coarse_align(f_mean, w_mean)
@@ -67,6 +73,11 @@ def align_log(path, rate_hz=None, units=None) -> dict:
     log_position, log_attitude, difference = _against_the_log(log, estimate)
     out = {
         "log": _log_summary(log, f_mean, w_mean),
+        "window": {
+            "settle_s": float(settle_s),
+            "duration_s": whole.duration - settle_s if duration_s is None else float(duration_s),
+            "log_duration_s": whole.duration,
+        },
         "estimate": estimate,
         "log_position": log_position,
         "log_attitude": log_attitude,
@@ -126,10 +137,13 @@ def _log_summary(log, f_mean, w_mean):
 
 def format_log_result(out: dict) -> str:
     """The human-readable table of :func:`align_log`: estimate, the log's own values, difference."""
-    lg = out["log"]
+    lg, w = out["log"], out["window"]
+    part = ""
+    if w["settle_s"] > 0 or w["settle_s"] + w["duration_s"] < w["log_duration_s"]:
+        part = f" after {w['settle_s']:g} s skipped, of a {w['log_duration_s']:.6g} s log"
     lines = [
         f"log {lg['path']}: {lg['format']}, {lg['samples']} samples at {lg['rate_hz']:.6g} Hz, "
-        f"{lg['duration_s']:.6g} s averaged; body frame {lg['body_frame']}",
+        f"{lg['duration_s']:.6g} s averaged{part}; body frame {lg['body_frame']}",
         f"mean |f| {lg['mean_specific_force_mps2']:.6f} m/s^2, mean |w| {lg['mean_rate_deg_h']:.4f} deg/h "
         f"(Earth rate {OMEGA_IE / DEG_PER_H:.4f} deg/h)",
         "",

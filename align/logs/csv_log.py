@@ -30,7 +30,11 @@ Blank lines are skipped.
   and velocity increments over the interval, which are divided by the interval to give mean rates.
   Either set may be joined by ``t``: the time at the end of the sample interval, s, strictly
   increasing.
-* **Data rows**: one number per column (Python float syntax).  NaN and infinity are refused.
+* **Data rows**: one number per column (Python float syntax).  NaN and infinity are refused, and so is
+  a row whose rate or specific force in SI (after the units, and for increments the division by the
+  interval) is beyond :data:`~align.logs.record.MAX_RATE_RAD_S` (1e4 rad/s) or
+  :data:`~align.logs.record.MAX_SPECIFIC_FORCE_MPS2` (1e5 m/s^2, about 10 000 g): more than any
+  IMU measures, so a corrupt or mis-scaled row.
 * **Sample interval**: with ``t``, the interval of a row is its ``t`` minus the previous row's; the
   first row's is the nominal interval, the median spacing of ``t``.  A rate (the ``rate_hz`` option,
   else the ``rate_hz`` header) is then a check: it must agree with the median spacing within 1 %.
@@ -59,7 +63,7 @@ import numpy as np
 
 from ._text import check_time, fail, numeric_rows
 from .headers import header_attitude, header_float, header_position, read_comment
-from .record import ImuLog
+from .record import ImuLog, check_bounds
 from .units import column_units
 
 #: Column names of the two CSV variants, without the optional ``t``.
@@ -90,6 +94,7 @@ def read_csv(path, lines, rate_opt, units_opt) -> ImuLog:
     if increments:
         w = w / intervals[:, None]
         f = f / intervals[:, None]
+    check_bounds(path, [ln for ln, _ in rows], sensor, np.stack([col[n] for n in sensor], axis=-1), w, f)
 
     position_deg = header_position(path, headers)
     attitude_deg = header_attitude(path, headers)

@@ -27,7 +27,8 @@ data   ``gx gy gz ax ay az`` counts (PSINS writes integers; any number is accept
 
 Increments: angle = count * gf_sf arcsec (rad), velocity = count * af_sf * 1e-6 * g (m/s).  Time of
 the k-th record (k = 1..n): ``t_k = t0 + k ts + 1e-6 * sum(dt_1..dt_k)`` s; its interval is
-``t_k - t_(k-1)`` with ``t_0 = t0``.  Mean rates are the increments divided by the interval.  The
+``t_k - t_(k-1)`` with ``t_0 = t0``.  Mean rates are the increments divided by the interval; a record
+whose rate or specific force is beyond what any IMU measures is refused as in a CSV log.  The
 body frame is PSINS's RFU (x right, y forward, z up), passed through: the estimated azimuth is the
 heading of the x (right) axis.  The recorded attitude is converted to :mod:`models.frames` Euler
 angles of that same RFU frame for comparison, and the estimate is also given as PSINS
@@ -45,7 +46,7 @@ from ins_testbed.models.frames import euler_from_dcm, rot_x, rot_y, rot_z
 from ins_testbed.models.units import ARCSEC
 
 from ._text import check_time, fail, numeric_rows
-from .record import ImuLog
+from .record import ImuLog, check_bounds
 
 #: ``ImuLog.meta["body_frame"]`` of a PSINS log.
 RFU = "RFU (x right, y forward, z up; PSINS)"
@@ -99,6 +100,7 @@ def read_psins(path, lines) -> ImuLog:
     dv = counts[:, 3:6] * (scales[3:] * 1e-6 * g)
     w = dtheta / intervals[:, None]
     f = dv / intervals[:, None]
+    check_bounds(path, [r[0] for r in data_rows], _PSINS_DATA[:6], counts[:, :6], w, f)
 
     attitude = _attitude(att_deg)
     meta = {

@@ -1,10 +1,48 @@
-"""The IMU record every log reader returns: :class:`ImuLog`, in SI units and the log's own IMU frame."""
+"""The IMU record every log reader returns: :class:`ImuLog`, in SI units and the log's own IMU frame;
+the bounds its values must keep, :func:`check_bounds`."""
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+import math
+from dataclasses import dataclass, field, replace
 
 import numpy as np
+
+from ._text import fail
+
+#: Largest angular rate a log may hold, rad/s (about 1600 rev/s): beyond the range of any gyro, the
+#: fastest spin-stabilised shells turning at a few hundred rev/s.
+MAX_RATE_RAD_S = 1e4
+#: Largest specific force a log may hold, m/s^2 (about 10 000 g): beyond the range of the accelerometers
+#: of navigation IMUs (tens of g), and of shock-rated ones (a few thousand g).
+MAX_SPECIFIC_FORCE_MPS2 = 1e5
+
+
+def check_bounds(path, linenos, names, raw, w_b, f_b) -> None:
+    """Refuse a sample whose rate or specific force is beyond :data:`MAX_RATE_RAD_S` or
+    :data:`MAX_SPECIFIC_FORCE_MPS2`: a corrupt or mis-scaled row, which would align to a place it says
+    nothing about.
+
+    Parameters
+    ----------
+    path, linenos
+        The log and the line of each sample, for the message.
+    names : sequence of 6 str
+        The gyro and accelerometer columns, as the file names them.
+    raw : ndarray, shape (n, 6)
+        Those columns as written (file units, counts or increments).
+    w_b, f_b : ndarray, shape (n, 3)
+        Mean angular rate (rad/s) and specific force (m/s^2) of each sample, the values bounded.
+    """
+    for k, (si, bound, unit) in enumerate(((w_b, MAX_RATE_RAD_S, "rad/s"), (f_b, MAX_SPECIFIC_FORCE_MPS2, "m/s^2"))):
+        bad = ~(np.abs(si) <= bound)  # NaN and infinity (an overflowing increment) too
+        if np.any(bad):
+            i, j = np.argwhere(bad)[0]
+            fail(
+                path,
+                f"line {linenos[i]}: {names[3 * k + j]} = {raw[i, 3 * k + j]:g} ({si[i, j]:.3g} {unit}) is beyond "
+                f"{bound:g} {unit}, more than any IMU measures (a corrupt or mis-scaled row?)",
+            )
 
 
 @dataclass(frozen=True)
@@ -66,6 +104,42 @@ class ImuLog:
     def duration(self) -> float:
         """Total time covered by the samples, s: ``t[-1] - t_start``."""
         return float(self.t[-1] - self.t_start)
+
+    def window(self, settle_s: float = 0.0, duration_s: float | None = None) -> ImuLog:
+        """The samples from ``settle_s`` after the start of the log (:attr:`t_start`) to ``duration_s``
+        later (None: to the end), s, as an :class:`ImuLog` (this one when that is all of it).
+
+        A sample is in the window when the middle of its interval is.  A window that holds no sample,
+        or ends after the log (by more than half an interval), is refused naming both.
+        """
+        settle = float(settle_s)
+        if not (math.isfinite(settle) and settle >= 0):
+            fail(self.path, f"settle {settle:g} s must be finite and >= 0")
+        total = self.duration
+        if settle >= total:
+            fail(self.path, f"settle {settle:g} s skips the whole log, which is {total:g} s long")
+        end = total
+        if duration_s is not None:
+            d = float(duration_s)
+            if not (math.isfinite(d) and d > 0):
+                fail(self.path, f"duration {d:g} s must be finite and > 0")
+            end = settle + d
+            if end > total + 0.5 * self.dt:
+                fail(self.path, f"window {settle:g} s to {end:g} s ends after the log, which is {total:g} s long")
+        mid = self.t - 0.5 * self.intervals - self.t_start
+        keep = (mid >= settle) & (mid <= end)
+        if not np.any(keep):
+            fail(self.path, f"window {settle:g} s to {end:g} s holds no sample (sample interval {self.dt:g} s)")
+        if np.all(keep):
+            return self
+        first = int(np.argmax(keep))
+        return replace(
+            self,
+            t=self.t[keep],
+            w_b=self.w_b[keep],
+            f_b=self.f_b[keep],
+            t_start=float(self.t[first] - self.intervals[first]),
+        )
 
     def mean(self):
         """Time-weighted means over the whole record: ``(f_b, w_b)``, shapes (3,), m/s^2 and rad/s.

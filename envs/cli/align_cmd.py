@@ -2,13 +2,32 @@
 
 from __future__ import annotations
 
-import json
 import sys
 
 from ins_testbed.align.rhumb import METHODS as RHUMB_METHODS
 
 from ..windows import WINDOWS
-from ._args import default_first, finite_float, nonneg_float, positive_float, seed
+from ._args import (
+    angle_deg,
+    check_run,
+    default_first,
+    duration_s,
+    finite_float,
+    given,
+    rate_hz,
+    seed,
+    settle_s,
+    sight_error_arcsec,
+    timestep_s,
+)
+from ._json import dumps
+from ._paths import out_file
+
+#: The options that apply to a recorded log (``--log``); every other option configures a simulation and
+#: is refused with ``--log``, whatever its value, rather than ignored.
+LOG_OPTIONS = ("log", "log_rate", "log_units", "settle", "duration", "json")
+#: The options that apply to a recorded log only.
+_LOG_ONLY = ("log_rate", "log_units")
 
 
 # One declaration per option, grouped as `--help` shows them: long, but flat and read top to bottom.
@@ -22,9 +41,9 @@ def add_parser(sub) -> None:
     )
     g = p.add_argument_group("scenario")
     g.add_argument("--lat", type=finite_float, default=50.0, help="latitude, deg (default 50)")
-    g.add_argument("--lon", type=finite_float, default=30.0, help="longitude, deg (default 30)")
+    g.add_argument("--lon", type=angle_deg, default=30.0, help="longitude, deg (default 30)")
     g.add_argument(
-        "--azimuth", type=finite_float, default=37.0, help="vehicle heading, deg clockwise from true north (default 37)"
+        "--azimuth", type=angle_deg, default=37.0, help="vehicle heading, deg clockwise from true north (default 37)"
     )
     g.add_argument(
         "--slope-pitch",
@@ -48,17 +67,29 @@ def add_parser(sub) -> None:
     )
     g.add_argument(
         "--mount",
-        type=finite_float,
+        type=angle_deg,
         nargs=3,
         metavar=("ROLL", "PITCH", "YAW"),
         default=(0.0, 0.0, 0.0),
         help="IMU mounting angles on the chassis, deg (default 0 0 0)",
     )
     g = p.add_argument_group("run")
-    g.add_argument("--duration", type=positive_float, default=60.0, help="averaging time, s (default 60)")
-    g.add_argument("--settle", type=nonneg_float, default=10.0, help="settling time before it, s (default 10)")
-    g.add_argument("--timestep", type=positive_float, default=1e-3, help="physics timestep, s (default 0.001)")
-    g.add_argument("--imu-rate", type=positive_float, default=200.0, help="IMU output rate, Hz (default 200)")
+    g.add_argument(
+        "--duration",
+        type=duration_s,
+        default=60.0,
+        help="averaging time, s (default 60; with --log, the rest of the log)",
+    )
+    g.add_argument(
+        "--settle",
+        type=settle_s,
+        default=10.0,
+        help="settling time before it, s (default 10; with --log, the seconds skipped at its start, default 0)",
+    )
+    g.add_argument(
+        "--timestep", type=timestep_s, default=1e-3, help="physics timestep, s, 1e-05 to 0.05 (default 0.001)"
+    )
+    g.add_argument("--imu-rate", type=rate_hz, default=200.0, help="IMU output rate, Hz (default 200)")
     g.add_argument("--imu", default="ideal", help="IMU: ideal, a preset (see `ins-testbed imus`) or a TOML file")
     g.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     g.add_argument(
@@ -75,10 +106,10 @@ def add_parser(sub) -> None:
     )
     g = p.add_argument_group("longitude")
     g.add_argument("--ref-lat", type=finite_float, default=None, help="reference point latitude, deg")
-    g.add_argument("--ref-lon", type=finite_float, default=None, help="reference point longitude, deg")
+    g.add_argument("--ref-lon", type=angle_deg, default=None, help="reference point longitude, deg")
     g.add_argument(
         "--sight-error",
-        type=nonneg_float,
+        type=sight_error_arcsec,
         default=0.0,
         help="1-sigma error of sighting the reference point's bearing, arcsec (default 0)",
     )
@@ -91,11 +122,15 @@ def add_parser(sub) -> None:
     g = p.add_argument_group("output")
     g.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     g.add_argument(
-        "--log", default=None, metavar="FILE", help="align a recorded IMU log (CSV or PSINS .imu) instead of simulating"
+        "--log",
+        default=None,
+        metavar="FILE",
+        help="align a recorded IMU log (CSV or PSINS .imu) instead of simulating; takes --settle, --duration, "
+        "--log-rate, --log-units and --json, and refuses the options of a simulation",
     )
     g.add_argument(
         "--log-rate",
-        type=positive_float,
+        type=rate_hz,
         default=None,
         help="sample rate of a CSV log without a rate in its header, Hz",
     )
@@ -113,10 +148,14 @@ def add_parser(sub) -> None:
 
 
 def run(args) -> int:
-    if args.log and args.rrd:
-        raise ValueError("--rrd records a simulated run and cannot be combined with --log")
-    if args.log:
+    if args.log is not None:
         return _run_log(args)
+    for dest, option in given(args).items():
+        if dest in _LOG_ONLY:
+            raise ValueError(f"{option} describes a recorded log: give --log FILE as well, or leave it out")
+    check_run(args.settle, args.duration, args.timestep)
+    if args.rrd is not None:
+        out_file("--rrd", args.rrd, "recording")  # before Rerun is touched and before the run
     from ins_testbed.models.scene import ImuMount, Site
 
     from ..experiment import Experiment, run_experiment
@@ -139,14 +178,14 @@ def run(args) -> int:
         window=args.window,
     )
     with progress_bar(exp.settle + exp.duration, "simulating", disable=args.json) as bar:
-        if args.rrd:
+        if args.rrd is not None:
             from ..recording import record_experiment
 
             result, _ = record_experiment(exp, args.rrd, progress=bar)
         else:
             result, _ = run_experiment(exp, progress=bar)
     if args.json:
-        print(json.dumps(result, indent=2))
+        print(dumps(result))
     else:
         from ..report.tables import alignment_table
 
@@ -155,11 +194,30 @@ def run(args) -> int:
 
 
 def _run_log(args) -> int:
+    """Align the recorded log of ``--log`` on the window ``--settle`` and ``--duration`` choose."""
     from ins_testbed.align.logs import align_log
 
-    out = align_log(args.log, rate_hz=args.log_rate, units=args.log_units)
+    if args.log == "":
+        raise ValueError("--log is empty: give the path of a CSV or PSINS .imu log")
+    options = given(args)
+    if "rrd" in options:
+        raise ValueError("--rrd records a simulated run and cannot be combined with --log")
+    simulation = [option for dest, option in options.items() if dest not in LOG_OPTIONS]
+    if simulation:
+        raise ValueError(
+            f"{', '.join(simulation)} {'configures' if len(simulation) == 1 else 'configure'} a simulated run "
+            "and cannot be combined with --log (a log records its own IMU, place and sampling; --log takes "
+            "--settle, --duration, --log-rate, --log-units and --json)"
+        )
+    out = align_log(
+        args.log,
+        rate_hz=args.log_rate,
+        units=args.log_units,
+        settle_s=args.settle if "settle" in options else 0.0,
+        duration_s=args.duration if "duration" in options else None,
+    )
     if args.json:
-        print(json.dumps(out, indent=2))
+        print(dumps(out))
     else:
         print(out["text"], file=sys.stdout)
     return 0

@@ -4,14 +4,16 @@ from __future__ import annotations
 
 import argparse
 import re
-from pathlib import Path
 
 import numpy as np
 
-from ._args import positive_float, seed
+from ._args import check_run, duration_s, rate_hz, seed
+from ._paths import out_folder
 
 #: Physics step of the static record, s.
 PHYSICS_DT = 1e-3
+#: Settling before the record, s.
+SETTLE_S = 5.0
 
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
@@ -26,10 +28,8 @@ def add_parser(subparsers) -> argparse.ArgumentParser:
         "bias-instability floor and RRW line) and writes allan_<imu>.csv.",
     )
     p.add_argument("--imu", required=True, help="IMU: a preset (see `ins-testbed imus`) or a TOML file")
-    p.add_argument("--duration", type=positive_float, required=True, help="record length, s")
-    p.add_argument(
-        "--rate", type=positive_float, default=200.0, help="IMU output rate, Hz; must divide 1000 Hz (default 200)"
-    )
+    p.add_argument("--duration", type=duration_s, required=True, help="record length, s")
+    p.add_argument("--rate", type=rate_hz, default=200.0, help="IMU output rate, Hz; must divide 1000 Hz (default 200)")
     p.add_argument("--out", default="out/allan", metavar="DIR", help="output directory (default %(default)s)")
     p.add_argument("--seed", type=seed, default=0, help="random seed, integer >= 0 (default 0)")
     p.set_defaults(func=run)
@@ -42,6 +42,8 @@ def run(args) -> int:
     from ..report import files, plots
     from ..report.tables import allan_table
 
+    check_run(SETTLE_S, args.duration, PHYSICS_DT, settle_name=f"the {SETTLE_S:g} s of settling")
+    out = out_folder("--out", args.out)  # before the simulation, not after it
     spec = load_imu(args.imu)
     rec = _static_record(args, spec)
     curves = _allan_curves(rec, spec, args.rate)
@@ -57,7 +59,6 @@ def run(args) -> int:
         saturated_samples=int(rec.saturated.sum()),
     )
     print(table)
-    out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     stem = "allan_" + re.sub(r"[^A-Za-z0-9_.-]+", "_", spec.name)
     png, csv = out / f"{stem}.png", out / f"{stem}.csv"
@@ -84,7 +85,7 @@ def _static_record(args, spec):
         site=Site(lat_deg=45.0, azimuth_deg=0.0),
         imu=args.imu,
         duration=args.duration,
-        settle=5.0,
+        settle=SETTLE_S,
         timestep=PHYSICS_DT,
         imu_rate_hz=args.rate,
         seed=args.seed,

@@ -2,10 +2,11 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
-from ._args import finite_float, nonneg_float, positive_float, seed
+from ._args import angle_deg, check_run, duration_s, finite_float, positive_float, seed, settle_s
+from ._json import dumps
+from ._paths import out_file, out_folder
 
 
 def add_parser(sub) -> None:
@@ -18,11 +19,13 @@ def add_parser(sub) -> None:
     )
     p.add_argument("--scenario", default="busy", help="preset or scenario TOML file (default busy)")
     p.add_argument("--imu", default="tactical-fog", help="IMU preset, TOML file or ideal (default tactical-fog)")
-    p.add_argument("--duration", type=positive_float, default=60.0, help="scored time, s (default 60)")
-    p.add_argument("--settle", type=nonneg_float, default=10.0, help="settling time before it, s (default 10)")
+    p.add_argument("--duration", type=duration_s, default=60.0, help="scored time, s (default 60)")
+    p.add_argument("--settle", type=settle_s, default=10.0, help="settling time before it, s (default 10)")
     p.add_argument("--lat", type=finite_float, default=50.0, help="latitude, deg (default 50)")
-    p.add_argument("--azimuth", type=finite_float, default=37.0, help="vehicle azimuth, deg (default 37)")
-    p.add_argument("--window-s", type=positive_float, default=None, help="detector window, s (default 0.5)")
+    p.add_argument("--azimuth", type=angle_deg, default=37.0, help="vehicle azimuth, deg (default 37)")
+    p.add_argument(
+        "--window-s", type=duration_s, default=None, help="detector window, s, at most --duration (default 0.5)"
+    )
     p.add_argument(
         "--false-alarm",
         type=positive_float,
@@ -50,11 +53,12 @@ def run(args) -> int:
     sim = _simulation(args)
     rec, scores = _simulate(args, sim, window_s, p)
     rows = summary_rows(scores)
-    files = _write_files(out, rec, scores, rows, sim.scenario, args.imu) + ([str(args.rrd)] if args.rrd else [])
+    files = _write_files(out, rec, scores, rows, sim.scenario, args.imu)
+    files += [str(args.rrd)] if args.rrd is not None else []
     still_frac = float(rec.extras["still"].mean())
     if args.json:
         print(
-            json.dumps(
+            dumps(
                 {
                     "scenario": sim.scenario.name,
                     "imu": args.imu,
@@ -62,8 +66,7 @@ def run(args) -> int:
                     "truth_still_fraction": still_frac,
                     "detectors": rows,
                     "files": files,
-                },
-                indent=2,
+                }
             )
         )
         return 0
@@ -83,16 +86,20 @@ def run(args) -> int:
 
 
 def _check(args) -> tuple[float, float, Path]:
-    """The detector window (s), the false-alarm probability and the output folder, refused naming the option."""
-    from ..experiment import DETECT_WINDOW_S, FALSE_ALARM_P
+    """The detector window (s), the false-alarm probability and the output folder, refused naming the
+    option before any simulation; the output paths too."""
+    from ..experiment import DETECT_WINDOW_S, FALSE_ALARM_P, Experiment
 
+    check_run(args.settle, args.duration, Experiment.timestep)  # detect keeps the default timestep
     window_s = args.window_s or DETECT_WINDOW_S
+    if window_s > args.duration:
+        raise ValueError(f"--window-s {window_s:g} s is longer than the scored --duration {args.duration:g} s")
     p = args.false_alarm or FALSE_ALARM_P
     if not 0 < p < 1:
         raise ValueError(f"--false-alarm {p!r} must be in (0, 1)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
+    out = out_folder("--out", args.out)
+    if args.rrd is not None:
+        out_file("--rrd", args.rrd, "recording")  # before Rerun is touched
     return window_s, p, out
 
 
@@ -119,7 +126,7 @@ def _simulate(args, sim, window_s: float, p: float):
     from ..progress import progress_bar
 
     with progress_bar(sim.experiment.settle + sim.experiment.duration, "simulating", disable=args.json) as bar:
-        if args.rrd:
+        if args.rrd is not None:
             return _record(args, sim, window_s, p, bar)
         rec = sim.run(progress=bar)
         return rec, score_detectors(rec, sim.vehicle.imu_spec, window_s, p)

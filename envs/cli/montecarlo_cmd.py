@@ -2,11 +2,23 @@
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from ..windows import WINDOWS
-from ._args import finite_float, nonneg_float, positive_float, positive_int, seed
+from ._args import (
+    angle_deg,
+    check_run,
+    duration_s,
+    finite_float,
+    job_count,
+    nonneg_float,
+    run_count,
+    seed,
+    settle_s,
+    timestep_s,
+)
+from ._json import dumps
+from ._paths import out_file, out_folder
 
 
 def add_parser(sub) -> None:
@@ -19,10 +31,12 @@ def add_parser(sub) -> None:
         "latitude and azimuth accuracy against averaging time.",
     )
     p.add_argument("--imu", default="navigation", help="IMU preset, TOML file, or 'all' for the grade comparison")
-    p.add_argument("--runs", type=positive_int, default=100, help="number of runs (default 100; 20 per grade with all)")
-    p.add_argument("--duration", type=positive_float, default=60.0, help="averaging time per run, s (default 60)")
-    p.add_argument("--settle", type=nonneg_float, default=10.0, help="settling time, s (default 10)")
-    p.add_argument("--timestep", type=positive_float, default=2.5e-3, help="physics timestep, s (default 0.0025)")
+    p.add_argument("--runs", type=run_count, default=100, help="number of runs (default 100; 20 per grade with all)")
+    p.add_argument("--duration", type=duration_s, default=60.0, help="averaging time per run, s (default 60)")
+    p.add_argument("--settle", type=settle_s, default=10.0, help="settling time, s (default 10)")
+    p.add_argument(
+        "--timestep", type=timestep_s, default=2.5e-3, help="physics timestep, s, 1e-05 to 0.05 (default 0.0025)"
+    )
     p.add_argument(
         "--lat-range",
         type=finite_float,
@@ -33,7 +47,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--azimuth-range",
-        type=finite_float,
+        type=angle_deg,
         nargs=2,
         default=(0.0, 360.0),
         metavar=("LO", "HI"),
@@ -47,7 +61,7 @@ def add_parser(sub) -> None:
         choices=WINDOWS,
         help="alignment window (default all)",
     )
-    p.add_argument("--jobs", type=int, default=0, help="worker processes (default 0: one per core)")
+    p.add_argument("--jobs", type=job_count, default=0, help="worker processes (default 0: one per core)")
     p.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     p.add_argument("--out", default="out/montecarlo", help="folder for the CSV and PNG files (default out/montecarlo)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -77,28 +91,25 @@ def run(args) -> int:
         results = run_monte_carlo(mc, jobs=args.jobs, progress=bar)
     stats = statistics(results)
     written = _write_files(out, mc, results, stats)
-    if args.rrd:
+    if args.rrd is not None:
         _record_run(args, mc)
     if args.json:
-        print(json.dumps({"imu": mc.imu, "runs": mc.runs, "stats": stats}, indent=2))
+        print(dumps({"imu": mc.imu, "runs": mc.runs, "stats": stats}))
         return 0
     print(monte_carlo_table(mc, stats))
     print("\n".join(f"wrote {path}" for path in written))
-    if args.rrd:
+    if args.rrd is not None:
         print(f"wrote {args.rrd} (run {_rrd_run(args)})")
     return 0
 
 
 def _check(args) -> Path:
-    """Refuse bad options before any run starts, naming them; the output folder."""
-    if args.jobs < 0:
-        raise ValueError(f"--jobs {args.jobs} must be >= 0 (0: one per core)")
-    out = Path(args.out)
-    if out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    if args.rrd_run is not None and not args.rrd:
+    """Refuse bad options before any run starts, naming them; the output folder (checked, not yet created)."""
+    check_run(args.settle, args.duration, args.timestep)
+    out = out_folder("--out", args.out)
+    if args.rrd_run is not None and args.rrd is None:
         raise ValueError(f"--rrd-run {args.rrd_run} chooses the run --rrd records: give --rrd PATH as well")
-    if args.rrd:
+    if args.rrd is not None:
         if args.imu == "all":
             raise ValueError(
                 "--rrd records one run of a Monte Carlo and cannot be combined with --imu all (the grade comparison)"
@@ -106,25 +117,15 @@ def _check(args) -> Path:
         k = _rrd_run(args)
         if not 0 <= k < args.runs:
             raise ValueError(f"--rrd-run {k} is not a run of this Monte Carlo (allowed: 0 to {args.runs - 1})")
-        _check_rrd_path(Path(args.rrd))  # before the runs, not after them
+        # before the runs, not after them; without importing Rerun, whose threads must not exist when
+        # the worker processes fork
+        out_file("--rrd", args.rrd, "recording")
     return out
 
 
 def _rrd_run(args) -> int:
     """The run ``--rrd`` records."""
     return 0 if args.rrd_run is None else args.rrd_run
-
-
-def _check_rrd_path(p: Path) -> None:
-    """Refuse a recording path that cannot be written (a folder, or in a missing folder), naming it.
-
-    Checked here rather than by opening the file, which comes after the runs; and without importing
-    Rerun, whose threads must not exist when the worker processes fork.
-    """
-    if p.is_dir():
-        raise ValueError(f"--rrd {p} is a folder: give a file path, e.g. run.rrd")
-    if not p.parent.is_dir():
-        raise ValueError(f"cannot write the recording {p}: folder {p.parent} does not exist")
 
 
 def _monte_carlo(args):
@@ -192,7 +193,7 @@ def _grades(args, out: Path) -> int:
     plots.save(plots.grades_figure(grades, lat), out / "grades.png")
     files.write_grades_csv(grades, out / "grades.csv")
     if args.json:
-        print(json.dumps({"imu": "all", "runs": runs, "latitude_deg": lat, "grades": grades}, indent=2))
+        print(dumps({"imu": "all", "runs": runs, "latitude_deg": lat, "grades": grades}))
         return 0
     print(tables.grades_table(grades, lat, runs))
     print(f"wrote {out / 'grades.csv'}\nwrote {out / 'grades.png'}")

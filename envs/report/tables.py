@@ -64,13 +64,19 @@ def monte_carlo_table(mc, stats: dict) -> str:
         f"{'std(err/sigma)':>15s}",
     ]
     for k, s in stats.items():
-        ratio = s["std"] / s["predicted_sigma"] if s["predicted_sigma"] > 0 else float("nan")
+        ratio = s["std"] / s["predicted_sigma"] if s["predicted_sigma"] > 0 else None
         lines.append(
             f"{k.replace('_arcsec', ''):16s} {s['mean']:12.4g} {s['std']:12.4g} {s['predicted_sigma']:14.4g} "
-            f"{ratio:10.3f} "
-            f"{s['normalized_std']:15.3f}"
+            f"{_ratio(ratio):>10s} {_ratio(s['normalized_std']):>15s}"
         )
+    notes = {s["normalized_std_note"] for s in stats.values() if s.get("normalized_std_note")}
+    lines += [f"std(err/sigma) n/a: {note}" for note in sorted(notes)]
     return "\n".join(lines)
+
+
+def _ratio(v) -> str:
+    """A ratio to 3 decimals, or ``n/a`` where it is undefined (None)."""
+    return "n/a" if v is None else f"{v:.3f}"
 
 
 def angle(arcsec: float) -> str:

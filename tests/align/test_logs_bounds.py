@@ -22,14 +22,18 @@ PSINS = (DATA / "sample.imu").read_text().splitlines()  # data from line 19, 10 
     [
         ("a.csv", edit(CSV, 4, "0.03,1e300,2e-5,5e-5,0.1,0.2,9.8"), r"line 5: wx = 1e\+300 \(1e\+300 rad/s\)"),
         ("b.csv", edit(CSV, 6, "0.05,1e-5,2e-5,5e-5,0.1,0.2,-2e5"), r"line 7: fz = -200000 \(-2e\+05 m/s\^2\)"),
-        ("c.csv", ["# gyro_units: deg/s", *edit(CSV, 2, "0.01,1e6,0,0,0,0,9.8")], r"line 4: wx = 1e\+06 \(1.75e\+04"),
-        ("d.csv", edit(INCREMENTS, 3, "1e3,0,0,0,0,0.098"), r"line 4: dthx = 1000 \(1e\+05 rad/s"),
-        ("e.imu", edit(PSINS, 19, "1e12 80 115 350 263 10022"), r"line 20: gx = 1e\+12 \(4.85e\+05 rad/s"),
+        (
+            "c.csv",
+            ["# gyro_units: deg/s", *edit(CSV, 2, "0.01,1e6,0,0,0,0,9.8")],
+            r"line 4: wx = 1e\+06 \(1.75e\+04 rad/s\)",
+        ),
+        ("d.csv", edit(INCREMENTS, 3, "1e3,0,0,0,0,0.098"), r"line 4: dthx = 1000 \(1e\+05 rad/s\)"),
+        ("e.imu", edit(PSINS, 19, "1e12 80 115 350 263 10022"), r"line 20: gx = 1e\+12 \(4.85e\+05 rad/s\)"),
     ],
     ids=["rate 1e300", "force", "deg/s", "increment", "psins count"],
 )
 def test_values_beyond_any_imu_are_refused_naming_the_line(tmp_path, name, lines, pattern):
-    assert_refused(tmp_path, name, lines, {}, pattern + r" is beyond the \S+ .* any IMU")
+    assert_refused(tmp_path, name, lines, {}, pattern + r" is beyond \S+ \S+, more than any IMU measures")
 
 
 def test_the_bounds_are_generous_for_real_imus(tmp_path):

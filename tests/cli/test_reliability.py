@@ -132,7 +132,7 @@ def _out_cases(tmp_path):
     return [
         (str(a_file), "is not a folder"),
         (str(a_file / "sub"), "is not a folder"),
-        ("/proc/ins-testbed-out", "cannot be written"),
+        ("/proc/ins-testbed-out", "cannot create the folder"),
         ("", "empty"),
     ]
 
@@ -155,7 +155,7 @@ def test_out_folder_is_checked_before_simulating(no_simulation, tmp_path, capsys
 
 def _rrd_cases(tmp_path):
     return [
-        ("/proc/ins-testbed.rrd", "cannot be written"),
+        ("/proc/ins-testbed.rrd", "cannot write the recording"),
         (str(tmp_path / "missing" / "run.rrd"), "does not exist"),
         (str(tmp_path), "is a folder"),
         ("", "empty"),
