@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from ._args import positive_float, seed
+from ._args import duration_s, seed
 
 
 def add_parser(sub) -> None:
@@ -14,7 +14,7 @@ def add_parser(sub) -> None:
     )
     p.add_argument(
         "--duration",
-        type=positive_float,
+        type=duration_s,
         default=70.0,
         help="run length (settling included) to schedule the events for, s (default 70)",
     )
