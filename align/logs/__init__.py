@@ -3,9 +3,11 @@
 :func:`read_log` returns an :class:`ImuLog` of mean angular rate (rad/s) and mean specific force
 (m/s^2) per sample interval, resolved in the log's own IMU frame, which is passed through unchanged:
 the alignment works in any body frame, and its azimuth, pitch and roll describe that frame's axes
-(:mod:`models.frames` conventions).  :func:`align_log` averages the whole record, runs
-:func:`align.coarse_align` and puts the estimate beside the position and attitude the file itself
-records.  ``ins-testbed align --log FILE`` prints its table (``--json``: its dict).
+(:mod:`models.frames` conventions).  :func:`align_log` averages the record, or the window of it
+that ``settle_s`` and ``duration_s`` choose (:meth:`ImuLog.window`), runs :func:`align.coarse_align`
+and puts the estimate beside the position and attitude the file itself records.  ``ins-testbed
+align --log FILE`` prints its table (``--json``: its dict; ``--settle`` and ``--duration`` choose
+the window).
 
 Which reader is used: a file whose name ends in ``.imu`` (any case), or whose first non-blank line
 begins with ``%``, is read as PSINS; any other file as CSV.
@@ -13,7 +15,7 @@ begins with ``%``, is read as PSINS; any other file as CSV.
 =====================  ==========================================================================
 module                 holds
 =====================  ==========================================================================
-:mod:`.record`         :class:`ImuLog`, what every reader returns
+:mod:`.record`         :class:`ImuLog`, what every reader returns, and the bounds on its values
 :mod:`.reader`         :func:`read_log`: picks the reader, checks the options
 :mod:`.csv_log`        the CSV format (its specification is that module's docstring) and its reader
 :mod:`.headers`        the CSV ``# key: value`` headers: known keys, numbers, position, attitude
@@ -24,7 +26,7 @@ module                 holds
 =====================  ==========================================================================
 
 Every error a file can cause is one ``ValueError`` naming the file, the line and field, and what is
-allowed.
+allowed; a rate or specific force beyond what any IMU measures (:func:`.record.check_bounds`) is one.
 """
 
 # The names of __all__, and (as before the split, outside __all__) the column sets, unit tables and

@@ -134,11 +134,9 @@ def run_count(text: str) -> int:
 
 
 def job_count(text: str) -> int:
-    """Worker processes: 0 (one per core) to :data:`~ins_testbed.envs.limits.MAX_JOBS`."""
-    v = _integer(text)
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"{text!r} must be >= 0 (0: one per core)")
-    return _at_most(text, v, MAX_JOBS, "workers")
+    """Worker processes, an integer at most :data:`~ins_testbed.envs.limits.MAX_JOBS` (0: one per core; a
+    negative count is refused by the command, which names it as ``--jobs -1``)."""
+    return _at_most(text, _integer(text), MAX_JOBS, "workers")
 
 
 def seed(text: str) -> int:

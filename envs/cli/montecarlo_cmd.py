@@ -105,6 +105,8 @@ def run(args) -> int:
 
 def _check(args) -> Path:
     """Refuse bad options before any run starts, naming them; the output folder (checked, not yet created)."""
+    if args.jobs < 0:
+        raise ValueError(f"--jobs {args.jobs} must be >= 0 (0: one per core)")
     check_run(args.settle, args.duration, args.timestep)
     out = out_folder("--out", args.out)
     if args.rrd_run is not None and args.rrd is None:

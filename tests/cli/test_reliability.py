@@ -77,7 +77,7 @@ BOUNDS = [
     (["montecarlo", "--runs", "1000000"], ["--runs", "'1000000'", f"{MAX_RUNS}"]),
     (["montecarlo", "--runs", "2.5"], ["--runs", "'2.5'", "integer"]),
     (["montecarlo", "--jobs", "100000000"], ["--jobs", "'100000000'", "256"]),
-    (["montecarlo", "--jobs", "-1"], ["--jobs", "'-1'", ">= 0"]),
+    (["montecarlo", "--jobs", "-1"], ["--jobs -1", ">= 0"]),
     (["align", "--azimuth", "1e308"], ["--azimuth", "'1e308'", "360"]),
     (["align", "--lon", "1e308"], ["--lon", "'1e308'", "360"]),
     (["align", "--mount", "1e308", "0", "0"], ["--mount", "'1e308'", "360"]),
@@ -110,7 +110,7 @@ def test_negative_huge_latitude_is_refused_by_the_latitude_check(no_simulation, 
     assert "latitude -1e+308 deg is outside [-90, 90] deg" in refused(capsys, ["align", "--lat", "-1e308"])
 
 
-def test_negative_numbers_in_any_float_syntax_parse_on_every_subparser():
+def test_negative_numbers_in_any_float_syntax_parse_on_every_subparser(capsys):
     parser = build_parser()
     a = parser.parse_args(["align", "--lat", "-4.5e1", "--mount", "-1e-1", "-2E1", "-.5", "--slope-roll", "-1_0"])
     assert a.lat == -45.0 and tuple(a.mount) == (-0.1, -20.0, -0.5) and a.slope_roll == -10.0
@@ -118,9 +118,10 @@ def test_negative_numbers_in_any_float_syntax_parse_on_every_subparser():
     assert tuple(m.lat_range) == (-60.0, -10.0) and tuple(m.azimuth_range) == (-360.0, 0.0)
     d = parser.parse_args(["detect", "--lat", "-3e1", "--azimuth", "-1E2"])
     assert (d.lat, d.azimuth) == (-30.0, -100.0)
-    # the top parser: a negative number is not taken for an option (there is none it could be)
+    # the top parser reads it as a value too (a command name here), not as an unknown option
     with pytest.raises(SystemExit):
         parser.parse_args(["-1e3"])
+    assert "invalid choice: '-1e3'" in capsys.readouterr().err
 
 
 # ---- 3. output paths checked before any simulation, and before Rerun is touched ---------------------------
