@@ -176,7 +176,7 @@ def _record_run(args, mc) -> None:
     k = _rrd_run(args)
     exp = mc.experiment(k)
     with progress_bar(exp.settle + exp.duration, f"recording run {k}", disable=args.json) as bar:
-        record_experiment(exp, args.rrd, progress=bar)
+        record_experiment(exp, args.rrd, progress=bar, kind="montecarlo")
 
 
 def _grades(args, out: Path) -> int:
