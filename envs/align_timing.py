@@ -1,45 +1,204 @@
-"""Gymnasium environment: learn *when* the parked vehicle is still enough to align.
+"""Gymnasium environment: learn *when* the parked vehicle is still enough to align, and when to stop.
 
 .. code-block:: python
 
     import gymnasium as gym
-    env = gym.make("ins_testbed:InsTestbed/AlignTiming-v0", imu="navigation", scenario="mixed")
+    env = gym.make("ins_testbed:InsTestbed/AlignTiming-v1")            # the random day, navigation IMU
+    env = gym.make("ins_testbed:InsTestbed/AlignTiming-windy-v1", imu="tactical-fog")
 
-(the ``ins_testbed:`` prefix makes gymnasium import the package, which registers the environment;
-after ``import gymnasium`` and then ``import ins_testbed``, or :func:`ins_testbed.register_envs`, the
-bare id works too).
+(the ``ins_testbed:`` prefix makes gymnasium import the package, which registers the environments;
+after ``import ins_testbed`` the bare id works too.)  The registered ids, their arguments and episode
+limits are listed in :mod:`ins_testbed.envs.registration`.
 """
 
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
 from ins_testbed import align
-from ins_testbed.align.window import WindowSums
+from ins_testbed.align.window import WindowSums, coarse_align_batch
 from ins_testbed.models import earth, frames
+from ins_testbed.models.imu import resolve_imu
 from ins_testbed.models.scene import Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .experiment import DETECT_WINDOW_S, Experiment, Simulation, detector_sigmas
+from .experiment import Experiment, Simulation, detector_sigmas, imu_errors
+from .limits import MAX_RUN_S
+from .random_scenarios import LEVELS, ScenarioDistribution
 from .scenarios import load_scenario
+from .sim import ImuRecord, ParkedVehicle
 
 SKIP, COLLECT, FINISH = 0, 1, 2
+ACTIONS = {SKIP: "skip", COLLECT: "collect", FINISH: "finish"}
+#: IMU output rate of the environment's runs, Hz.
+IMU_RATE_HZ = 200.0
+#: Detector window (s) and false-alarm probability of the thresholds the observation is scaled by.
+DETECT_WINDOW_S = 0.25
+DETECT_FALSE_ALARM_P = 1e-3
+#: Observation modes.
+OBS_MODES = ("summary", "window")
+#: Names of the summary observation's entries, in order (the table of the class docstring).
+SUMMARY_FEATURES = (
+    "shoe_median",
+    "mv_median",
+    "mag_median",
+    "are_median",
+    "shoe_max",
+    "shoe_still_fraction",
+    "rate_norm_std",
+    "force_norm_std",
+    "force_vs_collected",
+    "rate_vs_collected",
+    "rate_vs_previous",
+    "time_used",
+    "collected",
+    "precision_deficit",
+    "any_collected",
+    "previous_collected",
+)
+#: Bound of every observation entry (values are clipped to it).
+OBS_BOUND = 50.0
+#: The simulation looks ahead in blocks of about this many seconds (whole stretches), so that the
+#: physics (chunked the same way whatever the agent does) does not depend on the actions.
+SIM_BLOCK_S = 2.0
+
+
+@dataclass
+class _Stretch:
+    """One decision's worth of IMU data, its IMU-only features and its truth (computed once)."""
+
+    f_b: np.ndarray  # (k, 3) m/s^2, IMU frame
+    w_b: np.ndarray  # (k, 3) rad/s, IMU frame
+    features: np.ndarray  # the stretch's own summary features (indices 0-7, 10)
+    dcm_nb: np.ndarray  # (k, 3, 3) the chassis body-to-ENU DCMs (truth)
+    rotation_b: np.ndarray  # (3,) rad: the IMU's rotation relative to the ground over the stretch (truth)
+    still_fraction: float  # the simulation's stillness label (truth)
+    disturbed_fraction: float  # some disturbance acting (truth; wind counts)
+
+
+class _Episode:
+    """The physics of one episode: the simulated vehicle and the stretches simulated so far.
+
+    The run does not depend on the agent's actions, so an episode reset again with the same seed
+    (a baseline after a policy, in :func:`ins_testbed.envs.baselines.evaluate`) replays the stretches
+    already simulated and simulates on only past them.
+    """
+
+    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None):
+        self.key, self.sim, self.vehicle = key, sim, sim.vehicle
+        self.recorder = recorder
+        v = sim.vehicle
+        self.k = int(round(env.decision_s / v.dt_out))
+        self.max_stretches = env.max_steps
+        self.block = max(1, int(round(SIM_BLOCK_S / env.decision_s)))
+        self.sig_a, self.sig_w = detector_sigmas(v.imu_spec, v.dt_out)
+        self.W = align.window_samples(DETECT_WINDOW_S, v.dt_out)
+        self.thr = {
+            n: align.threshold_for_false_alarm(
+                n, self.sig_a, self.sig_w, self.W, DETECT_FALSE_ALARM_P, rate_rad_s=earth.OMEGA_IE
+            )
+            for n in align.DETECTORS
+        }
+        e = v.imu_spec.errors_for_alignment()
+        # Noise of one stretch's mean specific force and rate (white noise; floors keep a
+        # noiseless axis finite).
+        self.sd_f = max(float(np.max(e["vrw"])), 1e-9) / math.sqrt(env.decision_s)
+        self.sd_w = max(float(np.max(e["arw"])), 1e-12) / math.sqrt(env.decision_s)
+        self.stretches: list[_Stretch] = []
+        settle = list(v.stream(env.settle_s))
+        for c in settle:
+            self._log(c)
+        # The detectors' window reaches back into the settling data before the first stretch.
+        last = ImuRecord.concatenate(settle)
+        self._tail_f, self._tail_w = last.specific_force[-(self.W - 1) :], last.rate[-(self.W - 1) :]
+        self._dcm_prev = frames.quat_to_dcm(last.q_ns[-1])
+        #: The IMU's attitude after settling (truth): the geometry of the reward's reference sigma.
+        self.dcm_ns0 = self._dcm_prev
+        self.dcm_bs = sim.experiment.mount.dcm_bs
+        self.sigma_cache: dict[int, np.ndarray] = {}
+        self.jacobian = None  # (lat, az) per rad/s of IMU-frame rate error, set with the site
+        self._w_prev = None
+
+    def _log(self, chunk):
+        if self.recorder is not None:
+            self.recorder.log_chunk(chunk)
+
+    def stretch(self, i: int) -> _Stretch:
+        while len(self.stretches) <= i:
+            n = min(self.block, self.max_stretches - len(self.stretches))
+            parts = list(self.vehicle.stream(n * self.k * self.vehicle.dt_out))
+            for p in parts:
+                self._log(p)
+            rec = ImuRecord.concatenate(parts)
+            for j in range(n):
+                self.stretches.append(self._make(rec.slice(slice(j * self.k, (j + 1) * self.k))))
+        return self.stretches[i]
+
+    def _make(self, rec: ImuRecord) -> _Stretch:
+        f, w = rec.specific_force, rec.rate
+        ff, ww = np.concatenate([self._tail_f, f]), np.concatenate([self._tail_w, w])
+        self._tail_f, self._tail_w = ff[-(self.W - 1) :], ww[-(self.W - 1) :]
+        stats = {}
+        for name in align.DETECTORS:
+            s = align.detector_statistic(name, ff, ww, self.W, self.sig_a, self.sig_w)[-len(f) :]
+            stats[name] = np.nan_to_num(s, nan=np.inf)
+        feats = [_log10(np.median(stats[n]) / self.thr[n]) for n in align.DETECTORS]
+        feats.append(_log10(np.max(stats["shoe"]) / self.thr["shoe"]))
+        feats.append(float(np.mean(stats["shoe"] < self.thr["shoe"])))
+        feats.append(_log10(np.std(np.linalg.norm(w, axis=1)) / self.sig_w))
+        feats.append(_log10(np.std(np.linalg.norm(f, axis=1)) / self.sig_a))
+        w_mean = w.mean(axis=0)
+        prev = (
+            0.0 if self._w_prev is None else _log10(np.linalg.norm(w_mean - self._w_prev) / (math.sqrt(2) * self.sd_w))
+        )
+        self._w_prev = w_mean
+        feats.append(prev)
+        dcm_ns = frames.quat_to_dcm(rec.q_ns[-1])
+        d = self._dcm_prev.T @ dcm_ns  # the IMU's turn over the stretch, IMU frame
+        self._dcm_prev = dcm_ns
+        rot = 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]])
+        return _Stretch(
+            f_b=f,
+            w_b=w,
+            features=np.asarray(feats, dtype=float),
+            dcm_nb=frames.quat_to_dcm(rec.q_nb),
+            rotation_b=rot,
+            still_fraction=float(rec.extras["still"].mean()),
+            disturbed_fraction=float(rec.extras["disturbed"].mean()),
+        )
+
+
+def _log10(x) -> float:
+    return float(np.log10(max(float(x), 1e-3))) if math.isfinite(float(x)) else 3.0
 
 
 class AlignTimingEnv(gym.Env):
-    """Choose which stretches of IMU data to align on, and when to stop, while the car is disturbed.
+    """Choose which stretches of IMU data to align on, and when to stop, while the parked car is disturbed.
 
     ## Description
-    The vehicle stands parked in MuJoCo on the rotating Earth while a disturbance scenario (people
-    getting in, doors, engine, wind, tremor) shakes it.  Every step the agent sees summary
-    statistics of the last ``decision_s`` seconds of IMU data and decides whether to add that
-    stretch to the alignment, skip it, or finish.  On finishing, the testbed runs the analytic
-    coarse alignment (:func:`ins_testbed.align.coarse_align`) on the collected samples and scores the azimuth
-    against the truth.  Aligning on shaken samples ruins the azimuth; waiting too long costs time.
+    The vehicle stands parked in MuJoCo on the rotating Earth while people get in and out, doors and
+    the boot lid slam, cargo goes in, the engine runs, lorries pass and the wind blows.  Every step the
+    agent sees the last ``decision_s`` seconds of IMU data (summarised, or raw) and decides whether to
+    add that stretch to the alignment, leave it out, or finish.  On finishing, the testbed runs the
+    analytic coarse alignment (:func:`ins_testbed.align.coarse_align`) on the mean specific force and
+    rate of the collected samples and scores the azimuth and the latitude against the truth.
+
+    What ruins a static alignment is the vehicle *turning* while data are collected: the mean rate
+    then carries the net turn divided by the collected time, and a turn of 1e-6 rad over a minute
+    is already a 4 arcmin azimuth error at mid latitudes (the Earth's horizontal rate is only
+    5e-5 rad/s).  A tilt that the car settles into and keeps (a person sitting in) does no harm once
+    the suspension has stopped moving, but the settling takes seconds after every event and is
+    invisible to a detector tuned for footsteps.  Wind sways the car all the time: the net turn of a
+    long contiguous stretch stays bounded, so skipping every swaying stretch is wrong.
+
+    Every episode draws a new day (:class:`ins_testbed.envs.random_scenarios.ScenarioDistribution`,
+    the ``disturbances`` argument): the number, kinds, times and magnitudes of the events and the wind
+    are random, so no schedule can be memorised.
 
     ## Action Space
     ``Discrete(3)``:
@@ -48,229 +207,489 @@ class AlignTimingEnv(gym.Env):
     |---|---|
     | 0 | skip: leave the last stretch out of the alignment |
     | 1 | collect: add the last stretch to the alignment |
-    | 2 | finish: align now on everything collected and end the episode |
+    | 2 | finish: align now on everything collected so far (not the last stretch) and end the episode |
 
     ## Observation Space
-    ``Box(-30, 30, (9,), float32)`` (values clipped), all from the IMU (nothing from the truth):
+    ``obs_mode="summary"`` (default): ``Box(-50, 50, (16,), float32)``, values clipped, all from the
+    IMU output and the IMU's specification (nothing from the truth).  Detector statistics are divided
+    by the detector's threshold at a false-alarm probability of 1e-3 per 0.25 s window (so 0 on a
+    log scale is the threshold, whatever the IMU grade); noise figures are the IMU's white noise.
 
-    | index | meaning | unit |
+    | index | name | meaning (all dimensionless) |
     |---|---|---|
-    | 0-3 | log10 of the median SHOE, MV, MAG, ARE statistic over the last stretch | - |
-    | 4 | log10 of the std of the rate magnitude over the stretch | log10(rad/s) |
-    | 5 | log10 of the std of the specific-force magnitude over the stretch | log10(m/s^2) |
-    | 6 | fraction of the episode's time limit used | - |
-    | 7 | collected averaging time / ``target_s`` | - |
-    | 8 | predicted azimuth 1-sigma of the collected samples (white noise only), log10(arcsec) | - |
+    | 0-3 | ``shoe_median`` .. ``are_median`` | log10 median SHOE, MV, MAG, ARE statistic / threshold |
+    | 4 | ``shoe_max`` | log10 largest SHOE statistic over the stretch / threshold |
+    | 5 | ``shoe_still_fraction`` | fraction of the stretch SHOE calls still |
+    | 6 | ``rate_norm_std`` | log10 std of ``|w|`` over the stretch / per-sample gyro sigma |
+    | 7 | ``force_norm_std`` | log10 std of ``|f|`` over the stretch / per-sample accelerometer sigma |
+    | 8 | ``force_vs_collected`` | log10 ``|mean f - collected mean f|`` / its white-noise sigma (0: none yet) |
+    | 9 | ``rate_vs_collected`` | log10 ``|mean w - collected mean w|`` / its white-noise sigma (0: none yet) |
+    | 10 | ``rate_vs_previous`` | log10 ``|mean w - previous stretch's mean w|`` / its white-noise sigma |
+    | 11 | ``time_used`` | elapsed time / ``max_time_s`` |
+    | 12 | ``collected`` | collected time / ``reference_s`` |
+    | 13 | ``precision_deficit`` | ``0.5 log10(reference_s / collected time)``, 3 before any |
+    | 14 | ``any_collected`` | 1 once anything is collected |
+    | 15 | ``previous_collected`` | 1 if the previous stretch was collected |
+
+    (log10 values are floored at -3.)  ``obs_mode="window"``: ``Box(-50, 50, (16 + 6 k,), float32)``,
+    the 16 summary entries followed by the stretch's ``k = decision_s * 200`` raw samples, row by row
+    ``(f_x, f_y, f_z, w_x, w_y, w_z)``, each minus the stretch's mean and divided by the per-sample
+    noise sigma, compressed as ``sign(x) log10(1 + |x|)``.
 
     ## Rewards
-    Per step ``-time_cost * decision_s`` (``reward_time`` in ``info``).  On finishing (or at the time
-    limit) ``-min(|azimuth error| / error_scale_arcsec, error_cap)`` (``reward_accuracy``), or
-    ``-error_cap`` if fewer than two samples were collected.
+    Per step ``reward_time = -time_cost * decision_s`` (0 for ``finish``).  At the end (however it
+    ends: finish, the limit, or an outer ``TimeLimit`` with :class:`ScoreOnTruncation`):
+
+    ``reward_accuracy = -0.5 ln(1 + z2)``,  ``z2 = ((e_az / s_az)^2 + (e_lat / s_lat)^2) / 2``
+
+    with ``e_az``, ``e_lat`` the azimuth and latitude errors of the alignment and ``s_az``, ``s_lat``
+    the 1-sigma this IMU attains on still data over ``reference_s`` seconds at this latitude and
+    attitude (:func:`ins_testbed.align.predicted_sigma`: turn-on and in-run bias, white noise).  Why:
+
+    * one scale fits every site and grade: an error is counted in units of what the IMU could do,
+      ``N / (Omega cos(lat) sqrt(T))`` for white gyro noise;
+    * ``z2`` splits as contamination (error over the sigma of the *collected* time) times precision
+      (that sigma over the reference one), so both clean data and enough of it pay;
+    * the logarithm has no flat cap: a 10x worse alignment always costs ``ln 10 = 2.3`` more, from
+      arcseconds to the worst error (no estimate: azimuth 180 deg, latitude 90 deg, about -7.7 for a
+      navigation IMU), so finishing at once is the worst policy, not a safe one;
+    * ``1 +`` keeps a lucky near-zero error from paying without bound.  On still data ``z2`` is
+      about ``reference_s / T`` for ``T`` s collected (white noise), so another second is worth
+      ``0.5 reference_s / (T (T + reference_s))``: 0.004 at ``T = reference_s = 60`` s, the default
+      ``time_cost`` of 0.005 per second puts the best finishing time near 50 s of still data.
+
+    ``info`` carries ``reward_time`` and ``reward_accuracy`` by name (they add up to the reward).
 
     ## Starting State
-    A random latitude in ``lat_range_deg``, azimuth in [0, 360), ground slope within +-3 deg, the
-    scenario's random events and the IMU's random errors, all drawn from ``self.np_random``; the
-    vehicle has settled for ``settle_s``.
+    A latitude uniform in ``lat_range_deg``, vehicle azimuth in [0, 360) deg, ground slope within +-3 deg
+    along and across, the day's disturbances (``disturbances``) and the IMU's random errors, all drawn
+    from ``self.np_random``; the vehicle has settled for ``settle_s`` and the first stretch is observed.
 
     ## Episode End
-    Terminated on ``finish``; truncated (and scored as if finished) at ``max_time_s``.
+    Terminated on ``finish``.  Truncated after ``max_time_s / decision_s`` steps (the registered
+    ``max_episode_steps``), scored as if finished on the last step.  Under a shorter outer
+    ``TimeLimit`` the env cannot know the episode ends (gymnasium sets ``truncated`` after ``step``
+    returns); :class:`ScoreOnTruncation` (registered after ``TimeLimit``) adds the score of
+    :meth:`score_if_finished` on truncation.  ``step`` after
+    the end raises ``RuntimeError``.
+
+    ## Info
+    IMU-only: ``time_s`` (elapsed), ``collected_s``, ``step``, ``action``, ``reward_time``,
+    ``reward_accuracy``, ``scored``.  Truth (named ``truth_...``, for analysis and the oracle
+    baseline only): ``truth_latitude_deg``, ``truth_azimuth_deg``, ``truth_wind_m_s``,
+    ``truth_events``; of the stretch just observed ``truth_still_fraction`` (the simulation's label;
+    wind counts as disturbed), ``truth_disturbed_fraction``, ``truth_rotation_rad`` (its turn);
+    ``truth_expected_z2`` and ``truth_expected_z2_if_collect`` (the ``z2`` expected from the true turns
+    and the IMU's sigma now, and with the stretch added); at the end ``truth_azimuth_error_arcsec``,
+    ``truth_latitude_error_arcsec``, ``truth_z2``.
 
     ## Arguments
     | argument | default | meaning |
     |---|---|---|
-    | ``imu`` | ``"navigation"`` | IMU preset or TOML file |
-    | ``scenario`` | ``"mixed"`` | disturbance scenario, preset or TOML |
-    | ``decision_s`` | 0.5 | seconds of data per step |
-    | ``max_time_s`` | 120 | episode time limit after settling |
-    | ``settle_s`` | 5 | settling before the first step |
-    | ``target_s`` | 60 | averaging time the observation's index 7 is scaled by |
-    | ``time_cost`` | 0.005 | reward per simulated second waited |
-    | ``error_scale_arcsec`` | 600 | azimuth error worth a reward of -1 |
-    | ``error_cap`` | 10 | largest accuracy penalty |
-    | ``lat_range_deg`` | (-60, 60) | latitude range |
-    | ``timestep`` | 0.0025 | physics timestep, s |
-    | ``render_mode`` | None | ``"rerun"``: record the episode (``rrd_path``) |
+    | ``imu`` | ``"navigation"`` | IMU preset or TOML file (not ``"ideal"``: the reward's scale is the IMU's noise) |
+    | ``disturbances`` | ``"random"`` | the day's law: ``calm``, ``busy``, ``random``, ``windy``, or a distribution |
+    | ``scenario`` | None | a fixed scenario preset or TOML file instead (the same schedule every episode) |
+    | ``decision_s`` | 0.5 | seconds of data per step (a whole number of 5 ms IMU samples) |
+    | ``max_time_s`` | 120 | episode time limit after settling, s |
+    | ``settle_s`` | 5 | settling before the first stretch, s (> 0) |
+    | ``reference_s`` | 60 | averaging time of the reward's reference sigma, s |
+    | ``time_cost`` | 0.005 | reward per simulated second spent deciding |
+    | ``lat_range_deg`` | (-60, 60) | latitude range, deg |
+    | ``timestep`` | 0.0025 | physics timestep, s (divides the 5 ms IMU interval) |
+    | ``obs_mode`` | ``"summary"`` | ``"summary"`` or ``"window"`` |
+    | ``render_mode`` | None | ``"rerun"``: record the episode to ``rrd_path``; ``"rgb_array"``: offscreen image |
     | ``rrd_path`` | ``"align_timing.rrd"`` | where ``render_mode="rerun"`` writes |
+    | ``width``, ``height`` | 480, 360 | image size of ``"rgb_array"``, pixels |
+
+    ## Version History
+    * v1: disturbances drawn per episode from documented laws (a difficulty ladder of registered
+      variants); reward relative to the IMU's own attainable sigma, azimuth and latitude, logarithmic
+      without a cap, a time cost that matters; scored however the episode ends; IMU-only observations
+      with consistency features and a raw-window mode; truth only under ``truth_`` keys; arguments
+      checked in the constructor; ``step`` after the end refused.
+    * v0: the fixed ``mixed`` preset (wind all the time, so the stillness truth was never true), a
+      linear azimuth penalty capped at 6000 arcsec and a negligible time cost (issue 13).  The v0 id
+      now builds this class on the ``mixed`` preset, for old scripts only; its numbers are not v0's.
     """
 
-    metadata = {"render_modes": ["rerun"], "render_fps": 2}
+    metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 2}
 
     def __init__(
         self,
         imu="navigation",
-        scenario="mixed",
+        disturbances="random",
+        scenario=None,
         decision_s=0.5,
         max_time_s=120.0,
         settle_s=5.0,
-        target_s=60.0,
+        reference_s=60.0,
         time_cost=0.005,
-        error_scale_arcsec=600.0,
-        error_cap=10.0,
         lat_range_deg=(-60.0, 60.0),
         timestep=2.5e-3,
+        obs_mode="summary",
         render_mode=None,
         rrd_path="align_timing.rrd",
+        width=480,
+        height=360,
     ):
-        if render_mode not in (None, "rerun"):
-            raise ValueError(f"render_mode {render_mode!r} is not one of None, 'rerun'")
-        for name, v in (
-            ("decision_s", decision_s),
-            ("max_time_s", max_time_s),
-            ("target_s", target_s),
-            ("error_scale_arcsec", error_scale_arcsec),
-            ("error_cap", error_cap),
-        ):
-            if not (math.isfinite(v) and v > 0):
-                raise ValueError(f"{name} {v!r} must be finite and > 0")
-        self.imu, self.scenario = imu, scenario
-        self.decision_s, self.max_time_s, self.settle_s = float(decision_s), float(max_time_s), float(settle_s)
-        self.target_s, self.time_cost = float(target_s), float(time_cost)
-        self.error_scale, self.error_cap = float(error_scale_arcsec), float(error_cap)
-        self.lat_range_deg, self.timestep = tuple(lat_range_deg), float(timestep)
-        self.render_mode, self.rrd_path = render_mode, rrd_path
+        if render_mode not in (None, *self.metadata["render_modes"]):
+            raise ValueError(f"render_mode {render_mode!r} is not one of None, 'rerun', 'rgb_array'")
+        if obs_mode not in OBS_MODES:
+            raise ValueError(f"obs_mode {obs_mode!r} is not one of {', '.join(map(repr, OBS_MODES))}")
+        self.decision_s = _positive("decision_s", decision_s)
+        self.max_time_s = _positive("max_time_s", max_time_s)
+        self.settle_s = _positive("settle_s", settle_s)
+        self.reference_s = _positive("reference_s", reference_s)
+        self.time_cost = _positive("time_cost", time_cost, allow_zero=True)
+        self.timestep = _positive("timestep", timestep)
+        dt_out = 1.0 / IMU_RATE_HZ
+        ratio = dt_out / self.timestep
+        if self.timestep > dt_out or abs(ratio - round(ratio)) > 1e-9 * ratio:
+            raise ValueError(
+                f"timestep {timestep!r} s must divide the IMU interval {dt_out:g} s a whole number of times"
+            )
+        k = self.decision_s / dt_out
+        if abs(k - round(k)) > 1e-9 * k or round(k) < 2:
+            raise ValueError(f"decision_s {decision_s!r} must be a whole number (>= 2) of {dt_out:g} s IMU samples")
+        if self.decision_s > self.max_time_s:
+            raise ValueError(f"decision_s {decision_s!r} s must not exceed max_time_s {max_time_s!r} s")
+        if self.settle_s + self.max_time_s > MAX_RUN_S:
+            raise ValueError(f"settle_s + max_time_s = {self.settle_s + self.max_time_s:g} s is beyond {MAX_RUN_S:g} s")
+        self.lat_range_deg = _lat_range(lat_range_deg)
+        try:
+            spec = resolve_imu(imu)
+        except ValueError as exc:
+            raise ValueError(f"imu {imu!r}: {exc}") from None
+        if spec is None:
+            raise ValueError("imu 'ideal' has no noise to set the reward's scale: give a preset or a TOML file")
+        self.imu, self.imu_spec = imu, spec
+        if isinstance(disturbances, str):
+            if disturbances not in LEVELS:
+                raise ValueError(f"disturbances {disturbances!r} is not one of {', '.join(LEVELS)}")
+            self.distribution = LEVELS[disturbances]
+        elif isinstance(disturbances, ScenarioDistribution):
+            self.distribution = disturbances
+        else:
+            raise ValueError(f"disturbances {disturbances!r} must be a level name or a ScenarioDistribution")
+        self.disturbances, self.scenario = disturbances, scenario
+        if scenario is not None:
+            try:
+                load_scenario(scenario, self.run_length_s, 0)  # refuse a bad scenario now, not mid-training
+            except ValueError as exc:
+                raise ValueError(f"scenario {scenario!r}: {exc}") from None
+        for name, v in (("width", width), ("height", height)):
+            if isinstance(v, bool) or not isinstance(v, int) or not 16 <= v <= 4096:
+                raise ValueError(f"{name} {v!r} must be a whole number of pixels in [16, 4096]")
+        if not isinstance(rrd_path, str) or not rrd_path:
+            raise ValueError(f"rrd_path {rrd_path!r} must be a file path")
+        self.obs_mode, self.render_mode, self.rrd_path = obs_mode, render_mode, rrd_path
+        self.width, self.height = width, height
+        self.max_steps = int(round(self.max_time_s / self.decision_s))
+        self.samples_per_step = int(round(k))
+        n = len(SUMMARY_FEATURES) + (6 * self.samples_per_step if obs_mode == "window" else 0)
         self.action_space = spaces.Discrete(3)
-        self.observation_space = spaces.Box(-30.0, 30.0, shape=(9,), dtype=np.float32)
-        self._tb = None
+        self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
+        self._episode: _Episode | None = None
         self._recorder = None
-        load_scenario(scenario, settle_s + max_time_s, 0)  # refuse a bad scenario now, not mid-training
+        self._renderer = None
+        self._done = True
+        self._started = False
 
-    # ------------------------------------------------------------------
+    @property
+    def run_length_s(self) -> float:
+        """Simulated time of a whole episode, settling included, s."""
+        return self.settle_s + self.max_time_s + 1.0
+
+    # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         rng = self.np_random
         lat = float(rng.uniform(*self.lat_range_deg))
         site = Site(lat, 30.0, float(rng.uniform(0, 360)), float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
+        sc = self.distribution.draw(self.run_length_s, rng) if self.scenario is None else None
         run_seed = int(rng.integers(2**31))
-        # The episode's run: its scenario spans settling, the time limit and one more stretch.
-        exp = Experiment(
-            site=site,
-            imu=self.imu,
-            duration=self.max_time_s + self.decision_s,
-            settle=self.settle_s,
-            timestep=self.timestep,
-            seed=run_seed,
-            scenario=self.scenario,
-        )
-        sim = Simulation.of(exp)
-        self._tb, sc = sim.vehicle, sim.scenario
-        self._events = sc.events()
-        self._sig_a, self._sig_w = detector_sigmas(self._tb.imu_spec, self._tb.dt_out)
-        spec = self._tb.imu_spec
-        self._arw = float(spec.errors_for_alignment()["arw"]) if spec is not None else 0.0
-        self._w = align.window_samples(min(DETECT_WINDOW_S, self.decision_s / 2), self._tb.dt_out)
-        self._collected = WindowSums()  # the stretches collected so far, with the chassis truth
-        self._t = 0.0
-        if self.render_mode == "rerun":
-            self._start_recording(sc)
-        for chunk in self._tb.stream(self.settle_s):
-            self._render_chunk(chunk)
-        self._last = self._advance()
-        return self._observe(), {"latitude_deg": lat, "scenario_events": len(self._events)}
+        key = (site, run_seed)
+        self._close_recording()
+        if self._episode is None or self._episode.key != key or self.render_mode == "rerun":
+            self._episode = self._new_episode(key, site, run_seed, sc)
+        ep = self._episode
+        self._site, self._scenario = site, ep.sim.scenario
+        self._events = self._scenario.events()
+        self._sigma_ref = self._sigma(self.reference_s)
+        self._collected = WindowSums()
+        self._score_cache = None
+        self._rotation_sum_b = np.zeros(3)
+        self._step, self._prev_collected, self._done, self._started = 0, False, False, True
+        self._stretch = ep.stretch(0)
+        obs = self._observe()
+        return obs, self._info(SKIP, 0.0, 0.0)
 
     def step(self, action):
-        if self._tb is None:
+        if not self._started:
             raise RuntimeError("call reset() before step()")
+        if self._done:
+            raise RuntimeError("the episode has ended (terminated or truncated): call reset() before step()")
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not one of 0 (skip), 1 (collect), 2 (finish)")
         action = int(action)
-        if action == COLLECT:
-            rec = self._last
-            self._collected.add(rec.specific_force, rec.rate, frames.quat_to_dcm(rec.q_nb))
-        r_time = -self.time_cost * self.decision_s
-        info = {
-            "reward_time": r_time,
-            "reward_accuracy": 0.0,
-            "collected_s": self._collected.n * self._tb.dt_out,
-            "still_fraction": float(self._last.extras["still"].mean()),
-            "action": action,
-        }
         self._log_decision(action)
-        terminated = action == FINISH
-        truncated = False
+        r_time, terminated, truncated = 0.0, action == FINISH, False
         if not terminated:
-            self._t += self.decision_s
-            truncated = self._t >= self.max_time_s - 1e-9
-            self._last = self._advance()
+            if action == COLLECT:
+                s = self._stretch
+                self._collected.add(s.f_b, s.w_b, s.dcm_nb)
+                self._rotation_sum_b = self._rotation_sum_b + s.rotation_b
+            self._prev_collected = action == COLLECT
+            r_time = -self.time_cost * self.decision_s
+            self._step += 1
+            truncated = self._step >= self.max_steps
+            if not truncated:
+                self._stretch = self._episode.stretch(self._step)
+        r_acc = 0.0
         if terminated or truncated:
-            r_acc, err = self._score()
-            info["reward_accuracy"], info["azimuth_error_arcsec"] = r_acc, err
+            self._done = True
+            r_acc = self._score()["reward"]
             self._close_recording()
-        reward = r_time + info["reward_accuracy"]
-        return self._observe(), float(reward), terminated, truncated, info
+        obs = self._observe()
+        info = self._info(action, r_time, r_acc)
+        return obs, float(r_time + r_acc), terminated, truncated, info
 
     def render(self):
-        """With ``render_mode="rerun"`` the episode is written to ``rrd_path`` as it runs."""
-        return None
+        """``"rgb_array"``: an image of the scene now (MuJoCo offscreen; ``MUJOCO_GL=egl`` works headless).
+        ``"rerun"``: the episode is written to ``rrd_path`` as it runs, so this returns None."""
+        if self.render_mode != "rgb_array" or self._episode is None:
+            return None
+        import mujoco
+
+        v = self._episode.vehicle
+        if self._renderer is None:
+            self._renderer = mujoco.Renderer(v.model, self.height, self.width)
+            self._camera = mujoco.MjvCamera()
+            self._camera.lookat[:] = v.data.xpos[v.model.body("chassis").id]
+            self._camera.distance, self._camera.azimuth, self._camera.elevation = 7.0, 135.0, -20.0
+        self._renderer.update_scene(v.data, self._camera)
+        return self._renderer.render()
 
     def close(self):
         self._close_recording()
+        if self._renderer is not None:
+            self._renderer.close()
+            self._renderer = None
 
-    # ------------------------------------------------------------------
-    def _advance(self):
-        parts = list(self._tb.stream(self.decision_s))
-        for p in parts:
-            self._render_chunk(p)
-        from .sim import ImuRecord
-
-        return ImuRecord.concatenate(parts)
-
-    def _observe(self) -> np.ndarray:
-        rec = self._last
-        f, w = rec.specific_force, rec.rate
-        stats = []
-        for name in align.DETECTORS:
-            s = align.detector_statistic(name, f, w, self._w, self._sig_a, self._sig_w)
-            stats.append(np.log10(max(np.nanmedian(s), 1e-12)))
-        w_std = np.std(np.linalg.norm(w, axis=1))
-        f_std = np.std(np.linalg.norm(f, axis=1))
-        t_col = self._collected.n * self._tb.dt_out
-        lat = math.radians(np.mean(self.lat_range_deg))
-        if t_col > 0 and self._arw > 0:
-            sig = self._arw / (earth.OMEGA_IE * math.cos(lat) * math.sqrt(t_col)) * ARCSEC_PER_RAD
+    # ------------------------------------------------------------------ the episode
+    def _new_episode(self, key, site, run_seed, sc) -> _Episode:
+        exp = Experiment(
+            site=site,
+            imu=self.imu,
+            duration=self.max_time_s + 1.0,
+            settle=self.settle_s,
+            timestep=self.timestep,
+            imu_rate_hz=IMU_RATE_HZ,
+            seed=run_seed,
+            scenario=self.scenario or "calm",
+        )
+        if self.scenario is not None:
+            sim = Simulation.of(exp)
         else:
-            sig = 1e6 if t_col == 0 else 1e-6
-        obs = stats + [
-            np.log10(w_std + 1e-15),
-            np.log10(f_std + 1e-15),
-            self._t / self.max_time_s,
-            t_col / self.target_s,
-            np.log10(sig),
-        ]
-        return np.clip(np.asarray(obs, dtype=np.float32), -30.0, 30.0)
+            # A drawn day: Simulation.of loads scenarios by name, so the vehicle is built here exactly as
+            # it builds it, with the drawn disturbances.
+            vehicle = ParkedVehicle(
+                exp.site,
+                exp.mount,
+                self.imu_spec,
+                exp.timestep,
+                exp.imu_rate_hz,
+                seed=exp.seed,
+                disturbances=sc.disturbances,
+            )
+            sim = Simulation(exp, sc, vehicle)
+        recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
+        return _Episode(key, sim, self, recorder)
 
-    def _score(self) -> tuple[float, float]:
+    def _sigma(self, t_s: float) -> np.ndarray:
+        """(latitude, azimuth) 1-sigma, rad, this IMU attains on still data over ``t_s`` s here (truth geometry)."""
+        cache = self._episode.sigma_cache
+        n = int(round(t_s * IMU_RATE_HZ))
+        if n not in cache:
+            cache[n] = self._sigma_now(t_s)
+        return cache[n]
+
+    def _sigma_now(self, t_s: float) -> np.ndarray:
+        dcm = self._episode.dcm_ns0
+        lat = self._site.lat_rad
+        f_b = dcm.T @ np.array([0.0, 0.0, earth.normal_gravity(lat)])
+        w_b = dcm.T @ (earth.OMEGA_IE * np.array([0.0, math.cos(lat), math.sin(lat)]))
+        s = align.predicted_sigma(dcm, lat, imu_errors(self.imu_spec, t_s, f_b, w_b), t_s)
+        return np.array([float(s["latitude"]), float(s["azimuth"])])
+
+    def _expected_z2(self, rotation_sum_b, n: int) -> float:
+        """``z2`` expected from the true turns of the collected stretches and the IMU's sigma over them."""
+        if n < 2:
+            return self._z2(math.pi, math.pi / 2)
+        t = n * self._episode.vehicle.dt_out
+        ep = self._episode
+        if ep.jacobian is None:
+            ep.jacobian = align.error_jacobian(ep.dcm_ns0, self._site.lat_rad)[:2, :3]
+        motion = ep.jacobian @ (rotation_sum_b / t)
+        return float(0.5 * np.sum((motion**2 + self._sigma(t) ** 2) / self._sigma_ref**2))
+
+    def _z2(self, e_az: float, e_lat: float) -> float:
+        return 0.5 * ((e_az / self._sigma_ref[1]) ** 2 + (e_lat / self._sigma_ref[0]) ** 2)
+
+    def score_if_finished(self) -> dict:
+        """What finishing now would score: ``reward`` (the accuracy reward), ``z2`` and the errors
+        ``azimuth_error_arcsec``, ``latitude_error_arcsec`` (truth: for :class:`ScoreOnTruncation` and
+        analysis, not for a policy)."""
+        if not self._started:
+            raise RuntimeError("call reset() before score_if_finished()")
+        s = self._score()
+        return {
+            "reward": s["reward"],
+            "z2": s["z2"],
+            "azimuth_error_arcsec": s["e_az"] * ARCSEC_PER_RAD,
+            "latitude_error_arcsec": s["e_lat"] * ARCSEC_PER_RAD,
+        }
+
+    def _score(self) -> dict:
+        """The alignment on the collected samples against the truth (kept per collected count: the
+        collected set only grows within an episode)."""
         c = self._collected
-        if c.n < 2:
-            return -self.error_cap, math.nan
-        try:
-            est = align.coarse_align(c.f_mean_b, c.w_mean_b)
-        except ValueError:
-            return -self.error_cap, math.nan
-        az_true = frames.euler_from_dcm(frames.mean_dcm(c.dcm_sum_nb))[0]
-        az = frames.euler_from_dcm(est.dcm @ self._tb.scene.mount.dcm_bs.T)[0]
-        err = float(wrap_pi(az - az_true)) * ARCSEC_PER_RAD
-        return -min(abs(err) / self.error_scale, self.error_cap), err
+        if self._score_cache is not None and self._score_cache[0] == c.n:
+            return self._score_cache[1]
+        e_az, e_lat = math.pi, math.pi / 2  # no estimate: the largest errors there are
+        if c.n >= 2:
+            est = coarse_align_batch(c.f_mean_b[None], c.w_mean_b[None])
+            if est["valid"][0]:
+                az_true = frames.euler_from_dcm(frames.mean_dcm(c.dcm_sum_nb))[0]
+                az = frames.euler_from_dcm(est["dcm"][0] @ self._episode.dcm_bs.T)[0]
+                e_az = float(wrap_pi(az - az_true))
+                e_lat = float(est["latitude"][0] - self._site.lat_rad)
+        z2 = self._z2(e_az, e_lat)
+        out = {"reward": -0.5 * math.log1p(z2), "z2": z2, "e_az": e_az, "e_lat": e_lat}
+        self._score_cache = (c.n, out)
+        return out
+
+    # ------------------------------------------------------------------ observation and info
+    def _observe(self) -> np.ndarray:
+        s, c, ep = self._stretch, self._collected, self._episode
+        dt = ep.vehicle.dt_out
+        k = len(s.f_b)
+        obs = np.empty(len(SUMMARY_FEATURES))
+        obs[:8] = s.features[:8]
+        if c.n:
+            grow = math.sqrt(1.0 + k / c.n)  # the collected mean's own noise
+            obs[8] = _log10(np.linalg.norm(s.f_b.mean(axis=0) - c.f_mean_b) / (ep.sd_f * grow))
+            obs[9] = _log10(np.linalg.norm(s.w_b.mean(axis=0) - c.w_mean_b) / (ep.sd_w * grow))
+        else:
+            obs[8] = obs[9] = 0.0
+        obs[10] = s.features[8]
+        t_col = c.n * dt
+        obs[11] = self._step * self.decision_s / self.max_time_s
+        obs[12] = t_col / self.reference_s
+        obs[13] = 0.5 * math.log10(self.reference_s / t_col) if c.n else 3.0
+        obs[14] = float(c.n > 0)
+        obs[15] = float(self._prev_collected)
+        if self.obs_mode == "window":
+            x = np.concatenate(
+                [(s.f_b - s.f_b.mean(axis=0)) / ep.sig_a, (s.w_b - s.w_b.mean(axis=0)) / ep.sig_w], axis=1
+            )
+            obs = np.concatenate([obs, (np.sign(x) * np.log10(1.0 + np.abs(x))).ravel()])
+        return np.clip(obs, -OBS_BOUND, OBS_BOUND).astype(np.float32)
+
+    def _info(self, action: int, r_time: float, r_acc: float) -> dict:
+        s, c, ep = self._stretch, self._collected, self._episode
+        wind = [d for d in self._scenario.disturbances if type(d).__name__ == "Wind"]
+        info = {
+            "step": self._step,
+            "action": action,
+            "time_s": self._step * self.decision_s,
+            "collected_s": c.n * ep.vehicle.dt_out,
+            "reward_time": r_time,
+            "reward_accuracy": r_acc,
+            "scored": self._done,
+            "truth_latitude_deg": self._site.lat_deg,
+            "truth_azimuth_deg": self._site.azimuth_deg % 360.0,
+            "truth_wind_m_s": float(wind[0].mean_speed_m_s) if wind else 0.0,
+            "truth_events": len(self._events),
+            "truth_still_fraction": s.still_fraction,
+            "truth_disturbed_fraction": s.disturbed_fraction,
+            "truth_rotation_rad": float(np.linalg.norm(s.rotation_b)),
+            "truth_expected_z2": self._expected_z2(self._rotation_sum_b, c.n),
+            "truth_expected_z2_if_collect": self._expected_z2(self._rotation_sum_b + s.rotation_b, c.n + len(s.f_b)),
+        }
+        if self._done:
+            score = self._score()
+            info["truth_azimuth_error_arcsec"] = score["e_az"] * ARCSEC_PER_RAD
+            info["truth_latitude_error_arcsec"] = score["e_lat"] * ARCSEC_PER_RAD
+            info["truth_z2"] = score["z2"]
+        return info
 
     # ------------------------------------------------------------------ rendering (Rerun)
-    def _start_recording(self, sc):
+    def _start_recording(self, sim):
         from .recording import RunRecorder
 
-        self._close_recording()
         self._recorder = RunRecorder(self.rrd_path)
-        self._recorder.log_scene_geometry(self._tb.model)
-        if self._events:
-            self._recorder.log_events([e[0] for e in self._events], [e[2] for e in self._events])
-
-    def _render_chunk(self, chunk):
-        if self._recorder is not None:
-            self._recorder.log_chunk(chunk)
+        self._recorder.log_scene_geometry(sim.vehicle.model)
+        events = sim.scenario.events()
+        if events:
+            self._recorder.log_events([e[0] for e in events], [e[2] for e in events])
+        return self._recorder
 
     def _log_decision(self, action):
         if self._recorder is not None:
-            names = {SKIP: "agent: skip", COLLECT: "agent: collect", FINISH: "agent: finish"}
-            self._recorder.log_events([self._tb.time], [names[action]])
+            self._recorder.log_events([self._episode.vehicle.time], [f"agent: {ACTIONS[action]}"])
 
     def _close_recording(self):
         if self._recorder is not None:
             self._recorder.close()
             self._recorder = None
+            if self._episode is not None:
+                self._episode.recorder = None
+
+
+class ScoreOnTruncation(gym.Wrapper, gym.utils.RecordConstructorArgs):
+    """Score an episode that an outer ``TimeLimit`` cuts short (wrap it outside the ``TimeLimit``).
+
+    Gymnasium's ``TimeLimit`` sets ``truncated`` after the environment's ``step`` has returned, so the
+    environment cannot add its accuracy score itself; when an episode is truncated and was not
+    scored, this wrapper adds :meth:`AlignTimingEnv.score_if_finished` to the reward and to ``info``
+    (``reward_accuracy``, ``scored``, and the ``truth_`` errors, as a finished episode has them).
+    Registered after the ``TimeLimit`` for every id, so ``gym.make(id, max_episode_steps=n)`` scores
+    at step n.
+    """
+
+    def __init__(self, env):
+        gym.utils.RecordConstructorArgs.__init__(self)
+        gym.Wrapper.__init__(self, env)
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        if truncated and not terminated and not info.get("scored", True):
+            score = self.env.unwrapped.score_if_finished()
+            info = dict(info)
+            info["reward_accuracy"], info["scored"], info["truth_z2"] = score["reward"], True, score["z2"]
+            info["truth_azimuth_error_arcsec"] = score["azimuth_error_arcsec"]
+            info["truth_latitude_error_arcsec"] = score["latitude_error_arcsec"]
+            reward = float(reward + score["reward"])
+        return obs, reward, terminated, truncated, info
+
+
+def _positive(name: str, value, allow_zero: bool = False) -> float:
+    try:
+        v = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} {value!r} must be a number") from None
+    if isinstance(value, bool) or not math.isfinite(v) or v < 0 or (v == 0 and not allow_zero):
+        raise ValueError(f"{name} {value!r} must be finite and {'>= 0' if allow_zero else '> 0'}")
+    return v
+
+
+def _lat_range(value) -> tuple[float, float]:
+    limit = math.degrees(align.POLE_LATITUDE_LIMIT)
+    try:
+        lo, hi = (float(x) for x in value)
+    except (TypeError, ValueError):
+        raise ValueError(f"lat_range_deg {value!r} must be two numbers (low, high) in deg") from None
+    if not (math.isfinite(lo) and math.isfinite(hi) and -limit <= lo <= hi <= limit):
+        raise ValueError(f"lat_range_deg {value!r} must be finite, low <= high, within +-{limit:g} deg")
+    return lo, hi

@@ -14,7 +14,7 @@ import sys
 from ins_testbed import version
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "detect", "review")
+COMMANDS = ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "detect", "review", "rl")
 
 
 class _Parser(argparse.ArgumentParser):

@@ -1,0 +1,183 @@
+"""Scripted policies for :class:`ins_testbed.envs.align_timing.AlignTimingEnv`, with the agent's interface.
+
+Every policy has ``reset(env, seed)`` (called after each ``env.reset``; ``env`` is the unwrapped
+environment, for its ``decision_s`` and limits) and ``act(obs, info) -> action``.  All but the oracle
+decide from the observation and the IMU-only ``info`` keys (``time_s``, ``collected_s``); the oracle
+reads ``truth_`` keys and is an upper bound, not a method.
+
+==========================  ==========================================================================
+name                        policy
+==========================  ==========================================================================
+``random``                  uniform over skip, collect, finish (seeded by the episode's seed)
+``collect-everything``      collect every stretch until the episode's limit
+``finish-immediately``      finish at the first step (aligns on nothing: the worst score there is)
+``clock``                   skip until ``delay_s``, collect for ``window_s``, finish (a fixed schedule)
+``shoe``, ``mv``, ``mag``,  collect where the detector's median statistic over the stretch is below
+``are``                     ``threshold`` (log10 of its ratio to the 1e-3 false-alarm threshold), finish
+                            once ``target_s`` seconds are collected
+``oracle``                  collect where the true turns say the stretch lowers the expected error
+                            (``truth_expected_z2_if_collect < truth_expected_z2``), finish once
+                            ``target_s`` seconds are collected (upper bound: reads the truth)
+==========================  ==========================================================================
+
+The parameters of ``clock``, the detectors and ``oracle`` are tuned on training seeds only
+(:func:`ins_testbed.envs.rl_evaluation.tune`, ``ins-testbed rl tune``); :data:`TUNED` holds the values
+found, with the seeds they were found on, and :func:`make_policy` uses them.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .align_timing import COLLECT, FINISH, SKIP, SUMMARY_FEATURES
+
+DETECTOR_FEATURE = {n: SUMMARY_FEATURES.index(f"{n}_median") for n in ("shoe", "mv", "mag", "are")}
+
+
+class Policy:
+    """Base class: ``reset(env, seed)`` at the start of an episode, ``act(obs, info)`` every step."""
+
+    name = "policy"
+    #: True only for policies that read ``truth_`` keys of ``info`` (upper bounds, not methods).
+    reads_truth = False
+
+    def reset(self, env, seed: int | None = None) -> None:
+        self.env = env
+
+    def act(self, obs, info) -> int:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+    def params(self) -> dict:
+        """The policy's parameters (for the evaluation's JSON)."""
+        return {}
+
+
+class RandomPolicy(Policy):
+    name = "random"
+
+    def reset(self, env, seed=None):
+        super().reset(env, seed)
+        self.rng = np.random.default_rng([0 if seed is None else int(seed), 7])
+
+    def act(self, obs, info):
+        return int(self.rng.integers(3))
+
+
+class CollectEverything(Policy):
+    name = "collect-everything"
+
+    def act(self, obs, info):
+        return COLLECT
+
+
+class FinishImmediately(Policy):
+    name = "finish-immediately"
+
+    def act(self, obs, info):
+        return FINISH
+
+
+class ClockOnly(Policy):
+    """Collect from ``delay_s`` for ``window_s`` seconds of episode time, then finish: a fixed schedule."""
+
+    name = "clock"
+
+    def __init__(self, delay_s: float = 0.0, window_s: float = 60.0):
+        self.delay_s, self.window_s = float(delay_s), float(window_s)
+
+    def act(self, obs, info):
+        t = info["time_s"]
+        if t >= self.delay_s + self.window_s - 1e-9:
+            return FINISH
+        return COLLECT if t >= self.delay_s - 1e-9 else SKIP
+
+    def params(self):
+        return {"delay_s": self.delay_s, "window_s": self.window_s}
+
+
+class _Targeted(Policy):
+    def __init__(self, target_s: float = 60.0):
+        self.target_s = float(target_s)
+
+    def done(self, info) -> bool:
+        return info["collected_s"] >= self.target_s - 1e-9
+
+
+class DetectorPolicy(_Targeted):
+    """Collect where a stillness detector's median statistic is below ``threshold`` (log10 of its
+    ratio to the detector's 1e-3 false-alarm threshold); finish once ``target_s`` s are collected."""
+
+    def __init__(self, detector: str = "shoe", threshold: float = 0.0, target_s: float = 60.0):
+        if detector not in DETECTOR_FEATURE:
+            raise ValueError(f"detector {detector!r} is not one of {', '.join(DETECTOR_FEATURE)}")
+        super().__init__(target_s)
+        self.detector, self.threshold = detector, float(threshold)
+        self.name = detector
+        self._i = DETECTOR_FEATURE[detector]
+
+    def act(self, obs, info):
+        if self.done(info):
+            return FINISH
+        return COLLECT if obs[self._i] < self.threshold else SKIP
+
+    def params(self):
+        return {"detector": self.detector, "threshold": self.threshold, "target_s": self.target_s}
+
+
+class Oracle(_Targeted):
+    """Upper bound: collect where the stretch's true turn lowers the expected ``z2``; reads the truth."""
+
+    name = "oracle"
+    reads_truth = True
+
+    def act(self, obs, info):
+        if self.done(info):
+            return FINISH
+        return COLLECT if info["truth_expected_z2_if_collect"] < info["truth_expected_z2"] else SKIP
+
+    def params(self):
+        return {"target_s": self.target_s}
+
+
+#: Parameters tuned on training seeds (``ins-testbed rl tune``), by environment id; the seeds they were
+#: tuned on are recorded with them.  Ids not listed use the defaults of each class.
+TUNED: dict[str, dict] = {}
+
+#: Names :func:`make_policy` knows.
+BASELINES = ("random", "collect-everything", "finish-immediately", "clock", "shoe", "mv", "mag", "are", "oracle")
+
+
+def make_policy(name: str, env_id: str | None = None, **params) -> Policy:
+    """A baseline by name, with its tuned parameters for ``env_id`` (from :data:`TUNED`) unless given."""
+    tuned = dict(TUNED.get(env_id or "", {}).get(name, {}).get("params", {}))
+    tuned.update(params)
+    if name == "random":
+        return RandomPolicy()
+    if name == "collect-everything":
+        return CollectEverything()
+    if name == "finish-immediately":
+        return FinishImmediately()
+    if name == "clock":
+        return ClockOnly(**tuned)
+    if name in DETECTOR_FEATURE:
+        tuned.pop("detector", None)
+        return DetectorPolicy(name, **tuned)
+    if name == "oracle":
+        return Oracle(**tuned)
+    raise ValueError(f"policy {name!r} is not one of {', '.join(BASELINES)} (or a saved model file)")
+
+
+def parameter_grid(name: str) -> list[dict]:
+    """The candidate parameters :func:`ins_testbed.envs.rl_evaluation.tune` tries for a baseline."""
+    targets = (20.0, 40.0, 60.0, 90.0, 1e9)
+    if name == "clock":
+        return [
+            {"delay_s": d, "window_s": w}
+            for d in (0.0, 10.0, 20.0, 40.0, 60.0)
+            for w in (15.0, 30.0, 45.0, 60.0, 90.0, 120.0)
+        ]
+    if name in DETECTOR_FEATURE:
+        return [{"threshold": t, "target_s": s} for t in (-0.25, 0.0, 0.25, 0.5, 1.0, 2.0) for s in targets]
+    if name == "oracle":
+        return [{"target_s": s} for s in targets]
+    return [{}]

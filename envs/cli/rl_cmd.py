@@ -1,0 +1,258 @@
+"""``ins-testbed rl``: evaluate, tune and train policies of the AlignTiming gymnasium environment.
+
+* ``rl evaluate``: policies on held-out seeds (>= 1000000), paired against a reference policy;
+* ``rl tune``: the baselines' parameters on training seeds (< 1000000);
+* ``rl train``: PPO (stable-baselines3, the optional ``rl`` extra) on training seeds.
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import math
+from pathlib import Path
+
+from ._args import positive_int, seed
+
+#: ``--policy all``: every baseline, in the order the table lists them.
+ALL = "all"
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "rl",
+        help="evaluate, tune or train policies of the AlignTiming gymnasium environment",
+        description="Evaluate policies of InsTestbed/AlignTiming on held-out seeds, tune the baselines on "
+        "training seeds, or train PPO (needs the rl extra: pip install -e '.[rl]').  Training and tuning "
+        "seeds are [0, 1000000); evaluation seeds start at 1000000.",
+    )
+    rl = p.add_subparsers(dest="rl_command", metavar="ACTION")
+    p.set_defaults(func=lambda a: _missing(p))
+
+    e = rl.add_parser(
+        "evaluate",
+        help="policies on held-out seeds: return +- SE, errors, time, failures, paired differences",
+        description="Run each policy on the same held-out seeds (seed by seed, so the comparison is paired) "
+        "and print mean return +- standard error, median and 95th-percentile azimuth and latitude errors, "
+        "mean time to finish, failure rate and the paired difference (and its SE) against the reference.",
+    )
+    _common(e)
+    e.add_argument(
+        "--policy",
+        action="append",
+        metavar="NAME|FILE",
+        help="a baseline (random, collect-everything, finish-immediately, clock, shoe, mv, mag, are, oracle), "
+        "'all' of them, or a saved model .zip; repeat for several (default all)",
+    )
+    e.add_argument("--reference", default="collect-everything", help="policy the paired differences are against")
+    e.add_argument("--episodes", type=positive_int, default=100, help="episodes per policy (default 100)")
+    e.add_argument("--seed-start", type=seed, default=1_000_000, help="first seed, >= 1000000 (default 1000000)")
+    e.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
+    e.add_argument("--out", default=None, metavar="DIR", help="write episodes.csv and summary.json there")
+    e.set_defaults(func=run_evaluate)
+
+    t = rl.add_parser(
+        "tune",
+        help="the baselines' parameters on training seeds",
+        description="Grid-search the parameters of the clock, detector and oracle baselines on training "
+        "seeds and print the best (the values ins_testbed.envs.baselines.TUNED holds).",
+    )
+    _common(t)
+    t.add_argument("--policy", action="append", metavar="NAME", help="baselines to tune (default all tunable)")
+    t.add_argument("--episodes", type=positive_int, default=16, help="training episodes (default 16)")
+    t.add_argument("--seed-start", type=seed, default=0, help="first seed, < 1000000 (default 0)")
+    t.add_argument("--out", default=None, metavar="FILE", help="write the result as JSON there")
+    t.set_defaults(func=run_tune)
+
+    r = rl.add_parser(
+        "train",
+        help="train PPO (stable-baselines3) on training seeds",
+        description="Train an agent with stable-baselines3 on training seeds; writes model.zip, checkpoints/, "
+        "learning_curve.csv and train.json into --out.",
+    )
+    _common(r)
+    r.add_argument("--algo", default="ppo", choices=("ppo",), help="algorithm (default ppo)")
+    r.add_argument("--steps", type=positive_int, default=50_000, help="environment steps (default 50000)")
+    r.add_argument("--seed", type=seed, default=0, help="seed of the run and of its training episodes (default 0)")
+    r.add_argument("--checkpoint-every", type=positive_int, default=10_000, help="steps between checkpoints")
+    r.add_argument("--n-steps", type=positive_int, default=480, help="PPO rollout length (default 480)")
+    r.add_argument("--out", default="out/rl", metavar="DIR", help="output folder (default out/rl)")
+    r.set_defaults(func=run_train)
+
+
+def _missing(p) -> int:
+    p.print_help()
+    return 2
+
+
+def _common(p) -> None:
+    p.add_argument(
+        "--env", default="InsTestbed/AlignTiming-v1", help="environment id (default InsTestbed/AlignTiming-v1)"
+    )
+    p.add_argument(
+        "--env-arg",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="an argument of the environment, e.g. imu=tactical-fog or max_time_s=60 (repeatable)",
+    )
+
+
+def _env_kwargs(items) -> dict:
+    out = {}
+    for item in items:
+        key, sep, value = item.partition("=")
+        if not sep or not key:
+            raise ValueError(f"--env-arg {item!r} must be KEY=VALUE")
+        try:
+            out[key] = json.loads(value)
+        except json.JSONDecodeError:
+            out[key] = value
+        if isinstance(out[key], list):
+            out[key] = tuple(out[key])
+    return out
+
+
+def _make_env(args):
+    import gymnasium as gym
+
+    import ins_testbed
+    from ins_testbed.envs.registration import ENVIRONMENTS
+
+    ins_testbed.register_envs()
+    if args.env not in ENVIRONMENTS:
+        raise ValueError(f"--env {args.env!r} is not one of {', '.join(ENVIRONMENTS)}")
+    kwargs = _env_kwargs(args.env_arg)
+    try:
+        return gym.make(args.env, **kwargs), kwargs
+    except TypeError as exc:  # an argument the constructor does not take
+        raise ValueError(f"--env-arg: {exc}") from None
+
+
+def _is_file(name: str) -> bool:
+    return name.endswith(".zip") or Path(name).is_file()
+
+
+def _key(name: str) -> str:
+    """The name a policy goes by in the table: a baseline's name, a model file's stem."""
+    return Path(name).stem if _is_file(name) else name
+
+
+def _policy(name: str, env_id: str):
+    from ..baselines import make_policy
+
+    if _is_file(name):
+        from ..rl_training import ModelPolicy
+
+        return ModelPolicy(name)
+    return make_policy(name, env_id)
+
+
+def run_evaluate(args) -> int:
+    from ..baselines import BASELINES
+    from ..rl_evaluation import EPISODE_COLUMNS, check_seeds, evaluate, summarize
+
+    seeds = check_seeds(args.seed_start, args.episodes, "eval")
+    names = []
+    for n in args.policy or [ALL]:
+        names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
+    if _key(args.reference) not in map(_key, names):
+        names.append(args.reference)
+    policies = {_key(n): _policy(n, args.env) for n in names}
+    ref_name = _key(args.reference)
+    out = Path(args.out) if args.out else None
+    if out is not None and out.exists() and not out.is_dir():
+        raise ValueError(f"--out {out} exists and is not a folder")
+    env, kwargs = _make_env(args)
+    rows = evaluate(env, policies, seeds)
+    env.close()
+    summary = {
+        "env": args.env,
+        "env_kwargs": kwargs,
+        "seeds": [seeds.start, seeds.stop - 1],
+        "reference": ref_name,
+        "policies": {
+            n: {**summarize(r, rows[ref_name]), "params": policies[n].params(), "reads_truth": policies[n].reads_truth}
+            for n, r in rows.items()
+        },
+    }
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
+        with open(out / "episodes.csv", "w", newline="", encoding="utf-8") as fh:
+            w = csv.DictWriter(fh, fieldnames=EPISODE_COLUMNS)
+            w.writeheader()
+            for r in rows.values():
+                w.writerows(r)
+        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_table(summary))
+    return 0
+
+
+def format_table(summary: dict) -> str:
+    """The evaluation summary as a Markdown table (the README's)."""
+    ref = summary["reference"]
+    head = (
+        f"{summary['env']}, seeds {summary['seeds'][0]}..{summary['seeds'][1]} "
+        f"({len(range(summary['seeds'][0], summary['seeds'][1] + 1))} episodes per policy), paired against {ref}\n\n"
+        "| policy | return (mean +- SE) | vs reference (+- SE) | median / p95 az err [arcsec] | "
+        "median / p95 lat err [arcsec] | time [s] | failures |\n"
+        "|---|---:|---:|---:|---:|---:|---:|"
+    )
+    lines = [head]
+    for name, s in summary["policies"].items():
+        label = f"{name} (upper bound, reads truth)" if s.get("reads_truth") else name
+        diff = "-" if name == ref else f"{s['paired_difference']:+.3f} +- {s['paired_se']:.3f}"
+        lines.append(
+            f"| {label} | {s['mean_return']:.3f} +- {s['se_return']:.3f} | {diff} | "
+            f"{_num(s['median_azimuth_error_arcsec'])} / {_num(s['p95_azimuth_error_arcsec'])} | "
+            f"{_num(s['median_latitude_error_arcsec'])} / {_num(s['p95_latitude_error_arcsec'])} | "
+            f"{s['mean_time_s']:.1f} | {100 * s['failure_rate']:.0f}% |"
+        )
+    return "\n".join(lines)
+
+
+def _num(x: float) -> str:
+    return "-" if not math.isfinite(x) else f"{x:.0f}" if abs(x) >= 10 else f"{x:.2g}"
+
+
+def run_tune(args) -> int:
+    from ..baselines import parameter_grid
+    from ..rl_evaluation import check_seeds, tune
+
+    seeds = check_seeds(args.seed_start, args.episodes, "train")
+    names = args.policy or ["clock", "shoe", "mv", "mag", "are", "oracle"]
+    for n in names:
+        if parameter_grid(n) == [{}]:
+            raise ValueError(f"--policy {n!r} has no parameters to tune (tunable: clock, shoe, mv, mag, are, oracle)")
+    env, kwargs = _make_env(args)
+    best = tune(env, names, seeds)
+    env.close()
+    result = {args.env: {"env_kwargs": kwargs, **best}}
+    text = json.dumps(result, indent=2)
+    if args.out:
+        Path(args.out).write_text(text + "\n", encoding="utf-8")
+    print(text)
+    return 0
+
+
+def run_train(args) -> int:
+    from ..rl_training import require_sb3, train
+
+    require_sb3()
+    env, _ = _make_env(args)  # refuse a bad id or argument before training starts
+    env.close()
+    meta = train(
+        args.env,
+        args.steps,
+        args.seed,
+        args.out,
+        args.algo,
+        _env_kwargs(args.env_arg),
+        args.checkpoint_every,
+        args.n_steps,
+    )
+    print(json.dumps(meta, indent=2))
+    return 0
