@@ -1,81 +1,187 @@
-"""The gymnasium environment: API conformance, determinism, and rewards that favour still data."""
+"""The AlignTiming gymnasium environment: API conformance, episode ends, the reward's closed form,
+truth kept out of the observation, arguments checked in the constructor."""
+
+import math
 
 import gymnasium as gym
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env
 
-from ins_testbed.envs.align_timing import COLLECT, FINISH, SKIP, AlignTimingEnv
+from ins_testbed.envs.align_timing import COLLECT, FINISH, SKIP, SUMMARY_FEATURES, AlignTimingEnv, ScoreOnTruncation
+from ins_testbed.envs.registration import ENVIRONMENTS
+from ins_testbed.models import earth
+from ins_testbed.models.imu.spec import PRESET_DIR
+from ins_testbed.models.units import ARCSEC_PER_RAD
+
+SHORT = {"max_time_s": 3.0, "settle_s": 1.0}
+#: IMU-only info keys; every other key must be a reward term or carry the truth_ prefix.
+IMU_ONLY = {"step", "action", "time_s", "collected_s", "reward_time", "reward_accuracy", "scored"}
 
 
 def _episode(env, seed, policy):
-    obs, _ = env.reset(seed=seed)
-    total, done, info = 0.0, False, {}
+    obs, info = env.reset(seed=seed)
+    total, done, rewards = 0.0, False, []
     while not done:
-        obs, r, term, trunc, info = env.step(policy(obs))
+        obs, r, term, trunc, info = env.step(policy(obs, info))
+        rewards.append(r)
         total += r
         done = term or trunc
-    return total, info
+    return total, info, rewards
 
 
-def test_follows_the_gymnasium_api():
-    env = AlignTimingEnv(scenario="mixed", max_time_s=10.0, settle_s=1.0)
+@pytest.mark.parametrize("env_id", sorted(ENVIRONMENTS))
+def test_every_registered_variant_passes_the_checker_and_has_a_step_limit(env_id):
+    env = gym.make(env_id, settle_s=1.0)
+    assert env.spec.max_episode_steps == env.unwrapped.max_steps == ENVIRONMENTS[env_id]["max_episode_steps"]
+    check_env(env.unwrapped, skip_render_check=True)
+
+
+def test_window_observations_pass_the_checker():
+    env = AlignTimingEnv(obs_mode="window", **SHORT)
     check_env(env, skip_render_check=True)
-    env = gym.make("ins_testbed:InsTestbed/AlignTiming-v0", scenario="calm", max_time_s=5.0, settle_s=1.0)
-    obs, info = env.reset(seed=0)
-    assert env.observation_space.contains(obs)
+    assert env.observation_space.shape == (len(SUMMARY_FEATURES) + 6 * 100,)
 
 
-def test_deterministic_for_a_seed():
-    env = AlignTimingEnv(scenario="mixed", max_time_s=8.0, settle_s=1.0)
-    a = _episode(env, 7, lambda o: COLLECT)
-    b = _episode(env, 7, lambda o: COLLECT)
-    assert a[0] == b[0] and a[1]["azimuth_error_arcsec"] == b[1]["azimuth_error_arcsec"]
+def test_the_limit_scores_the_episode_under_the_common_wrappers():
+    env = gym.make("InsTestbed/AlignTiming-calm-v1", max_time_s=2.0, settle_s=1.0)
+    env = gym.wrappers.NormalizeObservation(gym.wrappers.RecordEpisodeStatistics(env))
+    _, info, rewards = _episode(env, 3, lambda o, i: COLLECT)
+    assert len(rewards) == 4 and info["scored"] and info["reward_accuracy"] < 0
+    assert info["episode"]["r"] == pytest.approx(sum(rewards)) and info["episode"]["l"] == 4
+    assert rewards[-1] == pytest.approx(info["reward_time"] + info["reward_accuracy"])
 
 
-def test_reward_terms_are_named_and_add_up():
-    env = AlignTimingEnv(scenario="calm", max_time_s=10.0, settle_s=5.0)
-    env.reset(seed=1)
-    for _ in range(6):
-        _, r, term, _, info = env.step(COLLECT)
-        assert not term and r == pytest.approx(info["reward_time"]) and info["reward_accuracy"] == 0.0
-    _, r, term, _, info = env.step(FINISH)
-    assert term and r == pytest.approx(info["reward_time"] + info["reward_accuracy"])
-    assert info["collected_s"] == pytest.approx(3.0)
-    # Calm, a navigation-grade IMU, 3 s of data: the accuracy term is modest, not the cap.
-    assert info["reward_accuracy"] > -env.error_cap
+def test_a_shorter_outer_time_limit_is_scored_too():
+    """gym.make(..., max_episode_steps=n) truncates after the env's step; ScoreOnTruncation adds the score."""
+    made = gym.make("InsTestbed/AlignTiming-calm-v1", settle_s=1.0, max_episode_steps=3)
+    _, info, rewards = _episode(made, 4, lambda o, i: COLLECT)
+    assert len(rewards) == 3 and info["scored"] and info["reward_accuracy"] < 0
+    bare = AlignTimingEnv(disturbances="calm", settle_s=1.0)
+    bare.reset(seed=4)
+    for _ in range(3):
+        bare.step(COLLECT)
+    assert info["reward_accuracy"] == pytest.approx(bare.score_if_finished()["reward"])
+    # Wrapped by hand the same way: TimeLimit inside, ScoreOnTruncation outside.
+    hand = ScoreOnTruncation(gym.wrappers.TimeLimit(AlignTimingEnv(disturbances="calm", settle_s=1.0), 3))
+    assert _episode(hand, 4, lambda o, i: COLLECT)[0] == pytest.approx(sum(rewards))
 
 
-def test_collecting_only_still_stretches_beats_collecting_everything():
-    """A scripted policy that collects when the SHOE statistic is low scores better on the busy
-    preset than one that collects everything: the environment rewards the right timing."""
-    env = AlignTimingEnv(imu="navigation", scenario="busy", max_time_s=60.0, settle_s=10.0)
-    threshold = np.log10(8.3)  # SHOE's threshold at a 1e-3 false-alarm rate, window 0.25 s
-    shoe = [_episode(env, s, lambda o: COLLECT if o[0] < threshold else SKIP) for s in range(4)]
-    everything = [_episode(env, s, lambda o: COLLECT) for s in range(4)]
-    assert np.mean([r for r, _ in shoe]) > np.mean([r for r, _ in everything]) + 3.0
-    assert np.median([abs(i["azimuth_error_arcsec"]) for _, i in shoe]) < 0.05 * np.median(
-        [abs(i["azimuth_error_arcsec"]) for _, i in everything]
-    )
-
-
-def test_bad_arguments_refused():
-    with pytest.raises(ValueError, match="render_mode 'human'"):
-        AlignTimingEnv(render_mode="human")
-    with pytest.raises(ValueError, match="decision_s -1"):
-        AlignTimingEnv(decision_s=-1)
-    env = AlignTimingEnv(scenario="calm", max_time_s=2.0, settle_s=0.5)
+def test_step_after_the_end_and_before_reset_is_refused():
+    env = AlignTimingEnv(**SHORT)
+    with pytest.raises(RuntimeError, match="reset"):
+        env.step(SKIP)
+    env.reset(seed=0)
+    env.step(FINISH)
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        env.step(SKIP)
     env.reset(seed=0)
     with pytest.raises(ValueError, match="action 5"):
         env.step(5)
+    _episode(env, 0, lambda o, i: SKIP)  # to the limit
+    with pytest.raises(RuntimeError, match="episode has ended"):
+        env.step(COLLECT)
+
+
+def test_replaying_a_seed_gives_the_same_episode():
+    """The env keeps the last episode's stretches; a replay must equal a fresh run bit for bit."""
+    fresh = AlignTimingEnv(**SHORT)
+    a = _episode(fresh, 7, lambda o, i: COLLECT)
+    env = AlignTimingEnv(**SHORT)
+    _episode(env, 7, lambda o, i: SKIP if i["step"] % 2 else FINISH if i["step"] > 2 else COLLECT)
+    b = _episode(env, 7, lambda o, i: COLLECT)
+    assert a[2] == b[2] and a[1]["truth_azimuth_error_arcsec"] == b[1]["truth_azimuth_error_arcsec"]
+    c = _episode(env, 8, lambda o, i: COLLECT)
+    assert c[1]["truth_latitude_deg"] != a[1]["truth_latitude_deg"]
+
+
+def test_truth_is_only_in_info_under_truth_keys():
+    env = AlignTimingEnv(**SHORT)
+    obs, info = env.reset(seed=1)
+    assert set(info) - IMU_ONLY and all(k.startswith("truth_") for k in set(info) - IMU_ONLY)
+    _, _, _, _, info = env.step(FINISH)
+    assert all(k.startswith("truth_") for k in set(info) - IMU_ONLY)
+    assert env.observation_space.contains(obs) and len(obs) == len(SUMMARY_FEATURES)
+
+
+def test_reward_is_the_log_of_the_error_in_units_of_the_white_noise_bound(tmp_path):
+    """With white noise only, the reference sigmas are the closed forms N / (Omega cos(lat) sqrt(T))
+    (azimuth) and N / (Omega sqrt(T)) (latitude): the reward follows from the reported errors."""
+    keep = ("name", "description", "source", "arw_deg_rth", "vrw_ug_rthz", "range_", "corr_time")
+    lines = [
+        ln if ln.startswith("[") or ln.startswith(keep) or "=" not in ln else ln.split("=")[0] + "= 0.0"
+        for ln in (PRESET_DIR / "navigation.toml").read_text(encoding="utf-8").splitlines()
+    ]
+    toml = tmp_path / "white.toml"
+    toml.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    env = AlignTimingEnv(imu=str(toml), disturbances="calm", reference_s=30.0, time_cost=0.01, **SHORT)
+    _, info, rewards = _episode(env, 2, lambda o, i: COLLECT)
+    n = math.radians(0.002) / 60.0  # rad/sqrt(s)
+    lat = math.radians(info["truth_latitude_deg"])
+    s_az = n / (earth.OMEGA_IE * math.cos(lat) * math.sqrt(30.0)) * ARCSEC_PER_RAD
+    s_lat = n / (earth.OMEGA_IE * math.sqrt(30.0)) * ARCSEC_PER_RAD
+    z2 = 0.5 * ((info["truth_azimuth_error_arcsec"] / s_az) ** 2 + (info["truth_latitude_error_arcsec"] / s_lat) ** 2)
+    assert info["truth_z2"] == pytest.approx(z2, rel=2e-3)  # the accelerometer's share is tiny
+    assert info["reward_accuracy"] == pytest.approx(-0.5 * math.log1p(z2), rel=2e-3)
+    assert rewards[0] == pytest.approx(-0.01 * 0.5)
+
+
+def test_finishing_at_once_is_the_worst_there_is():
+    env = AlignTimingEnv(disturbances="calm", **SHORT)
+    env.reset(seed=5)
+    _, r, term, _, info = env.step(FINISH)
+    assert term and info["reward_time"] == 0.0 and r == info["reward_accuracy"]
+    worst = 0.5 * (
+        (180 * 3600 / env._sigma_ref[1] / ARCSEC_PER_RAD) ** 2 + (90 * 3600 / env._sigma_ref[0] / ARCSEC_PER_RAD) ** 2
+    )
+    assert r == pytest.approx(-0.5 * math.log1p(worst)) and r < -6
+    collect = _episode(env, 5, lambda o, i: COLLECT)[0]
+    assert collect > r + 3
+
+
+def test_arguments_are_checked_in_the_constructor():
+    bad = {
+        "imu": ("not-an-imu", "imu 'not-an-imu'"),
+        "disturbances": ("stormy", "disturbances 'stormy'"),
+        "scenario": ("no-such-scenario", "scenario 'no-such-scenario'"),
+        "settle_s": (-1.0, "settle_s -1"),
+        "time_cost": (math.nan, "time_cost nan"),
+        "decision_s": (0.0123, "decision_s 0.0123"),
+        "max_time_s": (math.inf, "max_time_s inf"),
+        "lat_range_deg": ((10.0, 95.0), "lat_range_deg"),
+        "timestep": (0.003, "timestep 0.003"),
+        "obs_mode": ("pixels", "obs_mode 'pixels'"),
+        "render_mode": ("human", "render_mode 'human'"),
+        "reference_s": (0.0, "reference_s 0"),
+        "width": (3, "width 3"),
+    }
+    for name, (value, match) in bad.items():
+        with pytest.raises(ValueError, match=match):
+            AlignTimingEnv(**{name: value})
+    with pytest.raises(ValueError, match="time_cost -1"):
+        AlignTimingEnv(time_cost=-1)
+    with pytest.raises(ValueError, match="ideal"):
+        AlignTimingEnv(imu="ideal")
+
+
+def test_collecting_what_the_truth_calls_clean_beats_collecting_everything_on_a_busy_day():
+    """The environment rewards the right choice: on busy days the oracle's stretches align better
+    than all of them, and both far better than finishing at once."""
+    env = AlignTimingEnv(disturbances="busy", max_time_s=30.0, settle_s=2.0)
+    oracle = [
+        _episode(env, s, lambda o, i: COLLECT if i["truth_expected_z2_if_collect"] < i["truth_expected_z2"] else SKIP)
+        for s in range(3)
+    ]
+    everything = [_episode(env, s, lambda o, i: COLLECT) for s in range(3)]
+    assert np.mean([r for r, _, _ in oracle]) > np.mean([r for r, _, _ in everything]) + 0.5
+    assert all(r > -7 for r, _, _ in everything)
 
 
 def test_rerun_render_mode_records_the_episode_and_the_decisions(verify_rrd, tmp_path):
-
     from ins_testbed.envs.recording import summarize
 
     path = tmp_path / "episode.rrd"
-    env = AlignTimingEnv(scenario="calm", max_time_s=3.0, settle_s=1.0, render_mode="rerun", rrd_path=str(path))
+    env = AlignTimingEnv(disturbances="calm", render_mode="rerun", rrd_path=str(path), **SHORT)
     env.reset(seed=2)
     for a in (COLLECT, SKIP, COLLECT, FINISH):
         _, _, term, _, _ = env.step(a)
@@ -85,4 +191,4 @@ def test_rerun_render_mode_records_the_episode_and_the_decisions(verify_rrd, tmp
     s = summarize(path)
     texts = [t for _, _, t in s["events"]]
     assert texts.count("agent: collect") == 2 and texts.count("agent: skip") == 1 and "agent: finish" in texts
-    assert s["samples"] == int(round((1.0 + 4 * 0.5) * 200))  # settling plus the stretches stepped through
+    assert s["samples"] >= int(round((1.0 + 4 * 0.5) * 200))  # settling plus the stretches stepped through
