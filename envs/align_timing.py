@@ -60,6 +60,8 @@ SUMMARY_FEATURES = (
     "precision_deficit",
     "any_collected",
     "previous_collected",
+    "quiet_time",
+    "since_impact",
 )
 #: Bound of every observation entry (values are clipped to it).
 OBS_BOUND = 50.0
@@ -74,7 +76,7 @@ class _Stretch:
 
     f_b: np.ndarray  # (k, 3) m/s^2, IMU frame
     w_b: np.ndarray  # (k, 3) rad/s, IMU frame
-    features: np.ndarray  # the stretch's own summary features (indices 0-7, 10)
+    features: np.ndarray  # the stretch's own summary features (indices 0-7, 10, 16, 17)
     dcm_nb: np.ndarray  # (k, 3, 3) the chassis body-to-ENU DCMs (truth)
     rotation_b: np.ndarray  # (3,) rad: the IMU's rotation relative to the ground over the stretch (truth)
     still_fraction: float  # the simulation's stillness label (truth)
@@ -119,6 +121,7 @@ class _Episode:
         self._dcm_prev = frames.quat_to_dcm(last.q_ns[-1])
         #: The IMU's attitude after settling (truth): the geometry of the reward's reference sigma.
         self.dcm_ns0 = self._dcm_prev
+        self._quiet = self._since_impact = 0.0
         self.dcm_bs = sim.experiment.mount.dcm_bs
         self.sigma_cache: dict[int, np.ndarray] = {}
         self.jacobian = None  # (lat, az) per rad/s of IMU-frame rate error, set with the site
@@ -158,6 +161,12 @@ class _Episode:
         )
         self._w_prev = w_mean
         feats.append(prev)
+        # Time since the stretch's median SHOE statistic last exceeded the threshold, and since its
+        # largest exceeded 100 times the threshold (an impact), s: the memory a hold-off needs.
+        dt = len(f) * rec.dt_out
+        self._quiet = 0.0 if feats[0] > 0 else self._quiet + dt
+        self._since_impact = 0.0 if feats[4] > 2 else self._since_impact + dt
+        feats += [self._quiet, self._since_impact]
         dcm_ns = frames.quat_to_dcm(rec.q_ns[-1])
         d = self._dcm_prev.T @ dcm_ns  # the IMU's turn over the stretch, IMU frame
         self._dcm_prev = dcm_ns
@@ -210,7 +219,7 @@ class AlignTimingEnv(gym.Env):
     | 2 | finish: align now on everything collected so far (not the last stretch) and end the episode |
 
     ## Observation Space
-    ``obs_mode="summary"`` (default): ``Box(-50, 50, (16,), float32)``, values clipped, all from the
+    ``obs_mode="summary"`` (default): ``Box(-50, 50, (18,), float32)``, values clipped, all from the
     IMU output and the IMU's specification (nothing from the truth).  Detector statistics are divided
     by the detector's threshold at a false-alarm probability of 1e-3 per 0.25 s window (so 0 on a
     log scale is the threshold, whatever the IMU grade); noise figures are the IMU's white noise.
@@ -230,9 +239,11 @@ class AlignTimingEnv(gym.Env):
     | 13 | ``precision_deficit`` | ``0.5 log10(reference_s / collected time)``, 3 before any |
     | 14 | ``any_collected`` | 1 once anything is collected |
     | 15 | ``previous_collected`` | 1 if the previous stretch was collected |
+    | 16 | ``quiet_time`` | time since the median SHOE statistic last exceeded the threshold / 10 s (max 12) |
+    | 17 | ``since_impact`` | time since the largest SHOE statistic last exceeded 100 thresholds / 10 s (max 12) |
 
-    (log10 values are floored at -3.)  ``obs_mode="window"``: ``Box(-50, 50, (16 + 6 k,), float32)``,
-    the 16 summary entries followed by the stretch's ``k = decision_s * 200`` raw samples, row by row
+    (log10 values are floored at -3.)  ``obs_mode="window"``: ``Box(-50, 50, (18 + 6 k,), float32)``,
+    the 18 summary entries followed by the stretch's ``k = decision_s * 200`` raw samples, row by row
     ``(f_x, f_y, f_z, w_x, w_y, w_z)``, each minus the stretch's mean and divided by the per-sample
     noise sigma, compressed as ``sign(x) log10(1 + |x|)``.
 
@@ -410,7 +421,7 @@ class AlignTimingEnv(gym.Env):
         run_seed = int(rng.integers(2**31))
         key = (site, run_seed)
         self._close_recording()
-        if self._episode is None or self._episode.key != key or self.render_mode == "rerun":
+        if self._episode is None or self._episode.key != key or self.render_mode is not None:
             self._episode = self._new_episode(key, site, run_seed, sc)
         ep = self._episode
         self._site, self._scenario = site, ep.sim.scenario
@@ -455,8 +466,11 @@ class AlignTimingEnv(gym.Env):
         return obs, float(r_time + r_acc), terminated, truncated, info
 
     def render(self):
-        """``"rgb_array"``: an image of the scene now (MuJoCo offscreen; ``MUJOCO_GL=egl`` works headless).
-        ``"rerun"``: the episode is written to ``rrd_path`` as it runs, so this returns None."""
+        """``"rgb_array"``: an image (height, width, 3) of the scene as last simulated (MuJoCo offscreen;
+        ``MUJOCO_GL=egl`` works headless); the simulation runs up to 2 s ahead of the step, and the car's
+        motion is far below a pixel: the picture shows the set-up.  ``"rerun"``: the episode is written
+        to ``rrd_path`` as it runs (the IMU, the truth, the events and the agent's decisions), so this
+        returns None."""
         if self.render_mode != "rgb_array" or self._episode is None:
             return None
         import mujoco
@@ -589,6 +603,7 @@ class AlignTimingEnv(gym.Env):
         obs[13] = 0.5 * math.log10(self.reference_s / t_col) if c.n else 3.0
         obs[14] = float(c.n > 0)
         obs[15] = float(self._prev_collected)
+        obs[16:18] = np.minimum(s.features[9:11] / 10.0, 12.0)
         if self.obs_mode == "window":
             x = np.concatenate(
                 [(s.f_b - s.f_b.mean(axis=0)) / ep.sig_a, (s.w_b - s.w_b.mean(axis=0)) / ep.sig_w], axis=1

@@ -13,8 +13,8 @@ name                        policy
 ``finish-immediately``      finish at the first step (aligns on nothing: the worst score there is)
 ``clock``                   skip until ``delay_s``, collect for ``window_s``, finish (a fixed schedule)
 ``shoe``, ``mv``, ``mag``,  collect where the detector's median statistic over the stretch is below
-``are``                     ``threshold`` (log10 of its ratio to the 1e-3 false-alarm threshold), finish
-                            once ``target_s`` seconds are collected
+``are``                     ``threshold`` (log10 of its ratio to the 1e-3 false-alarm threshold) and has
+                            been for ``hold_s`` seconds, finish once ``target_s`` seconds are collected
 ``oracle``                  collect where the true turns say the stretch lowers the expected error
                             (``truth_expected_z2_if_collect < truth_expected_z2``), finish once
                             ``target_s`` seconds are collected (upper bound: reads the truth)
@@ -105,23 +105,36 @@ class _Targeted(Policy):
 
 class DetectorPolicy(_Targeted):
     """Collect where a stillness detector's median statistic is below ``threshold`` (log10 of its
-    ratio to the detector's 1e-3 false-alarm threshold); finish once ``target_s`` s are collected."""
+    ratio to the detector's 1e-3 false-alarm threshold) and has been for ``hold_s`` seconds (the
+    suspension settles after an event for longer than the event lasts); finish once ``target_s`` s
+    are collected."""
 
-    def __init__(self, detector: str = "shoe", threshold: float = 0.0, target_s: float = 60.0):
+    def __init__(self, detector: str = "shoe", threshold: float = 0.0, hold_s: float = 0.0, target_s: float = 60.0):
         if detector not in DETECTOR_FEATURE:
             raise ValueError(f"detector {detector!r} is not one of {', '.join(DETECTOR_FEATURE)}")
         super().__init__(target_s)
-        self.detector, self.threshold = detector, float(threshold)
+        self.detector, self.threshold, self.hold_s = detector, float(threshold), float(hold_s)
         self.name = detector
         self._i = DETECTOR_FEATURE[detector]
+
+    def reset(self, env, seed=None):
+        super().reset(env, seed)
+        self._dt, self._quiet = env.decision_s, 0.0
 
     def act(self, obs, info):
         if self.done(info):
             return FINISH
-        return COLLECT if obs[self._i] < self.threshold else SKIP
+        still = obs[self._i] < self.threshold
+        self._quiet = self._quiet + self._dt if still else 0.0
+        return COLLECT if still and self._quiet > self.hold_s + 1e-9 else SKIP
 
     def params(self):
-        return {"detector": self.detector, "threshold": self.threshold, "target_s": self.target_s}
+        return {
+            "detector": self.detector,
+            "threshold": self.threshold,
+            "hold_s": self.hold_s,
+            "target_s": self.target_s,
+        }
 
 
 class Oracle(_Targeted):
@@ -169,7 +182,7 @@ def make_policy(name: str, env_id: str | None = None, **params) -> Policy:
 
 def parameter_grid(name: str) -> list[dict]:
     """The candidate parameters :func:`ins_testbed.envs.rl_evaluation.tune` tries for a baseline."""
-    targets = (20.0, 40.0, 60.0, 90.0, 1e9)
+    targets = (20.0, 40.0, 90.0)
     if name == "clock":
         return [
             {"delay_s": d, "window_s": w}
@@ -177,7 +190,12 @@ def parameter_grid(name: str) -> list[dict]:
             for w in (15.0, 30.0, 45.0, 60.0, 90.0, 120.0)
         ]
     if name in DETECTOR_FEATURE:
-        return [{"threshold": t, "target_s": s} for t in (-0.25, 0.0, 0.25, 0.5, 1.0, 2.0) for s in targets]
+        return [
+            {"threshold": t, "hold_s": h, "target_s": s}
+            for t in (0.0, 0.5, 1.0, 2.0)
+            for h in (0.0, 3.0)
+            for s in targets
+        ]
     if name == "oracle":
-        return [{"target_s": s} for s in targets]
+        return [{"target_s": s} for s in (20.0, 30.0, 40.0, 60.0, 90.0)]
     return [{}]

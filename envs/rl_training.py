@@ -58,10 +58,10 @@ class ModelPolicy:
     reads_truth = False
 
     def __init__(self, path, algo: str = "ppo"):
-        sb3 = require_sb3()
         path = Path(path)
         if not path.is_file():
             raise ValueError(f"policy file {path} does not exist")
+        sb3 = require_sb3()
         cls = {"ppo": sb3.PPO}[algo]
         try:
             self.model = cls.load(str(path), device="cpu")
@@ -101,8 +101,10 @@ def train(
     (per rollout of ``n_steps``: the mean return of the episodes finished in it) and ``train.json``.
     """
     sb3 = require_sb3()
+    import torch
     from stable_baselines3.common.callbacks import BaseCallback, CallbackList, CheckpointCallback
 
+    torch.set_num_threads(1)  # the network is small: more threads only fight the simulation for cores
     if algo not in ALGOS:
         raise ValueError(f"algorithm {algo!r} is not one of {', '.join(ALGOS)}")
     if steps < 1:

@@ -2,6 +2,9 @@
 truth kept out of the observation, arguments checked in the constructor."""
 
 import math
+import os
+import subprocess
+import sys
 
 import gymnasium as gym
 import numpy as np
@@ -192,3 +195,26 @@ def test_rerun_render_mode_records_the_episode_and_the_decisions(verify_rrd, tmp
     texts = [t for _, _, t in s["events"]]
     assert texts.count("agent: collect") == 2 and texts.count("agent: skip") == 1 and "agent: finish" in texts
     assert s["samples"] >= int(round((1.0 + 4 * 0.5) * 200))  # settling plus the stretches stepped through
+
+
+def test_rgb_array_renders_the_scene_offscreen():
+    code = (
+        "from ins_testbed.envs.align_timing import AlignTimingEnv\n"
+        "env = AlignTimingEnv(render_mode='rgb_array', max_time_s=1.0, settle_s=0.5, width=64, height=48)\n"
+        "env.reset(seed=0)\n"
+        "img = env.render()\n"
+        "print(img.shape, img.dtype, float(img.std()))\n"
+        "env.close()\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        env={**os.environ, "MUJOCO_GL": "egl"},
+    )
+    if out.returncode != 0 and ("EGL" in out.stderr or "OpenGL" in out.stderr or "gladLoadGL" in out.stderr):
+        pytest.skip(f"no offscreen OpenGL here: {out.stderr.strip().splitlines()[-1]}")
+    assert out.returncode == 0, out.stderr
+    shape, dtype, std = out.stdout.split(") ")[0] + ")", out.stdout.split()[3], float(out.stdout.split()[-1])
+    assert shape == "(48, 64, 3)" and dtype == "uint8" and std > 5  # a picture, not a blank frame

@@ -62,13 +62,14 @@ def test_clock_and_detector_policies_follow_their_rules():
     clock = ClockOnly(delay_s=1.0, window_s=2.0)
     acts = [clock.act(None, {"time_s": t}) for t in (0.0, 0.5, 1.0, 2.5, 3.0)]
     assert acts == [SKIP, SKIP, COLLECT, COLLECT, FINISH]
-    shoe = DetectorPolicy("shoe", threshold=0.0, target_s=10.0)
-    obs = np.zeros(len(SUMMARY_FEATURES))
-    obs[SUMMARY_FEATURES.index("shoe_median")] = -0.1
-    assert shoe.act(obs, {"collected_s": 0.0}) == COLLECT
-    obs[0] = 0.1
-    assert shoe.act(obs, {"collected_s": 0.0}) == SKIP
-    assert shoe.act(obs, {"collected_s": 10.0}) == FINISH
+    shoe = DetectorPolicy("shoe", threshold=0.0, hold_s=1.0, target_s=10.0)
+    shoe.reset(AlignTimingEnv(decision_s=0.5))
+    i, info = SUMMARY_FEATURES.index("shoe_median"), {"collected_s": 0.0}
+    still, moving = np.zeros(len(SUMMARY_FEATURES)), np.zeros(len(SUMMARY_FEATURES))
+    still[i], moving[i] = -0.1, 0.1
+    acts = [shoe.act(o, info) for o in (still, still, still, still, moving, still, still, still)]
+    assert acts == [SKIP, SKIP, COLLECT, COLLECT, SKIP, SKIP, SKIP, COLLECT]  # 1 s of stillness first
+    assert shoe.act(still, {"collected_s": 10.0}) == FINISH
     with pytest.raises(ValueError, match="policy 'ppo2'"):
         make_policy("ppo2")
 

@@ -1,0 +1,93 @@
+"""``ins-testbed rl``: evaluate on held-out seeds, tune on training seeds, train PPO (smoke)."""
+
+import csv
+import importlib.util
+import json
+
+import pytest
+
+from ins_testbed.envs.cli import main
+
+SHORT = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=2", "--env-arg", "settle_s=1"]
+
+
+def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys):
+    out = tmp_path / "eval"
+    argv = ["rl", "evaluate", *SHORT, "--policy", "finish-immediately", "--policy", "shoe"]
+    assert main([*argv, "--episodes", "2", "--json", "--out", str(out)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["seeds"] == [1_000_000, 1_000_001] and summary["reference"] == "collect-everything"
+    pol = summary["policies"]
+    assert set(pol) == {"finish-immediately", "shoe", "collect-everything"}
+    assert pol["finish-immediately"]["failure_rate"] == 1.0 and pol["finish-immediately"]["paired_difference"] < -1
+    assert pol["collect-everything"]["paired_difference"] == 0.0
+    with open(out / "episodes.csv", encoding="utf-8") as fh:
+        rows = list(csv.DictReader(fh))
+    assert len(rows) == 6 and {r["seed"] for r in rows} == {"1000000", "1000001"}
+    assert json.loads((out / "summary.json").read_text(encoding="utf-8")) == summary
+    assert main([*argv, "--episodes", "1"]) == 0
+    table = capsys.readouterr().out
+    assert "| shoe |" in table and "+-" in table
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["rl", "evaluate", "--seed-start", "5", "--episodes", "2"], "overlap the training seeds"),
+        (["rl", "evaluate", "--policy", "nope", "--episodes", "1"], "policy 'nope'"),
+        (["rl", "evaluate", "--env", "InsTestbed/Nope-v1", "--episodes", "1"], "--env 'InsTestbed/Nope-v1'"),
+        (["rl", "evaluate", "--env-arg", "time_cost=-1", "--episodes", "1"], "time_cost -1"),
+        (["rl", "evaluate", "--env-arg", "colour=red", "--episodes", "1"], "colour"),
+        (["rl", "evaluate", "--policy", "missing.zip", "--episodes", "1"], "missing.zip"),
+        (["rl", "tune", "--seed-start", "999999", "--episodes", "2"], "reach the evaluation seeds"),
+        (["rl", "tune", "--policy", "random"], "no parameters to tune"),
+    ],
+)
+def test_errors_are_one_line_and_exit_2(argv, message, capsys):
+    assert main(argv) == 2
+    err = capsys.readouterr().err
+    assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_tune_reports_the_best_parameters_on_training_seeds(tmp_path, capsys):
+    path = tmp_path / "tuned.json"
+    assert main(["rl", "tune", *SHORT, "--policy", "oracle", "--episodes", "1", "--out", str(path)]) == 0
+    result = json.loads(path.read_text(encoding="utf-8"))["InsTestbed/AlignTiming-calm-v1"]
+    assert result["oracle"]["seeds"] == [0, 0] and "target_s" in result["oracle"]["params"]
+    assert json.loads(capsys.readouterr().out) == json.loads(path.read_text(encoding="utf-8"))
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None,
+    reason="stable-baselines3 not installed (the optional rl extra: pip install -e '.[rl]')",
+)
+def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
+    out = tmp_path / "ppo"
+    env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
+    argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
+    assert main(argv) == 0
+    meta = json.loads(capsys.readouterr().out)
+    assert meta["steps"] == 200 and (out / "model.zip").is_file()
+    assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_100_steps.zip", "model_200_steps.zip"]
+    with open(out / "learning_curve.csv", encoding="utf-8") as fh:
+        curve = list(csv.DictReader(fh))
+    assert [int(r["timesteps"]) for r in curve] == [100, 200] and int(curve[-1]["episodes"]) >= 9
+    assert main(["rl", "evaluate", *SHORT, "--policy", str(out / "model.zip"), "--episodes", "2", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["policies"]["model"]["episodes"] == 2
+
+
+def test_train_without_stable_baselines3_says_how_to_install(monkeypatch, capsys):
+    import builtins
+
+    real = builtins.__import__
+
+    def no_sb3(name, *args, **kwargs):
+        if name.startswith("stable_baselines3"):
+            raise ImportError(name)
+        return real(name, *args, **kwargs)
+
+    monkeypatch.setattr(builtins, "__import__", no_sb3)
+    assert main(["rl", "train", *SHORT, "--steps", "10"]) == 2
+    err = capsys.readouterr().err
+    assert "stable-baselines3 is not installed" in err and "pip install" in err
