@@ -198,12 +198,14 @@ class AlignTimingEnv(gym.Env):
     rate of the collected samples and scores the azimuth and the latitude against the truth.
 
     What ruins a static alignment is the vehicle *turning* while data are collected: the mean rate
-    then carries the net turn divided by the collected time, and a turn of 1e-6 rad over a minute
-    is already a 4 arcmin azimuth error at mid latitudes (the Earth's horizontal rate is only
-    5e-5 rad/s).  A tilt that the car settles into and keeps (a person sitting in) does no harm once
-    the suspension has stopped moving, but the settling takes seconds after every event and is
-    invisible to a detector tuned for footsteps.  Wind sways the car all the time: the net turn of a
-    long contiguous stretch stays bounded, so skipping every swaying stretch is wrong.
+    then carries the net turn divided by the collected time, and a net turn of 1e-5 rad (2 arcsec)
+    in a minute of collected data is an 11 arcmin azimuth error at 45 deg latitude (the Earth's
+    horizontal rate there is only 5e-5 rad/s).  A tilt that the car settles into and keeps (a person
+    sitting in) does no harm once the suspension has stopped moving (the means of ``f`` and ``w``
+    over two attitudes are those of their mean attitude), but the settling goes on for seconds after
+    every event, far below what a detector tuned for footsteps sees.  Wind sways the car all the
+    time: the net turn over a long contiguous stretch is bounded by the sway, so in a light wind
+    long stretches beat waiting for a stillness that never comes; in a strong one nothing aligns well.
 
     Every episode draws a new day (:class:`ins_testbed.envs.random_scenarios.ScenarioDistribution`,
     the ``disturbances`` argument): the number, kinds, times and magnitudes of the events and the wind
@@ -281,8 +283,7 @@ class AlignTimingEnv(gym.Env):
     ``max_episode_steps``), scored as if finished on the last step.  Under a shorter outer
     ``TimeLimit`` the env cannot know the episode ends (gymnasium sets ``truncated`` after ``step``
     returns); :class:`ScoreOnTruncation` (registered after ``TimeLimit``) adds the score of
-    :meth:`score_if_finished` on truncation.  ``step`` after
-    the end raises ``RuntimeError``.
+    :meth:`score_if_finished` on truncation.  ``step`` after the end raises ``RuntimeError``.
 
     ## Info
     IMU-only: ``time_s`` (elapsed), ``collected_s``, ``step``, ``action``, ``reward_time``,

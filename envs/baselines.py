@@ -12,9 +12,10 @@ name                        policy
 ``collect-everything``      collect every stretch until the episode's limit
 ``finish-immediately``      finish at the first step (aligns on nothing: the worst score there is)
 ``clock``                   skip until ``delay_s``, collect for ``window_s``, finish (a fixed schedule)
-``shoe``, ``mv``, ``mag``,  collect where the detector's median statistic over the stretch is below
-``are``                     ``threshold`` (log10 of its ratio to the 1e-3 false-alarm threshold) and has
-                            been for ``hold_s`` seconds, finish once ``target_s`` seconds are collected
+``shoe``, ``mv``, ``mag``,  start collecting once the detector's median statistic over the stretch has
+``are``                     been below ``threshold`` (log10 of its ratio to the 1e-3 false-alarm
+                            threshold) for ``hold_s`` seconds, stop when it exceeds ``stop``
+                            (hysteresis), finish once ``target_s`` seconds are collected
 ``oracle``                  collect where the true turns say the stretch lowers the expected error
                             (``truth_expected_z2_if_collect < truth_expected_z2``), finish once
                             ``target_s`` seconds are collected (upper bound: reads the truth)
@@ -104,34 +105,53 @@ class _Targeted(Policy):
 
 
 class DetectorPolicy(_Targeted):
-    """Collect where a stillness detector's median statistic is below ``threshold`` (log10 of its
-    ratio to the detector's 1e-3 false-alarm threshold) and has been for ``hold_s`` seconds (the
-    suspension settles after an event for longer than the event lasts); finish once ``target_s`` s
-    are collected."""
+    """A stillness detector with hysteresis and a hold-off, finishing once ``target_s`` s are collected.
 
-    def __init__(self, detector: str = "shoe", threshold: float = 0.0, hold_s: float = 0.0, target_s: float = 60.0):
+    Thresholds are on the detector's median statistic over the stretch, as log10 of its ratio to the
+    detector's 1e-3 false-alarm threshold.  Collecting starts once the statistic has stayed below
+    ``threshold`` for more than ``hold_s`` seconds (the suspension settles after an event for longer
+    than the event lasts) and goes on until it exceeds ``stop`` (default ``threshold``: no
+    hysteresis), so that a light sway below ``stop`` does not cut the collection into pieces (the net
+    turn of one contiguous stretch is bounded, that of many pieces adds up).
+    """
+
+    def __init__(
+        self,
+        detector: str = "shoe",
+        threshold: float = 0.0,
+        hold_s: float = 0.0,
+        target_s: float = 60.0,
+        stop: float | None = None,
+    ):
         if detector not in DETECTOR_FEATURE:
             raise ValueError(f"detector {detector!r} is not one of {', '.join(DETECTOR_FEATURE)}")
         super().__init__(target_s)
         self.detector, self.threshold, self.hold_s = detector, float(threshold), float(hold_s)
+        self.stop = self.threshold if stop is None else max(float(stop), self.threshold)
         self.name = detector
         self._i = DETECTOR_FEATURE[detector]
 
     def reset(self, env, seed=None):
         super().reset(env, seed)
-        self._dt, self._quiet = env.decision_s, 0.0
+        self._dt, self._quiet, self._on = env.decision_s, 0.0, False
 
     def act(self, obs, info):
         if self.done(info):
             return FINISH
-        still = obs[self._i] < self.threshold
-        self._quiet = self._quiet + self._dt if still else 0.0
-        return COLLECT if still and self._quiet > self.hold_s + 1e-9 else SKIP
+        m = float(obs[self._i])
+        if self._on:
+            self._on = m <= self.stop
+            self._quiet = 0.0 if not self._on else self._quiet
+        else:
+            self._quiet = self._quiet + self._dt if m < self.threshold else 0.0
+            self._on = self._quiet > self.hold_s + 1e-9
+        return COLLECT if self._on else SKIP
 
     def params(self):
         return {
             "detector": self.detector,
             "threshold": self.threshold,
+            "stop": self.stop,
             "hold_s": self.hold_s,
             "target_s": self.target_s,
         }

@@ -1,10 +1,12 @@
 """The AlignTiming gymnasium environment: API conformance, episode ends, the reward's closed form,
 truth kept out of the observation, arguments checked in the constructor."""
 
+import importlib.util
 import math
 import os
 import subprocess
 import sys
+import warnings
 
 import gymnasium as gym
 import numpy as np
@@ -218,3 +220,29 @@ def test_rgb_array_renders_the_scene_offscreen():
     assert out.returncode == 0, out.stderr
     shape, dtype, std = out.stdout.split(") ")[0] + ")", out.stdout.split()[3], float(out.stdout.split()[-1])
     assert shape == "(48, 64, 3)" and dtype == "uint8" and std > 5  # a picture, not a blank frame
+
+
+def _wrapped():
+    env = gym.wrappers.TimeLimit(AlignTimingEnv(**SHORT), 4)
+    return gym.wrappers.NormalizeObservation(gym.wrappers.RecordEpisodeStatistics(ScoreOnTruncation(env)))
+
+
+def test_the_checker_accepts_the_env_under_the_common_wrappers():
+    """(Not under NormalizeObservation: its running mean makes two resets with one seed differ, by design;
+    it is run through whole episodes above and by stable-baselines3's checker below.)"""
+    check_env(_wrapped().env, skip_render_check=True)
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None,
+    reason="stable-baselines3 not installed (the optional rl extra: pip install -e '.[rl]')",
+)
+def test_stable_baselines3_checker_accepts_every_variant_and_the_wrapped_env():
+    from stable_baselines3.common.env_checker import check_env as sb3_check_env
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # sb3 warns about what it would not train on well
+        for env_id in sorted(ENVIRONMENTS):
+            warnings.filterwarnings("ignore", message=".*out of date.*")
+            sb3_check_env(gym.make(env_id, settle_s=1.0).unwrapped)
+        sb3_check_env(_wrapped())

@@ -69,6 +69,12 @@ def test_clock_and_detector_policies_follow_their_rules():
     still[i], moving[i] = -0.1, 0.1
     acts = [shoe.act(o, info) for o in (still, still, still, still, moving, still, still, still)]
     assert acts == [SKIP, SKIP, COLLECT, COLLECT, SKIP, SKIP, SKIP, COLLECT]  # 1 s of stillness first
+    sway, impact = moving.copy(), moving.copy()
+    impact[i] = 2.0
+    hysteresis = DetectorPolicy("shoe", threshold=0.0, stop=1.0, target_s=10.0)
+    hysteresis.reset(AlignTimingEnv(decision_s=0.5))
+    acts = [hysteresis.act(o, info) for o in (moving, still, sway, sway, impact, sway, still)]
+    assert acts == [SKIP, COLLECT, COLLECT, COLLECT, SKIP, SKIP, COLLECT]
     assert shoe.act(still, {"collected_s": 10.0}) == FINISH
     with pytest.raises(ValueError, match="policy 'ppo2'"):
         make_policy("ppo2")
