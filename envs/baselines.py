@@ -172,9 +172,37 @@ class Oracle(_Targeted):
         return {"target_s": self.target_s}
 
 
-#: Parameters tuned on training seeds (``ins-testbed rl tune``), by environment id; the seeds they were
-#: tuned on are recorded with them.  Ids not listed use the defaults of each class.
-TUNED: dict[str, dict] = {}
+#: Parameters tuned on training seeds (``ins-testbed rl tune --env ID --episodes 16 --seed-start 0``), by
+#: environment id, with the seeds they were tuned on and the mean return there.  Ids not listed use the
+#: defaults of each class.
+TUNED: dict[str, dict] = {
+    "InsTestbed/AlignTiming-v1": {
+        "clock": {"params": {"delay_s": 10.0, "window_s": 15.0}, "train_mean_return": -2.068, "seeds": [0, 15]},
+        "shoe": {
+            "params": {"threshold": 0.5, "stop": 0.5, "hold_s": 0.0, "target_s": 20.0},
+            "train_mean_return": -2.826,
+            "seeds": [0, 15],
+        },
+        "mv": {
+            "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
+            "train_mean_return": -2.626,
+            "seeds": [0, 15],
+        },
+        "mag": {
+            "params": {"threshold": 0.0, "stop": 1.0, "hold_s": 0.0, "target_s": 20.0},
+            "train_mean_return": -2.605,
+            "seeds": [0, 15],
+        },
+        "are": {
+            "params": {"threshold": 0.5, "stop": 1.5, "hold_s": 0.0, "target_s": 40.0},
+            "train_mean_return": -2.692,
+            "seeds": [0, 15],
+        },
+        "oracle": {"params": {"target_s": 30.0}, "train_mean_return": -1.104, "seeds": [0, 15]},
+    },
+}
+
+TUNED["InsTestbed/AlignTiming-random-v1"] = TUNED["InsTestbed/AlignTiming-v1"]  # the same environment
 
 #: Names :func:`make_policy` knows.
 BASELINES = ("random", "collect-everything", "finish-immediately", "clock", "shoe", "mv", "mag", "are", "oracle")
@@ -211,8 +239,9 @@ def parameter_grid(name: str) -> list[dict]:
         ]
     if name in DETECTOR_FEATURE:
         return [
-            {"threshold": t, "hold_s": h, "target_s": s}
-            for t in (0.0, 0.5, 1.0, 2.0)
+            {"threshold": t, "stop": t + d, "hold_s": h, "target_s": s}
+            for t in (0.0, 0.5, 1.0)
+            for d in (0.0, 1.0, 2.0)
             for h in (0.0, 3.0)
             for s in targets
         ]
