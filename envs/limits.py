@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import math
 
+from ins_testbed.models.timestep import MAX_TIMESTEP_S, MIN_TIMESTEP_S  # noqa: F401 (the CLI's bounds)
+
 #: Longest simulated run, settling included, s: two days (the 24-hour Earth-rate test needs one).
 MAX_RUN_S = 48 * 3600.0
 #: Most physics steps of one run (about 10 hours of wall time on one core at 1 ms).
@@ -21,10 +23,6 @@ MAX_CHUNK_STEPS = 100_000
 MAX_SCENARIO_EVENTS = 10_000
 #: Most runs of one Monte Carlo.
 MAX_RUNS = 100_000
-#: Shortest and longest physics timestep, s: below 10 us a run is all stepping and little simulated time;
-#: 50 ms is the longest :func:`ins_testbed.models.scene.build_scene` compiles.
-MIN_TIMESTEP_S = 1e-5
-MAX_TIMESTEP_S = 0.05
 #: Highest sample rate, Hz, of the IMU and of a log: the physics rate at the shortest timestep (an IMU rate
 #: must divide the physics rate), far above any IMU's output rate.
 MAX_RATE_HZ = 100_000.0  # 1 / MIN_TIMESTEP_S

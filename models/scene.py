@@ -20,17 +20,11 @@ import mujoco
 import numpy as np
 
 from . import earth, frames
+from .timestep import MAX_TIMESTEP_S, MIN_TIMESTEP_S
 
 VEHICLE_DIR = Path(__file__).resolve().parent / "vehicle"
 SCENE_XML = VEHICLE_DIR / "scene.xml"
 
-#: Shortest and longest physics timestep, s.  Below 10 us nothing of the vehicle is resolved better (its
-#: fastest mode, the parking hold's 5 ms time constant, is resolved at 1 ms) and a run only gets slower.
-#: Above 20 ms the parked car is no longer parked: over 20 s it wanders 0.2 mm at 1 ms, 20 mm at 40 ms
-#: and 0.6 m at 50 ms, and diverges at 100 ms, without a MuJoCo warning; at 20 ms the 24-hour test keeps
-#: it within 1 mm.
-MIN_TIMESTEP_S = 1e-5
-MAX_TIMESTEP_S = 0.02
 
 #: Steepest ground the parking hold is rated for, deg (angle between the ground normal and the
 #: vertical).  Beyond it a real parked car slides or tips its load; the testbed refuses it.
