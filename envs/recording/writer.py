@@ -39,6 +39,7 @@ from ins_testbed.models.units import ARCSEC_PER_RAD, DEG_PER_H, wrap_pi
 
 from ..detect import SCORE_KEYS
 from ..report.review import format_or_na
+from ..signals import Terminated
 from ..sim import ImuRecord
 from .blueprint import default_blueprint
 from .documents import episode_markdown, result_markdown, scenario_markdown
@@ -151,7 +152,12 @@ class RunRecorder:
 
     def __exit__(self, exc_type, exc, tb) -> None:
         if exc_type is not None:
-            what = "interrupted (Ctrl-C)" if issubclass(exc_type, KeyboardInterrupt) else f"stopped by an error: {exc}"
+            if issubclass(exc_type, Terminated):
+                what = "terminated (SIGTERM)"
+            elif issubclass(exc_type, KeyboardInterrupt):
+                what = "interrupted (Ctrl-C)"
+            else:
+                what = f"stopped by an error: {exc}"
             try:
                 self._flush_pending()
                 self.log_events([self._last_t], [f"run {what} at sim time {self._last_t:.3f} s"], level="WARN")
