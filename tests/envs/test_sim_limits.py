@@ -173,8 +173,9 @@ def _user_imu(tmp_path, field: str, value: str):
 @pytest.mark.parametrize(
     "args, message",
     [
-        (["--timestep", "1e-300"], "timestep 1e-300 s is outside [1e-05, 0.02] s"),
-        (["--imu-rate", "1e308"], "IMU rate 1e+308 Hz is outside [0.01, 1000] Hz"),
+        # The command line's own option types refuse these two before the library sees them.
+        (["--timestep", "1e-300"], "'1e-300' s is outside the allowed physics timestep, 1e-05 to 0.02 s"),
+        (["--imu-rate", "1e308"], "'1e308' Hz is beyond the limit of 100000 Hz"),
         (["--imu-rate", "1e-308"], "IMU rate 1e-308 Hz is outside [0.01, 1000] Hz"),
         (["--imu", ("bias_deg_h", "1e300")], "gyro.bias_deg_h: 1e+300 is outside the allowed [0, 100000] deg/h"),
         (["--imu", ("arw_deg_rth", "1e308")], "gyro.arw_deg_rth: 1e+308 is outside the allowed [0, 100] deg/rt-h"),
@@ -182,7 +183,11 @@ def _user_imu(tmp_path, field: str, value: str):
 )
 def test_the_cli_reports_each_bad_value_in_one_line_and_exits_2(tmp_path, capfd, args, message):
     args = [_user_imu(tmp_path, *a) if isinstance(a, tuple) else a for a in args]
-    assert main(["align", "--json", *args]) == 2
+    try:
+        code = main(["align", "--json", *args])
+    except SystemExit as exc:  # refused by argparse's option types, which exit themselves
+        code = exc.code
+    assert code == 2
     out, err = capfd.readouterr()
     assert out == "" and err.startswith("ins-testbed align: error: ") and err.count("\n") == 1
     assert message in err
