@@ -87,7 +87,7 @@ class _Episode:
     """The physics of one episode: the simulated vehicle and the stretches simulated so far.
 
     The run does not depend on the agent's actions, so an episode reset again with the same seed
-    (a baseline after a policy, in :func:`ins_testbed.envs.baselines.evaluate`) replays the stretches
+    (a baseline after a policy, in :func:`ins_testbed.envs.rl_evaluation.evaluate`) replays the stretches
     already simulated and simulates on only past them.
     """
 
