@@ -31,7 +31,7 @@ from .experiment import Experiment, Simulation, detector_sigmas, imu_errors
 from .limits import MAX_RUN_S
 from .random_scenarios import LEVELS, ScenarioDistribution
 from .scenarios import load_scenario
-from .sim import ImuRecord, ParkedVehicle
+from .sim import ImuRecord
 
 SKIP, COLLECT, FINISH = 0, 1, 2
 ACTIONS = {SKIP: "skip", COLLECT: "collect", FINISH: "finish"}
@@ -503,21 +503,7 @@ class AlignTimingEnv(gym.Env):
             seed=run_seed,
             scenario=self.scenario or "calm",
         )
-        if self.scenario is not None:
-            sim = Simulation.of(exp)
-        else:
-            # A drawn day: Simulation.of loads scenarios by name, so the vehicle is built here exactly as
-            # it builds it, with the drawn disturbances.
-            vehicle = ParkedVehicle(
-                exp.site,
-                exp.mount,
-                self.imu_spec,
-                exp.timestep,
-                exp.imu_rate_hz,
-                seed=exp.seed,
-                disturbances=sc.disturbances,
-            )
-            sim = Simulation(exp, sc, vehicle)
+        sim = Simulation.of(exp) if self.scenario is not None else Simulation.of(exp, scenario=sc)
         recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
         return _Episode(key, sim, self, recorder)
 

@@ -371,9 +371,13 @@ class Simulation:
     vehicle: ParkedVehicle
 
     @classmethod
-    def of(cls, exp: Experiment) -> Simulation:
-        """Load the scenario and build the vehicle of ``exp`` (refusing a bad IMU, scenario, rate)."""
-        scenario = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)
+    def of(cls, exp: Experiment, scenario: Scenario | None = None) -> Simulation:
+        """Load the scenario and build the vehicle of ``exp`` (refusing a bad IMU, scenario, rate).
+
+        ``scenario``, if given, is used instead of loading ``exp.scenario`` (e.g. a day drawn by the gym env).
+        """
+        if scenario is None:
+            scenario = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)
         vehicle = ParkedVehicle(
             exp.site,
             exp.mount,
