@@ -13,6 +13,7 @@ import math
 from pathlib import Path
 
 from ._args import positive_int, seed
+from ._json import dumps as strict_json
 
 #: ``--policy all``: every baseline, in the order the table lists them.
 ALL = "all"
@@ -183,9 +184,9 @@ def run_evaluate(args) -> int:
             w.writeheader()
             for r in rows.values():
                 w.writerows(r)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
+        (out / "summary.json").write_text(strict_json(summary) + "\n", encoding="utf-8")
     if args.json:
-        print(json.dumps(summary, indent=2))
+        print(strict_json(summary))
     else:
         print(format_table(summary))
     return 0
@@ -231,7 +232,7 @@ def run_tune(args) -> int:
     best = tune(env, names, seeds)
     env.close()
     result = {args.env: {"env_kwargs": kwargs, **best}}
-    text = json.dumps(result, indent=2)
+    text = strict_json(result)
     if args.out:
         Path(args.out).write_text(text + "\n", encoding="utf-8")
     print(text)
@@ -254,5 +255,5 @@ def run_train(args) -> int:
         args.checkpoint_every,
         args.n_steps,
     )
-    print(json.dumps(meta, indent=2))
+    print(strict_json(meta))
     return 0

@@ -7,6 +7,7 @@ import json
 import pytest
 
 from ins_testbed.envs.cli import main
+from tests.cli import strict_json
 
 SHORT = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=2", "--env-arg", "settle_s=1"]
 
@@ -15,7 +16,7 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
     out = tmp_path / "eval"
     argv = ["rl", "evaluate", *SHORT, "--policy", "finish-immediately", "--policy", "shoe"]
     assert main([*argv, "--episodes", "2", "--json", "--out", str(out)]) == 0
-    summary = json.loads(capsys.readouterr().out)
+    summary = strict_json.loads(capsys.readouterr().out)
     assert summary["seeds"] == [1_000_000, 1_000_001] and summary["reference"] == "collect-everything"
     pol = summary["policies"]
     assert set(pol) == {"finish-immediately", "shoe", "collect-everything"}
@@ -54,7 +55,7 @@ def test_tune_reports_the_best_parameters_on_training_seeds(tmp_path, capsys):
     assert main(["rl", "tune", *SHORT, "--policy", "oracle", "--episodes", "1", "--out", str(path)]) == 0
     result = json.loads(path.read_text(encoding="utf-8"))["InsTestbed/AlignTiming-calm-v1"]
     assert result["oracle"]["seeds"] == [0, 0] and "target_s" in result["oracle"]["params"]
-    assert json.loads(capsys.readouterr().out) == json.loads(path.read_text(encoding="utf-8"))
+    assert strict_json.loads(capsys.readouterr().out) == json.loads(path.read_text(encoding="utf-8"))
 
 
 @pytest.mark.skipif(
@@ -66,14 +67,14 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
     argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
     assert main(argv) == 0
-    meta = json.loads(capsys.readouterr().out)
+    meta = strict_json.loads(capsys.readouterr().out)
     assert meta["steps"] == 200 and (out / "model.zip").is_file()
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_100_steps.zip", "model_200_steps.zip"]
     with open(out / "learning_curve.csv", encoding="utf-8") as fh:
         curve = list(csv.DictReader(fh))
     assert [int(r["timesteps"]) for r in curve] == [100, 200] and int(curve[-1]["episodes"]) >= 9
     assert main(["rl", "evaluate", *SHORT, "--policy", str(out / "model.zip"), "--episodes", "2", "--json"]) == 0
-    summary = json.loads(capsys.readouterr().out)
+    summary = strict_json.loads(capsys.readouterr().out)
     assert summary["policies"]["model"]["episodes"] == 2
 
 

@@ -210,7 +210,7 @@ def main(outdir=None) -> list[Path]:
             accel_units="g",
             headers={"rate_hz": f"{RATE_HZ:g}"} | site,
             comments=(
-                "ins-testbed IMU log, CSV rates (format: align/logs.py)",
+                "ins-testbed IMU log, CSV rates (format: align/logs/csv_log.py)",
                 truth,
                 "written by tests/data/make_samples.py",
             ),
@@ -224,7 +224,7 @@ def main(outdir=None) -> list[Path]:
             with_t=False,
             headers={"rate_hz": f"{RATE_HZ:g}"} | site,
             comments=(
-                "ins-testbed IMU log, CSV increments (format: align/logs.py)",
+                "ins-testbed IMU log, CSV increments (format: align/logs/csv_log.py)",
                 truth,
                 "written by tests/data/make_samples.py",
             ),

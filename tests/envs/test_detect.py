@@ -1,7 +1,5 @@
 """``ins-testbed detect`` and the detector scoring on simulated truth."""
 
-import json
-
 import numpy as np
 
 from ins_testbed.envs.cli import main
@@ -9,6 +7,7 @@ from ins_testbed.envs.detect import score_detectors
 from ins_testbed.envs.scenarios import load_scenario
 from ins_testbed.envs.sim import ParkedVehicle
 from ins_testbed.models.scene import Site
+from tests.cli import strict_json
 
 
 def test_detect_command_is_reproducible_bit_for_bit(tmp_path, capsys):
@@ -16,7 +15,7 @@ def test_detect_command_is_reproducible_bit_for_bit(tmp_path, capsys):
     outs = []
     for k in range(2):
         assert main(argv + ["--out", str(tmp_path / str(k))]) == 0
-        outs.append(json.loads(capsys.readouterr().out))
+        outs.append(strict_json.loads(capsys.readouterr().out))
         assert (tmp_path / str(k) / "detect.png").stat().st_size > 10_000
     assert outs[0]["detectors"] == outs[1]["detectors"]
     assert (tmp_path / "0" / "detect.csv").read_bytes() == (tmp_path / "1" / "detect.csv").read_bytes()

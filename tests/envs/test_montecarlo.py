@@ -19,6 +19,7 @@ from ins_testbed.envs.cli import main
 from ins_testbed.envs.montecarlo import MonteCarlo, grade_comparison, run_monte_carlo, statistics
 from ins_testbed.models import earth
 from ins_testbed.models.imu import load_imu
+from tests.cli import strict_json
 
 
 @pytest.mark.slow
@@ -102,7 +103,7 @@ def test_montecarlo_cli_json(tmp_path, capsys):
         ]
     )
     assert rc == 0
-    out = json.loads(capsys.readouterr().out)
+    out = strict_json.loads(capsys.readouterr().out)
     assert out["imu"] == "tactical-fog" and out["runs"] == 3
     for key in ("latitude_arcsec", "azimuth_arcsec", "roll_arcsec", "pitch_arcsec", "longitude_arcsec"):
         assert {"mean", "std", "predicted_sigma"} <= set(out["stats"][key])

@@ -19,6 +19,7 @@ from ins_testbed.envs.sim import ImuRecord
 from ins_testbed.models import frames
 from ins_testbed.models.scene import Site
 from ins_testbed.models.units import DEG_PER_H
+from tests.cli import strict_json
 
 DURATION, SETTLE, RATE = 5.0, 1.0, 200.0
 IMU = "navigation"
@@ -167,7 +168,7 @@ def test_detector_window(verify_rrd, tmp_path, capsys):
         )
         == 0
     )
-    result = json.loads(capsys.readouterr().out)
+    result = strict_json.loads(capsys.readouterr().out)
     verify_rrd(path)
     r = load_recording(path)
     t, acc = r.temporal("align/window/accepted", "Scalars:scalars")
