@@ -128,6 +128,13 @@ def positive_int(text: str) -> int:
     return v
 
 
+def nonnegative_int(text: str) -> int:
+    v = _integer(text)
+    if v < 0:
+        raise argparse.ArgumentTypeError(f"{text!r} must be an integer >= 0")
+    return v
+
+
 def run_count(text: str) -> int:
     """A number of runs: 1 to :data:`~ins_testbed.envs.limits.MAX_RUNS`."""
     return _at_most(text, positive_int(text), MAX_RUNS, "runs")

@@ -12,7 +12,8 @@ import json
 import math
 from pathlib import Path
 
-from ._args import positive_int, seed
+from ..report.leaderboard import merged_leaderboard, read_leaderboard
+from ._args import nonnegative_int, positive_int, seed
 from ._json import dumps as strict_json
 
 #: ``--policy all``: every baseline, in the order the table lists them.
@@ -49,7 +50,23 @@ def add_parser(sub) -> None:
     e.add_argument("--episodes", type=positive_int, default=100, help="episodes per policy (default 100)")
     e.add_argument("--seed-start", type=seed, default=1_000_000, help="first seed, >= 1000000 (default 1000000)")
     e.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
-    e.add_argument("--out", default=None, metavar="DIR", help="write episodes.csv and summary.json there")
+    e.add_argument("--out", default=None, metavar="DIR", help="write episodes.csv, summary.json and returns.png there")
+    e.add_argument(
+        "--leaderboard",
+        default=None,
+        metavar="FILE",
+        help="JSON leaderboard to add these results to (an entry per policy, env, env args and seeds; "
+        "the same evaluation again replaces its entry)",
+    )
+    e.add_argument(
+        "--rrd",
+        default=None,
+        metavar="FILE",
+        help="record one evaluated episode of each policy for Rerun (FILE, or FILE-POLICY.rrd for several)",
+    )
+    e.add_argument(
+        "--rrd-episode", type=nonnegative_int, default=0, help="which episode --rrd records, from 0 (default 0)"
+    )
     e.set_defaults(func=run_evaluate)
 
     t = rl.add_parser(
@@ -151,9 +168,12 @@ def _policy(name: str, env_id: str):
 
 def run_evaluate(args) -> int:
     from ..baselines import BASELINES
-    from ..rl_evaluation import EPISODE_COLUMNS, check_seeds, evaluate, summarize
+    from ..progress import progress_bar
+    from ..rl_evaluation import check_seeds, evaluate, summarize
 
     seeds = check_seeds(args.seed_start, args.episodes, "eval")
+    if args.rrd is not None and args.rrd_episode >= args.episodes:
+        raise ValueError(f"--rrd-episode {args.rrd_episode} is not below --episodes {args.episodes}")
     names = []
     for n in args.policy or [ALL]:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
@@ -164,8 +184,11 @@ def run_evaluate(args) -> int:
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
+    board = Path(args.leaderboard) if args.leaderboard else None
+    entries = read_leaderboard(board) if board is not None else []
     env, kwargs = _make_env(args)
-    rows = evaluate(env, policies, seeds)
+    with progress_bar(len(seeds), "rl evaluate", unit="episodes") as advance:
+        rows = evaluate(env, policies, seeds, progress=lambda _seed: advance(1))
     env.close()
     summary = {
         "env": args.env,
@@ -178,18 +201,57 @@ def run_evaluate(args) -> int:
         },
     }
     if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        with open(out / "episodes.csv", "w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=EPISODE_COLUMNS)
-            w.writeheader()
-            for r in rows.values():
-                w.writerows(r)
-        (out / "summary.json").write_text(strict_json(summary) + "\n", encoding="utf-8")
+        _write_evaluation(out, rows, summary)
+    if board is not None:
+        import ins_testbed
+
+        _write_atomically(board, strict_json(merged_leaderboard(entries, summary, ins_testbed.version())) + "\n")
+    if args.rrd is not None:
+        _record_episodes(args, policies, rows, seeds.start + args.rrd_episode)
     if args.json:
         print(strict_json(summary))
     else:
         print(format_table(summary))
     return 0
+
+
+def _write_evaluation(out: Path, rows: dict, summary: dict) -> None:
+    from ..report.plots import evaluation_figure, save
+    from ..rl_evaluation import EPISODE_COLUMNS
+
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "episodes.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=EPISODE_COLUMNS)
+        w.writeheader()
+        for r in rows.values():
+            w.writerows(r)
+    (out / "summary.json").write_text(strict_json(summary) + "\n", encoding="utf-8")
+    save(evaluation_figure(summary), out / "returns.png")
+
+
+def _write_atomically(path: Path, text: str) -> None:
+    """``text`` to ``path`` through a temporary file beside it, so an interruption leaves the old file whole."""
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
+
+
+def _record_episodes(args, policies: dict, rows: dict, seed: int) -> None:
+    """Replay the episode of ``seed`` for each policy with ``render_mode="rerun"``; it must score as evaluated."""
+    from ..rl_evaluation import run_episode
+
+    base = Path(args.rrd)
+    for name, policy in policies.items():
+        path = base if len(policies) == 1 else base.with_name(f"{base.stem}-{name}{base.suffix or '.rrd'}")
+        args_env = dict(_env_kwargs(args.env_arg), render_mode="rerun", rrd_path=str(path))
+        import gymnasium as gym
+
+        env = gym.make(args.env, **args_env)
+        row = run_episode(env, policy, seed)
+        env.close()
+        evaluated = next(r for r in rows[name] if r["seed"] == seed)
+        if row["return"] != evaluated["return"]:
+            raise RuntimeError(f"the recorded episode of {name} (seed {seed}) did not replay the evaluated one")
 
 
 def format_table(summary: dict) -> str:

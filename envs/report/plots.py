@@ -193,3 +193,34 @@ def fig3_figure(method: str) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend()
     return fig
+
+
+def evaluation_figure(summary: dict) -> Figure:
+    """Mean return and paired difference against the reference, +-2 SE, one bar per policy.
+
+    ``summary`` is ``ins-testbed rl evaluate``'s summary (policies by name, each with ``mean_return``,
+    ``se_return``, ``paired_difference``, ``paired_se`` and ``reads_truth``). Policies that read the truth
+    (the oracle) are hatched: an upper bound, not a competitor.
+    """
+    names = list(summary["policies"])
+    pol = summary["policies"]
+    fig = _figure((11, 0.45 * len(names) + 1.8), 110)
+    ax_ret, ax_diff = fig.subplots(1, 2, sharey=True)
+    y = np.arange(len(names))
+    for ax, key, se_key in ((ax_ret, "mean_return", "se_return"), (ax_diff, "paired_difference", "paired_se")):
+        value = np.array([pol[n][key] for n in names], dtype=float)
+        err = 2 * np.nan_to_num(np.array([pol[n][se_key] for n in names], dtype=float))
+        bars = ax.barh(y, value, xerr=err, color="tab:blue", alpha=0.75, capsize=3)
+        for bar, n in zip(bars, names):
+            if pol[n].get("reads_truth"):
+                bar.set_hatch("//")
+                bar.set_color("tab:gray")
+        ax.axvline(0.0, color="k", lw=0.8)
+        ax.grid(True, axis="x", alpha=0.3)
+    ax_ret.set_yticks(y, names)
+    ax_ret.invert_yaxis()
+    ax_ret.set_xlabel("mean return (+-2 SE)")
+    ax_diff.set_xlabel(f"paired difference vs {summary['reference']} (+-2 SE)")
+    first, last = summary["seeds"]
+    fig.suptitle(f"{summary['env']}: seeds {first}..{last}; hatched: reads the truth (upper bound)", fontsize=10)
+    return fig

@@ -40,6 +40,7 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
         (["rl", "evaluate", "--env-arg", "time_cost=-1", "--episodes", "1"], "time_cost -1"),
         (["rl", "evaluate", "--env-arg", "colour=red", "--episodes", "1"], "colour"),
         (["rl", "evaluate", "--policy", "missing.zip", "--episodes", "1"], "missing.zip"),
+        (["rl", "evaluate", "--episodes", "2", "--rrd", "x.rrd", "--rrd-episode", "2"], "--rrd-episode 2"),
         (["rl", "tune", "--seed-start", "999999", "--episodes", "2"], "reach the evaluation seeds"),
         (["rl", "tune", "--policy", "random"], "no parameters to tune"),
     ],
@@ -48,6 +49,39 @@ def test_errors_are_one_line_and_exit_2(argv, message, capsys):
     assert main(argv) == 2
     err = capsys.readouterr().err
     assert message in err and len(err.strip().splitlines()) == 1 and "Traceback" not in err
+
+
+def test_evaluate_draws_the_returns_and_keeps_a_leaderboard(tmp_path, capsys):
+    board = tmp_path / "board.json"
+    base = ["rl", "evaluate", *SHORT, "--policy", "oracle", "--reference", "finish-immediately", "--json"]
+    assert main([*base, "--episodes", "2", "--out", str(tmp_path / "e"), "--leaderboard", str(board)]) == 0
+    first = strict_json.loads(capsys.readouterr().out)
+    assert (tmp_path / "e" / "returns.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    entries = strict_json.loads(board.read_text(encoding="utf-8"))["entries"]
+    # the oracle reads the truth and collects when still: it must rank above finishing at once
+    assert [e["policy"] for e in entries] == ["oracle", "finish-immediately"]
+    assert entries[0]["reads_truth"] and entries[0]["mean_return"] == first["policies"]["oracle"]["mean_return"]
+    assert main([*base, "--episodes", "2", "--leaderboard", str(board)]) == 0  # the same evaluation: replaced
+    assert main([*base, "--episodes", "1", "--leaderboard", str(board)]) == 0  # other seeds: added
+    capsys.readouterr()
+    entries = strict_json.loads(board.read_text(encoding="utf-8"))["entries"]
+    assert sorted((e["policy"], tuple(e["seeds"])) for e in entries) == sorted(
+        (p, s) for p in ("oracle", "finish-immediately") for s in ((1_000_000, 1_000_001), (1_000_000, 1_000_000))
+    )
+    returns = [e["mean_return"] for e in entries]
+    assert returns == sorted(returns, reverse=True)
+    board.write_text("{not json", encoding="utf-8")
+    assert main([*base, "--episodes", "1", "--leaderboard", str(board)]) == 2
+    err = capsys.readouterr().err
+    assert "--leaderboard" in err and len(err.strip().splitlines()) == 1 and board.read_text() == "{not json"
+
+
+def test_evaluate_records_the_evaluated_episode_for_rerun(tmp_path, capsys, verify_rrd):
+    rrd = tmp_path / "episode.rrd"
+    argv = ["rl", "evaluate", *SHORT, "--policy", "mag", "--reference", "mag", "--episodes", "2"]
+    assert main([*argv, "--rrd", str(rrd), "--rrd-episode", "1"]) == 0
+    capsys.readouterr()
+    verify_rrd(rrd)
 
 
 def test_tune_reports_the_best_parameters_on_training_seeds(tmp_path, capsys):
