@@ -290,8 +290,11 @@ def run_tune(args) -> int:
     for n in names:
         if parameter_grid(n) == [{}]:
             raise ValueError(f"--policy {n!r} has no parameters to tune (tunable: clock, shoe, mv, mag, are, oracle)")
+    from ..progress import progress_bar
+
     env, kwargs = _make_env(args)
-    best = tune(env, names, seeds)
+    with progress_bar(len(seeds), "rl tune", unit="seeds") as advance:
+        best = tune(env, names, seeds, progress=lambda _seed: advance(1))
     env.close()
     result = {args.env: {"env_kwargs": kwargs, **best}}
     text = strict_json(result)
