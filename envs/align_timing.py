@@ -406,6 +406,9 @@ class AlignTimingEnv(gym.Env):
         self._renderer = None
         self._done = True
         self._started = False
+        self._terminated = False
+        self._reset_seed = None
+        self._obs = None
 
     @property
     def run_length_s(self) -> float:
@@ -422,6 +425,7 @@ class AlignTimingEnv(gym.Env):
         run_seed = int(rng.integers(2**31))
         key = (site, run_seed)
         self._close_recording()
+        self._reset_seed = seed
         if self._episode is None or self._episode.key != key or self.render_mode is not None:
             self._episode = self._new_episode(key, site, run_seed, sc)
         ep = self._episode
@@ -432,9 +436,10 @@ class AlignTimingEnv(gym.Env):
         self._score_cache = None
         self._rotation_sum_b = np.zeros(3)
         self._step, self._prev_collected, self._done, self._started = 0, False, False, True
+        self._terminated = False
         self._stretch = ep.stretch(0)
-        obs = self._observe()
-        return obs, self._info(SKIP, 0.0, 0.0)
+        self._obs = self._observe()
+        return self._obs, self._info(SKIP, 0.0, 0.0)
 
     def step(self, action):
         if not self._started:
@@ -444,7 +449,6 @@ class AlignTimingEnv(gym.Env):
         if not self.action_space.contains(action):
             raise ValueError(f"action {action!r} is not one of 0 (skip), 1 (collect), 2 (finish)")
         action = int(action)
-        self._log_decision(action)
         r_time, terminated, truncated = 0.0, action == FINISH, False
         if not terminated:
             if action == COLLECT:
@@ -459,19 +463,25 @@ class AlignTimingEnv(gym.Env):
                 self._stretch = self._episode.stretch(self._step)
         r_acc = 0.0
         if terminated or truncated:
-            self._done = True
+            self._done, self._terminated = True, terminated
             r_acc = self._score()["reward"]
+        self._log_step(action, r_time, r_acc)
+        if self._done:
             self._close_recording()
-        obs = self._observe()
+        self._obs = self._observe()
         info = self._info(action, r_time, r_acc)
-        return obs, float(r_time + r_acc), terminated, truncated, info
+        return self._obs, float(r_time + r_acc), terminated, truncated, info
 
     def render(self):
         """``"rgb_array"``: an image (height, width, 3) of the scene as last simulated (MuJoCo offscreen;
         ``MUJOCO_GL=egl`` works headless); the simulation runs up to 2 s ahead of the step, and the car's
         motion is far below a pixel: the picture shows the set-up.  ``"rerun"``: the episode is written
-        to ``rrd_path`` as it runs (the IMU, the truth, the events and the agent's decisions), so this
-        returns None."""
+        to ``rrd_path`` as it runs, so this returns None: the IMU and the truth (stillness states), the
+        scenario's events, per step the action, reward terms, collected time and the summary features
+        acted on (``agent/...`` scalars, :meth:`~ins_testbed.envs.recording.RunRecorder.log_agent_step`),
+        and at the end the errors and how it ended (``agent/result``; ``ins-testbed review FILE``
+        prints it).  The simulation runs up to 2 s ahead of the step, so the IMU stream goes on past
+        the last decision."""
         if self.render_mode != "rgb_array" or self._episode is None:
             return None
         import mujoco
@@ -627,26 +637,70 @@ class AlignTimingEnv(gym.Env):
         return info
 
     # ------------------------------------------------------------------ rendering (Rerun)
-    def _start_recording(self, sim):
-        from .recording import RunRecorder
+    def _start_recording(self, sim: Simulation):
+        """Open the episode's recording (kind ``align-timing``): metadata, scene, scheduled events."""
+        from .recording import RunRecorder, default_blueprint
 
-        self._recorder = RunRecorder(self.rrd_path)
-        self._recorder.log_scene_geometry(sim.vehicle.model)
-        events = sim.scenario.events()
-        if events:
-            self._recorder.log_events([e[0] for e in events], [e[2] for e in events])
+        bp = default_blueprint(kind="align-timing", obs_names=SUMMARY_FEATURES)
+        self._recorder = RunRecorder(self.rrd_path, blueprint=bp)
+        run = {**sim.experiment.describe(), "scenario": sim.scenario.name, "description": sim.scenario.description}
+        settings = {
+            "id": self.spec.id if self.spec is not None else None,
+            "disturbances": self.distribution.name if self.scenario is None else None,
+            "max_time_s": self.max_time_s,
+            "reference_s": self.reference_s,
+            "time_cost": self.time_cost,
+            "obs_mode": self.obs_mode,
+            "reset_seed": self._reset_seed,
+        }
+        self._recorder.start_episode(
+            run, self.imu, sim.vehicle.model, sim.scenario.events(), decision_s=self.decision_s, env=settings
+        )
         return self._recorder
 
-    def _log_decision(self, action):
-        if self._recorder is not None:
-            self._recorder.log_events([self._episode.vehicle.time], [f"agent: {ACTIONS[action]}"])
+    def _log_step(self, action: int, r_time: float, r_acc: float) -> None:
+        """The step just taken: its action, reward terms, collected time and the observation acted on
+        (the summary features), at the end of the stretch it is about."""
+        if self._recorder is None:
+            return
+        t = self.settle_s + (self._step + (action == FINISH)) * self.decision_s
+        self._recorder.log_agent_step(
+            t,
+            action,
+            {"time": r_time, "accuracy": r_acc},
+            self._obs[: len(SUMMARY_FEATURES)],
+            SUMMARY_FEATURES,
+            collected_s=self._collected.n * self._episode.vehicle.dt_out,
+        )
 
     def _close_recording(self):
-        if self._recorder is not None:
-            self._recorder.close()
-            self._recorder = None
-            if self._episode is not None:
-                self._episode.recorder = None
+        """Close the recording, with the episode's result: final errors however it ended (an episode
+        cut short by an outer ``TimeLimit`` or a reset is scored as :class:`ScoreOnTruncation` scores it)."""
+        if self._recorder is None:
+            return
+        if self._started:
+            s = self._score()
+            self._recorder.log_episode_end(
+                {
+                    "azimuth_error_arcsec": s["e_az"] * ARCSEC_PER_RAD,
+                    "latitude_error_arcsec": s["e_lat"] * ARCSEC_PER_RAD,
+                    "z2": s["z2"],
+                    "reward_accuracy": s["reward"],
+                    "collected_s": self._collected.n * self._episode.vehicle.dt_out,
+                    "t_s": self.settle_s + (self._step + self._terminated) * self.decision_s,  # the last decision
+                    "terminated": self._terminated,
+                    "truncated": not self._terminated,
+                    "ended_by": "finish"
+                    if self._terminated
+                    else "the time limit"
+                    if self._done
+                    else "reset or close before the end: an outer TimeLimit, scored as if finished",
+                }
+            )
+        self._recorder.close()
+        self._recorder = None
+        if self._episode is not None:
+            self._episode.recorder = None
 
 
 class ScoreOnTruncation(gym.Wrapper, gym.utils.RecordConstructorArgs):

@@ -94,11 +94,16 @@ def train(
     checkpoint_every: int = 10_000,
     n_steps: int = 480,
     progress=None,
+    max_wall_s: float | None = None,
 ) -> dict:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps; write into ``out``:
 
     ``model.zip`` (the final model), ``checkpoints/model_<steps>_steps.zip``, ``learning_curve.csv``
-    (per rollout of ``n_steps``: the mean return of the episodes finished in it) and ``train.json``.
+    (per rollout of ``n_steps``: the mean return of the episodes finished in it) and ``train.json``
+    (``steps_done``: the steps reached, fewer than ``steps`` when ``max_wall_s`` stopped it).
+
+    ``max_wall_s``: stop at the end of the first rollout after this wall-clock time, s (a training
+    budget such as "30 minutes on 2 cores"); None: no limit.
     """
     sb3 = require_sb3()
     import torch
@@ -109,6 +114,8 @@ def train(
         raise ValueError(f"algorithm {algo!r} is not one of {', '.join(ALGOS)}")
     if steps < 1:
         raise ValueError(f"steps {steps!r} must be >= 1")
+    if max_wall_s is not None and not (math.isfinite(max_wall_s) and max_wall_s > 0):
+        raise ValueError(f"max_wall_s {max_wall_s!r} must be finite and > 0")
     ins_testbed.register_envs()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
@@ -145,7 +152,8 @@ def train(
                 self.done.append((self.ret, float(info.get("reward_accuracy", math.nan)), float(info["collected_s"])))
                 self.episodes += 1
                 self.ret = 0.0
-            return True
+            # The budget is checked on a rollout's last step: past it, the rollout is not learnt from.
+            return self.num_timesteps % n_steps != 0 or max_wall_s is None or time.time() - t0 < max_wall_s
 
         def _on_rollout_end(self):
             d = np.array(self.done) if self.done else np.full((1, 3), math.nan)
@@ -169,6 +177,8 @@ def train(
         "env_kwargs": env_kwargs or {},
         "algo": algo,
         "steps": int(steps),
+        "steps_done": int(model.num_timesteps),
+        "max_wall_s": max_wall_s,
         "seed": int(seed),
         "n_steps": n_steps,
         "training_seeds": f"(seed * 100003 + episode) mod {TRAIN_SEED_END}",

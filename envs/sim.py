@@ -9,11 +9,13 @@ Per physics step the loop prescribes (through rollout's per-step controls):
 
 * the Earth body's orientation, turned by ``OMEGA_IE * t`` about the polar axis (a mocap body:
   infinitely heavy, so its rate is exact and the vehicle cannot change it);
-* a gravity correction force on the sprung body: ``opt.gravity`` is set once per chunk to the
-  gravity at the chunk's mid-time, and the chassis gets ``M (g(t) - g_mid)`` at the centre of mass
-  of the sprung mass (chassis plus seated people and cargo), so the dynamics feel gravity turning
-  smoothly with the Earth.  (The wheels are pinned to the ground by the parking hold, which takes
-  their share directly; leaving them out saves MuJoCo four Jacobians per step.)  MuJoCo's accelerometer subtracts
+* gravity correction forces: ``opt.gravity`` is set once per chunk to the gravity at the chunk's
+  mid-time, the chassis gets ``M (g(t) - g_mid)`` at the centre of mass of the sprung mass (chassis
+  plus seated people and cargo) and each other massive body (the wheels) its own ``m (g(t) - g_mid)``,
+  so the dynamics feel gravity turning smoothly with the Earth.  (Without the wheels' share the
+  gravity they feel stepped at every chunk boundary: a 0.3-1 ug step in the specific force and a
+  kinetic-energy spike of about 4e-12 J every chunk, ``tools/chunk_boundary.py``; their four
+  Jacobians cost about 9% of the run loop's CPU time.)  MuJoCo's accelerometer subtracts
   ``opt.gravity``; the loop adds back ``R_ws^T (g_mid - g(t))`` (at most ``g OMEGA_IE T / 2`` for a
   chunk of ``T`` s: 73 ug for the default 2 s chunk; rotated with the IMU attitude at mid-chunk: the
   neglected term is that difference times the attitude change within the chunk) so that the reading
@@ -247,6 +249,9 @@ class ParkedVehicle:
         self._chassis = int(m.body("chassis").id)
         #: Bodies riding rigidly on the chassis (payload: seats, boot), the sprung mass.
         self.sprung_bodies = np.nonzero(m.body_weldid == m.body_weldid[self._chassis])[0]
+        #: The other massive bodies that move (the wheels, loose objects): each gets its own gravity correction.
+        others = np.setdiff1d(np.arange(1, m.nbody), self.sprung_bodies)
+        self._unsprung = others[(m.body_mocapid[others] < 0) & (m.body_mass[others] > 0)]
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._mass0, self._inertia0 = m.body_mass.copy(), m.body_inertia.copy()  # payload empty
         self._state = np.empty((1, mujoco.mj_stateSize(m, _FULL)))
@@ -355,8 +360,9 @@ class ParkedVehicle:
         disturbance acted at each step.
 
         The controls (1, n, 6 nbody + 7 nmocap) follow mjtState's bit order: XFRC_APPLIED, MOCAP_POS,
-        MOCAP_QUAT.  They carry the Earth body's pose, the gravity correction on the sprung mass
-        (``g_mid``, m/s^2, is the gravity MuJoCo applies this chunk) and the disturbance forces.
+        MOCAP_QUAT.  They carry the Earth body's pose, the gravity correction ``m (g(t) - g_mid)`` on the sprung
+        mass and on every other massive body (``g_mid``, m/s^2, is the gravity MuJoCo applies this
+        chunk) and the disturbance forces.
         """
         m = self.model
         n = t_k.shape[0]
@@ -372,9 +378,13 @@ class ParkedVehicle:
         masses = self._body_mass[self.sprung_bodies]
         m_sprung = masses.sum()
         com = (masses[:, None] * self.data.xipos[self.sprung_bodies]).sum(axis=0) / m_sprung
-        force = m_sprung * (g_k - g_mid)
+        dg = g_k - g_mid
+        force = m_sprung * dg
         xfrc[:, self._chassis, :3] = force
         xfrc[:, self._chassis, 3:] = np.cross(com - self.data.xipos[self._chassis], force)
+        # Each other massive body at its own centre of mass (where xfrc_applied acts): without it the
+        # wheels feel a gravity step at every chunk boundary (issue 15, item 7).
+        xfrc[:, self._unsprung, :3] = self._body_mass[self._unsprung][None, :, None] * dg[:, None, :]
         active = np.zeros(n, dtype=bool)
         for dist in self.disturbances:
             dist.apply(t_k, xfrc, self)

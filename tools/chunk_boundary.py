@@ -2,21 +2,21 @@
 
 :class:`ins_testbed.envs.sim.ParkedVehicle` steps MuJoCo one chunk of ``chunk_s`` s per rollout call.
 At each chunk it re-sets ``opt.gravity`` to the gravity at the chunk's mid-time and gives the sprung
-mass (chassis, seats, boot) the difference ``M (g(t) - g_mid)`` as a force, so the sprung mass feels
-gravity turning smoothly; the four wheels get no correction, and it hands the solver's warm start
-across.  This script runs the parked vehicle, calm, with an ideal IMU, over the same simulated time
-at several chunk lengths and in three variants:
+mass (chassis, seats, boot) the difference ``M (g(t) - g_mid)`` as a force, and every other massive
+body (the four wheels) its own ``m (g(t) - g_mid)``, so the whole vehicle feels gravity turning
+smoothly; it hands the solver's warm start across.  This script runs the parked vehicle, calm, with
+an ideal IMU, over the same simulated time at several chunk lengths and in three variants:
 
 * ``as is``: :class:`ParkedVehicle` unchanged;
-* ``wheels corrected``: the same, with the gravity correction applied to the wheels too (the fix
-  proposed for ``envs/sim.py``; here a diagnostic subclass, sim.py is not changed);
+* ``wheels uncorrected``: the same without the wheels' correction (what ``envs/sim.py`` did before
+  issue 15: the wheels felt a gravity step at every chunk boundary);
 * ``no warm start``: the same as ``as is`` without ``initial_warmstart`` handed to the rollout.
 
-It prints the largest disturbance kinetic energy (``energy_j``, J), the step of the IMU output from a
-chunk's last sample to the next chunk's first against the steps elsewhere (rate, deg/h; specific
-force, ug; median of |x[i] - x[i-1]| after removing the median step), the mean of the IMU output's
-difference from the ``wheels corrected`` run (what an alignment averaging the run would see), and
-the wall time of the run.
+It prints the largest disturbance kinetic energy (``energy_j``, J) and its median, the step of the IMU
+output from a chunk's last sample to the next chunk's first against the steps elsewhere (rate, deg/h;
+specific force, ug; median of |x[i] - x[i-1]| after removing the median step), the mean of the IMU
+output's difference from the ``as is`` run (what an alignment averaging the run would see), and the
+wall time of the run.
 
 Usage: ``python tools/chunk_boundary.py [--settle 10] [--duration 30] [--chunks 0.5 2 10]``
 """
@@ -33,19 +33,13 @@ from ins_testbed.envs import sim
 from ins_testbed.models.units import DEG_PER_H, MICRO_G
 
 
-class WheelsCorrected(sim.ParkedVehicle):
-    """:class:`ParkedVehicle` with the per-step gravity correction on every massive body outside the
-    sprung mass (the wheels) too: each gets ``m (g(t) - g_mid)`` at its centre of mass."""
+class WheelsUncorrected(sim.ParkedVehicle):
+    """:class:`ParkedVehicle` without the gravity correction on the massive bodies outside the sprung
+    mass (the wheels): the run loop before issue 15."""
 
-    def _controls(self, t_k, g_mid):
-        control, active = super()._controls(t_k, g_mid)
-        m, n = self.model, t_k.shape[0]
-        xfrc = control[0, :, : 6 * m.nbody].reshape(n, m.nbody, 6)
-        dg = self.scene.gravity_world(t_k) - g_mid
-        for b in range(1, m.nbody):
-            if b not in self.sprung_bodies and m.body_mocapid[b] < 0 and m.body_mass[b] > 0:
-                xfrc[:, b, :3] += m.body_mass[b] * dg
-        return control, active
+    def __init__(self, *args, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._unsprung = self._unsprung[:0]
 
 
 class NoWarmStart(sim.ParkedVehicle):
@@ -62,7 +56,7 @@ class NoWarmStart(sim.ParkedVehicle):
         return sd[0]
 
 
-VARIANTS = {"as is": sim.ParkedVehicle, "wheels corrected": WheelsCorrected, "no warm start": NoWarmStart}
+VARIANTS = {"as is": sim.ParkedVehicle, "wheels uncorrected": WheelsUncorrected, "no warm start": NoWarmStart}
 
 
 def run(cls, chunk_s: float, settle_s: float, duration_s: float, timestep: float):
@@ -90,12 +84,13 @@ def main(argv=None) -> int:
     a = ap.parse_args(argv)
     print(f"parked vehicle, calm, ideal IMU, timestep {a.timestep:g} s, {a.duration:g} s after {a.settle:g} s settling")
     print(
-        f"{'chunk s':>7s} {'variant':17s} {'E max [J]':>10s} {'w step end':>11s} {'w step else':>11s} "
-        f"{'f step end':>11s} {'f step else':>11s} {'mean dw':>9s} {'mean df':>9s} {'wall [s]':>8s}"
+        f"{'chunk s':>7s} {'variant':18s} {'E max [J]':>10s} {'E med [J]':>10s} {'w step end':>11s} "
+        f"{'w step else':>11s} {'f step end':>11s} {'f step else':>11s} {'mean dw':>9s} {'mean df':>9s} "
+        f"{'wall [s]':>8s}"
     )
     for c in a.chunks:
         runs = {name: run(cls, c, a.settle, a.duration, a.timestep) for name, cls in VARIANTS.items()}
-        ref = runs["wheels corrected"][0]
+        ref = runs["as is"][0]
         for name, (rec, ends, wall) in runs.items():
             w, f = rec.rate / DEG_PER_H, rec.specific_force / MICRO_G
             cross = ends[:-1]  # the step into sample i crosses a boundary when sample i - 1 ended a chunk
@@ -103,12 +98,13 @@ def main(argv=None) -> int:
             mw = np.linalg.norm((w - ref.rate / DEG_PER_H).mean(axis=0))
             mf = np.linalg.norm((f - ref.specific_force / MICRO_G).mean(axis=0))
             print(
-                f"{c:7g} {name:17s} {rec.extras['energy_j'].max():10.2e} {np.median(sw[cross]):11.2e} "
+                f"{c:7g} {name:18s} {rec.extras['energy_j'].max():10.2e} "
+                f"{np.median(rec.extras['energy_j']):10.2e} {np.median(sw[cross]):11.2e} "
                 f"{np.median(sw[~cross]):11.2e} {np.median(sf[cross]):11.2e} {np.median(sf[~cross]):11.2e} "
                 f"{mw:9.1e} {mf:9.1e} {wall:8.2f}"
             )
     print("w: rate, deg/h; f: specific force, ug; 'step end': from a chunk's last sample to the next chunk's first;")
-    print("mean dw, df: |mean over the run of the difference from 'wheels corrected'|")
+    print("mean dw, df: |mean over the run of the difference from 'as is'|")
     return 0
 
 

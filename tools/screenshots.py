@@ -1,7 +1,8 @@
 """Screenshots of what a reviewer sees when each kind of recording opens in the real Rerun viewer.
 
 Records one run of each kind (``align``, ``detect``, ``montecarlo``: one run of a Monte Carlo,
-``align-timing``: a gym episode of the scripted agent of :mod:`ins_testbed.envs.recording.scripted`),
+``align-timing``: an episode of the gym environment's own ``render_mode="rerun"`` recording, played by
+the ``mag`` detector baseline of :mod:`ins_testbed.envs.baselines` on a held-out seed),
 opens each in the native viewer of the installed rerun-sdk under a virtual X server, with its
 default blueprint and nothing touched, saves the viewer's own screenshot, and scales it to the
 window size (the viewer renders at twice the window's points) as a small 256-colour PNG.
@@ -30,6 +31,8 @@ from pathlib import Path
 
 #: The runs recorded: long enough to show disturbances and the estimates converging.
 SCENARIO, IMU, SETTLE_S, DURATION_S = "busy", "navigation", 10.0, 60.0
+#: The gym episode recorded: environment, baseline policy and (held-out) seed.
+GYM_ENV, GYM_POLICY, GYM_SEED = "InsTestbed/AlignTiming-busy-v1", "mag", 1_000_000
 WINDOW = (1600, 1000)  # logical points: the PNGs' size
 
 
@@ -57,20 +60,27 @@ def record(kind: str, path: Path) -> None:
         if rc != 0:
             raise RuntimeError(f"ins-testbed detect exited {rc}")
     elif kind == "align-timing":
-        from ins_testbed.envs.recording.scripted import record_scripted_episode
+        import gymnasium as gym
 
-        record_scripted_episode(path, imu=IMU, scenario=SCENARIO, settle_s=5.0, max_time_s=65.0, target_s=20.0)
+        import ins_testbed
+        from ins_testbed.envs.baselines import make_policy
+        from ins_testbed.envs.rl_evaluation import run_episode
+
+        ins_testbed.register_envs()
+        env = gym.make(GYM_ENV, imu=IMU, render_mode="rerun", rrd_path=str(path))
+        run_episode(env, make_policy(GYM_POLICY, GYM_ENV), GYM_SEED)
+        env.close()
     else:
         raise ValueError(f"unknown kind {kind!r}")
 
 
 def show_tab(kind: str, rrd: Path, tab: str) -> None:
     """Rewrite ``rrd`` with its kind's default blueprint opening on another tab (to look at it)."""
+    from ins_testbed.envs.align_timing import SUMMARY_FEATURES
     from ins_testbed.envs.recording import default_blueprint
-    from ins_testbed.envs.recording.scripted import OBS_NAMES
     from ins_testbed.envs.recording.writer import compact_rrd
 
-    options = {"detect": {"detectors": ()}, "align-timing": {"obs_names": OBS_NAMES}}.get(kind, {})
+    options = {"detect": {"detectors": ()}, "align-timing": {"obs_names": SUMMARY_FEATURES}}.get(kind, {})
     compact_rrd(rrd, default_blueprint(kind=kind, active_tab=tab, **options))
 
 

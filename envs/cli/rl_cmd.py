@@ -12,7 +12,7 @@ import json
 import math
 from pathlib import Path
 
-from ._args import positive_int, seed
+from ._args import positive_float, positive_int, seed
 
 #: ``--policy all``: every baseline, in the order the table lists them.
 ALL = "all"
@@ -76,6 +76,13 @@ def add_parser(sub) -> None:
     r.add_argument("--seed", type=seed, default=0, help="seed of the run and of its training episodes (default 0)")
     r.add_argument("--checkpoint-every", type=positive_int, default=10_000, help="steps between checkpoints")
     r.add_argument("--n-steps", type=positive_int, default=480, help="PPO rollout length (default 480)")
+    r.add_argument(
+        "--max-wall-s",
+        type=positive_float,
+        default=None,
+        metavar="S",
+        help="stop after the rollout that passes this wall-clock time, s (default: no limit)",
+    )
     r.add_argument("--out", default="out/rl", metavar="DIR", help="output folder (default out/rl)")
     r.set_defaults(func=run_train)
 
@@ -253,6 +260,7 @@ def run_train(args) -> int:
         _env_kwargs(args.env_arg),
         args.checkpoint_every,
         args.n_steps,
+        max_wall_s=args.max_wall_s,
     )
     print(json.dumps(meta, indent=2))
     return 0

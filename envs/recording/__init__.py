@@ -3,8 +3,7 @@
 One job per module: :mod:`.writer` (:class:`RunRecorder`, one ``.rrd`` file per run, compacted on
 close), :mod:`.geometry` (the MuJoCo scene as Rerun archetypes), :mod:`.blueprint` (the default
 layout of each kind of recording), :mod:`.documents` (the Markdown scenario and result),
-:mod:`.runs` (:func:`record_experiment`, ``align --rrd``), :mod:`.scripted` (a gym episode of a
-scripted agent, recorded through the episode methods), :mod:`.reader` (:func:`load_recording`, with
+:mod:`.runs` (:func:`record_experiment`, ``align --rrd``), :mod:`.reader` (:func:`load_recording`, with
 Rerun's own :class:`rerun.chunk.RrdReader`), :mod:`.summary` (:func:`summarize`, the facts
 ``review`` prints) and :mod:`.entities` (the names they share).  The growing-window estimates are
 :mod:`ins_testbed.align.window`'s.

@@ -141,8 +141,13 @@ def episode_lines(ep: dict) -> list[str]:
     if not res:
         return [*lines, "episode result: none recorded (the episode did not finish)"]
     how = "terminated (finish)" if res.get("terminated") else "truncated (time limit)" if res.get("truncated") else ""
+    if res.get("ended_by") and not res.get("terminated") and res["ended_by"] != "the time limit":
+        how = f"truncated ({res['ended_by']})"
+    lat = res.get("latitude_error_arcsec")
     lines.append(
         f"episode result: azimuth error {format_or_na(res.get('azimuth_error_arcsec'), '+.4f')} arcsec"
+        + (f", latitude error {format_or_na(lat, '+.4f')} arcsec" if lat is not None else "")
+        + (f", z2 {res['z2']:.4g}" if isinstance(res.get("z2"), float) else "")
         + (f", {how}" if how else "")
         + (f" at {res['t_s']:.3f} s" if isinstance(res.get("t_s"), float) else "")
     )

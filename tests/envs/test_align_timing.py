@@ -183,20 +183,66 @@ def test_collecting_what_the_truth_calls_clean_beats_collecting_everything_on_a_
 
 
 def test_rerun_render_mode_records_the_episode_and_the_decisions(verify_rrd, tmp_path):
-    from ins_testbed.envs.recording import summarize
+    from ins_testbed.envs.recording import load_recording, summarize
 
     path = tmp_path / "episode.rrd"
     env = AlignTimingEnv(disturbances="calm", render_mode="rerun", rrd_path=str(path), **SHORT)
-    env.reset(seed=2)
+    o, _ = env.reset(seed=2)
+    obs, rewards = [o], []
     for a in (COLLECT, SKIP, COLLECT, FINISH):
-        _, _, term, _, _ = env.step(a)
+        o, reward, term, _, info = env.step(a)
+        obs.append(o)
+        rewards.append(reward)
     assert term
+    obs = np.array(obs[:-1], dtype=float)
     env.close()
     verify_rrd(path)
     s = summarize(path)
-    texts = [t for _, _, t in s["events"]]
-    assert texts.count("agent: collect") == 2 and texts.count("agent: skip") == 1 and "agent: finish" in texts
+    assert s["kind"] == "align-timing" and s["version"] is not None
+    ep = s["episode"]
+    assert ep["actions"] == {"skip": 1, "collect": 2, "finish": 1} and ep["steps"] == 4
+    assert ep["collected_s"] == pytest.approx(1.0)
+    assert ep["return"] == pytest.approx(sum(rewards))
+    assert ep["reward_terms"]["accuracy"] == pytest.approx(rewards[-1])
+    assert ep["reward_terms"]["time"] == pytest.approx(-3 * 0.5 * env.time_cost)
+    res = ep["result"]
+    assert res["terminated"] == 1 and res["ended_by"] == "finish" and res["t_s"] == pytest.approx(3.0)
+    assert res["azimuth_error_arcsec"] == pytest.approx(info["truth_azimuth_error_arcsec"])
+    assert res["latitude_error_arcsec"] == pytest.approx(info["truth_latitude_error_arcsec"])
+    assert not any(t.startswith("agent") for _, _, t in s["events"])  # decisions are scalars, not text
     assert s["samples"] >= int(round((1.0 + 4 * 0.5) * 200))  # settling plus the stretches stepped through
+    r = load_recording(path)
+    # Each decision at the end of the stretch it is about; the observation is the one acted on.
+    t, action = r.temporal("agent/action", "Scalars:scalars")
+    np.testing.assert_allclose(t, 1.0 + 0.5 * np.arange(1, 5), atol=1e-9)
+    assert action[:, 0].tolist() == [COLLECT, SKIP, COLLECT, FINISH]
+    for k in (0, 12, 16):
+        name = SUMMARY_FEATURES[k]
+        np.testing.assert_allclose(r.temporal(f"agent/observation/{name}", "Scalars:scalars")[1][:, 0], obs[:, k])
+    assert set(r.temporal("truth/still", "StateChange:state")[1]) <= {"still", "moving"}
+
+
+def test_rerun_recording_of_an_episode_cut_short_is_scored_as_if_finished(tmp_path):
+    """Under an outer TimeLimit the env cannot know the episode ended: the next reset or close ends its
+    recording, with ScoreOnTruncation's score."""
+    from ins_testbed.envs.recording import summarize
+
+    path = tmp_path / "cut.rrd"
+    env = ScoreOnTruncation(
+        gym.wrappers.TimeLimit(
+            AlignTimingEnv(disturbances="calm", render_mode="rerun", rrd_path=str(path), **SHORT), max_episode_steps=2
+        )
+    )
+    env.reset(seed=3)
+    env.step(COLLECT)
+    _, _, term, trunc, info = env.step(COLLECT)
+    assert trunc and not term and info["scored"]
+    env.close()
+    ep = summarize(path)["episode"]
+    assert ep["steps"] == 2 and ep["result"]["truncated"] == 1
+    assert ep["result"]["ended_by"].startswith("reset or close before the end")
+    assert ep["result"]["azimuth_error_arcsec"] == pytest.approx(info["truth_azimuth_error_arcsec"])
+    assert ep["result"]["reward_accuracy"] == pytest.approx(info["reward_accuracy"])
 
 
 def test_rgb_array_renders_the_scene_offscreen():

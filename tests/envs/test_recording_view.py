@@ -14,10 +14,10 @@ import pytest
 
 from ins_testbed import version
 from ins_testbed.align.stillness import DETECTORS
+from ins_testbed.envs.align_timing import SUMMARY_FEATURES
 from ins_testbed.envs.cli import main
 from ins_testbed.envs.recording import RunRecorder, default_blueprint, load_recording, summarize
 from ins_testbed.envs.recording.entities import APPLICATION_IDS, KINDS
-from ins_testbed.envs.recording.scripted import OBS_NAMES, record_scripted_episode
 from ins_testbed.envs.recording.writer import compact_rrd
 from ins_testbed.envs.sim import ParkedVehicle
 
@@ -136,7 +136,7 @@ def test_episode_tabs(blueprints):
         "/agent/action",
     ]
     assert [v.origin for v in views[1:]] == ["agent/collected_s", "agent/reward", "agent/return"]
-    bp = default_blueprint(kind="align-timing", obs_names=OBS_NAMES)
+    bp = default_blueprint(kind="align-timing", obs_names=SUMMARY_FEATURES)
     assert bp.kind == "align-timing"
 
 
@@ -358,18 +358,3 @@ def test_agent_step_refusals(tmp_path):
         r.log_agent_step(0.5, 0, {"time": 0.0}, [1.0], ["x"])
         with pytest.raises(ValueError, match="reward terms"):
             r.log_agent_step(1.0, 0, {"time": 0.0, "other": 1.0}, [1.0], ["x"])
-
-
-def test_scripted_episode(verify_rrd, tmp_path):
-    """The scripted agent on a real run (a slam at 2 s): a finished episode whose recording review reads."""
-    scenario = tmp_path / "slam.toml"
-    scenario.write_text('description = "a door slam"\n[[slam]]\ntime_s = 2.0\nwhere = "door_fl"\n')
-    path = tmp_path / "scripted.rrd"
-    out = record_scripted_episode(
-        path, scenario=str(scenario), settle_s=1.0, max_time_s=4.0, target_s=1.0, timestep=2.5e-3
-    )
-    verify_rrd(path)
-    s = summarize(path)
-    assert s["episode"]["steps"] == out["steps"] and sum(s["episode"]["actions"].values()) == out["steps"]
-    assert s["episode"]["return"] == pytest.approx(out["return"])
-    assert s["episode"]["result"]["terminated"] == out["terminated"]

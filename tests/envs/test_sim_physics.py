@@ -70,6 +70,21 @@ def test_deterministic():
     assert np.array_equal(a.dtheta, b.dtheta) and np.array_equal(a.dvel, b.dvel)
 
 
+def test_no_step_in_the_imu_output_at_chunk_boundaries():
+    """Gravity is re-set once per chunk and every massive body (sprung mass and wheels) gets
+    ``m (g(t) - g_mid)``, so the physics feels gravity turning smoothly: the specific force changes
+    across a chunk boundary no more than between any two samples within a chunk (without the wheels'
+    share it jumped 0.28 ug at every boundary; issue 15, item 7; ``tools/chunk_boundary.py``)."""
+    tb = ParkedVehicle(Site(lat_deg=45, azimuth_deg=30), imu=None, chunk_s=0.5, timestep=1e-3)
+    rec = tb.run(3.0, settle=5.0)
+    k = np.rint(rec.t / tb.dt_out).astype(np.int64)
+    cross = (k % tb.outputs_per_chunk == 0)[:-1]  # the step into sample i + 1 crosses a boundary
+    d = np.diff(rec.specific_force, axis=0)
+    step = np.linalg.norm(d - np.median(d, axis=0), axis=1) / 9.80665e-6  # ug, the slow trend removed
+    assert cross.sum() >= 5
+    assert np.median(step[cross]) < 3 * np.median(step[~cross]) + 1e-4
+
+
 @pytest.mark.slow
 def test_24_hours_earth_rate_exact_and_vehicle_stays_parked():
     tb = ParkedVehicle(
