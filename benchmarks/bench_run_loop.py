@@ -1,12 +1,15 @@
 """Benchmark: the testbed's run loop against a bare MuJoCo loop on the same compiled model.
 
-Prints, from one run: simulated seconds per wall second of ``ParkedVehicle.stream`` on the default scene
-(IMU increments, truth and the per-step Earth and gravity controls included), the same for a bare
-``mj_step(model, data, nstep=k)`` loop with no Python work between calls, and their ratio.
-Target: ratio >= 0.9 at a 1 ms timestep.  Best of ``--repeat`` interleaved trials, so that a busy
-machine affects both loops alike.
+Prints, from one run, per timestep and IMU: simulated seconds per wall second of ``ParkedVehicle.stream``
+on the default scene (the IMU error model, increments, truth and the per-step Earth and gravity controls
+included), the same for a bare ``mj_step(model, data, nstep=k)`` loop with no Python work between calls,
+and their ratio.  Target: ratio >= 0.9 at 1 ms and 2.5 ms, ideal IMU and tactical-FOG.  The run loop
+rolls MuJoCo out on a worker thread while the calling thread computes the IMU and truth of the chunk
+before (:mod:`ins_testbed.envs.pipeline`): with a second core free that work is hidden; on one core it is
+not.  Best of ``--repeat`` interleaved trials, so that a busy machine affects both loops alike.
 
-    python benchmarks/bench_run_loop.py [--sim-seconds 60] [--repeat 3] [--timestep 0.001]
+    python benchmarks/bench_run_loop.py [--sim-seconds 60] [--repeat 3] [--timestep 0.001 0.0025]
+                                        [--imu ideal tactical-fog]
 """
 
 from __future__ import annotations
@@ -45,19 +48,22 @@ def main(argv=None) -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--sim-seconds", type=float, default=60.0)
     p.add_argument("--repeat", type=int, default=3)
-    p.add_argument("--timestep", type=float, default=1e-3)
+    p.add_argument("--timestep", type=float, nargs="+", default=[1e-3, 2.5e-3])
+    p.add_argument("--imu", nargs="+", default=["ideal", "tactical-fog"])
     a = p.parse_args(argv)
-    tb = Simulation.of(Experiment(timestep=a.timestep, duration=a.sim_seconds)).vehicle
-    bench_bare(tb, 2.0)  # warm-up
-    ours, bare = [], []
-    for _ in range(a.repeat):
-        ours.append(bench_testbed(tb, a.sim_seconds))
-        bare.append(bench_bare(tb, a.sim_seconds))
-    o, b = max(ours), max(bare)
-    print(f"timestep {a.timestep:g} s, chunk {tb.steps_per_chunk} steps, IMU {1 / tb.dt_out:g} Hz")
-    print(f"testbed run loop : {o:8.1f} simulated s / wall s")
-    print(f"bare mj_step loop: {b:8.1f} simulated s / wall s")
-    print(f"ratio testbed/bare: {o / b:.3f}  (target >= 0.9)")
+    for ts in a.timestep:
+        for imu in a.imu:
+            tb = Simulation.of(Experiment(timestep=ts, duration=a.sim_seconds, imu=imu)).vehicle
+            bench_bare(tb, 2.0)  # warm-up
+            ours, bare = [], []
+            for _ in range(a.repeat):
+                ours.append(bench_testbed(tb, a.sim_seconds))
+                bare.append(bench_bare(tb, a.sim_seconds))
+            o, b = max(ours), max(bare)
+            print(
+                f"timestep {ts:g} s, IMU {imu} at {1 / tb.dt_out:g} Hz, chunk {tb.steps_per_chunk} steps: "
+                f"testbed {o:7.1f}, bare mj_step {b:7.1f} simulated s / wall s, ratio {o / b:.3f} (target >= 0.9)"
+            )
     return 0
 
 

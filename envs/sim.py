@@ -44,7 +44,7 @@ from ins_testbed.models import earth, frames
 from ins_testbed.models.imu import ImuModel, OutputIncrements, resolve_imu
 from ins_testbed.models.scene import ImuMount, Scene, Site, build_scene
 
-from . import seeds
+from . import pipeline, seeds
 from .limits import MAX_CHUNK_STEPS, check_run_length, check_steps
 
 _FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
@@ -158,6 +158,23 @@ class ImuRecord:
 _ARRAY_FIELDS = ("t", "dtheta", "dvel", "saturated", "q_ns", "q_nb", "pos_n", "vel_n", "angvel_n")
 
 
+@dataclass
+class _Chunk:
+    """One chunk in flight: what :meth:`ParkedVehicle._begin` set up, and MuJoCo's sensor rows of it."""
+
+    n_out: int  # output intervals
+    t0: float  # simulated time at its start, s
+    t_k: np.ndarray  # (n,) start time of each physics step, s
+    t_mid: float  # its mid-time, s (gravity is set for it)
+    control: np.ndarray  # (1, n, ncontrol) rollout controls
+    active: np.ndarray  # (n,) bool, some disturbance acting
+    state: np.ndarray  # (1, nstate) MuJoCo's full physics state at its start
+    warmstart: np.ndarray  # (1, nv) the solver's warm start at its start
+    sensordata: np.ndarray  # (1, n, nsensordata), filled by the rollout
+    m_sprung: float  # sprung mass during the chunk, kg
+    caught: list = field(default_factory=list)  # MuJoCo's warning text
+
+
 class ParkedVehicle:
     """The parked vehicle on the rotating Earth, producing a strapdown IMU stream and its truth.
 
@@ -249,7 +266,7 @@ class ParkedVehicle:
         self.sprung_bodies = np.nonzero(m.body_weldid == m.body_weldid[self._chassis])[0]
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._mass0, self._inertia0 = m.body_mass.copy(), m.body_inertia.copy()  # payload empty
-        self._state = np.empty((1, mujoco.mj_stateSize(m, _FULL)))
+        self._nstate = mujoco.mj_stateSize(m, _FULL)
         self._rollout = rollout.Rollout(nthread=0)
         self.reset()
 
@@ -303,12 +320,8 @@ class ParkedVehicle:
         return seconds
 
     def _stream(self, n_out: int, progress) -> Iterator[ImuRecord]:
-        while n_out > 0:
-            k = min(n_out, self.outputs_per_chunk, self._outputs_to_next_break())
-            yield self._chunk(k)
-            n_out -= k
-            if progress is not None:
-                progress(k * self.dt_out)
+        for (rec,) in pipeline.rounds([self], [n_out], nthread=1, progress=progress):
+            yield rec
 
     def run(self, duration: float, settle: float = 0.0, progress=None) -> ImuRecord:
         """Simulate ``settle + duration`` seconds and return the last ``duration`` seconds as one record.
@@ -331,8 +344,16 @@ class ParkedVehicle:
         k = int(math.ceil((min(breaks) - t0) / self.dt_out - 1e-9))
         return max(1, k)
 
-    def _chunk(self, n_out: int) -> ImuRecord:
-        """Simulate ``n_out`` output intervals and return their IMU output and truth."""
+    # ------------------------------------------------------------------ one chunk, in four parts
+    # (:mod:`.pipeline` runs them: MuJoCo's part on a worker thread while the IMU and truth of the
+    # chunk before are computed, for one vehicle or many)
+    def _next_outputs(self, n_out: int) -> int:
+        """Output intervals of the next chunk when ``n_out`` are left to simulate."""
+        return min(n_out, self.outputs_per_chunk, self._outputs_to_next_break())
+
+    def _begin(self, n_out: int) -> _Chunk:
+        """Set up the chunk of ``n_out`` output intervals from the vehicle's current state: the
+        disturbances' model changes, gravity, the per-step controls and MuJoCo's initial state."""
         n = n_out * self.steps_per_output
         t0 = self.data.time
         t_k = t0 + self.dt * np.arange(n)  # time at the start of each physics step
@@ -342,13 +363,58 @@ class ParkedVehicle:
         g_mid = self.scene.gravity_world(t_mid)
         self.model.opt.gravity[:] = g_mid
         control, active = self._controls(t_k, g_mid)
-        sd = self._step(control)
-        w, f = self._sensed(sd, t_k, t_mid)
-        saturated = np.zeros(n, dtype=bool)
+        state = np.empty((1, self._nstate))
+        mujoco.mj_getState(self.model, self.data, state[0], _FULL)
+        return _Chunk(
+            n_out=n_out,
+            t0=t0,
+            t_k=t_k,
+            t_mid=t_mid,
+            control=control,
+            active=active,
+            state=state,
+            warmstart=self.data.qacc_warmstart[None].copy(),
+            sensordata=np.empty((1, n, self.model.nsensordata)),
+            m_sprung=float(self._body_mass[self.sprung_bodies].sum()),
+        )
+
+    def _roll(self, job: _Chunk) -> None:
+        """Step MuJoCo through the chunk's controls into its ``sensordata`` (any thread; the GIL is
+        released, so vehicles roll out in parallel).  MuJoCo's warning text goes to ``job.caught``
+        (see :func:`.pipeline.catching_warnings`)."""
+        pipeline.catch_into(job.caught)
+        try:
+            # Hand the solver's warm start across chunks, as consecutive mj_step calls would.
+            self._rollout.rollout(
+                [self.model],
+                [self.data],
+                job.state,
+                job.control,
+                control_spec=_CONTROL,
+                nstep=job.control.shape[1],
+                skip_checks=True,
+                initial_warmstart=job.warmstart,
+                state=None,
+                sensordata=job.sensordata,
+            )
+        finally:
+            pipeline.catch_into(None)
+
+    def _end(self, job: _Chunk) -> None:
+        """After :meth:`_roll`: raise :class:`SimulationUnstable` if MuJoCo warned in the chunk."""
+        if self.data.warning.number.any():
+            self._raise_unstable(job.t0, job.t0 + job.t_k.shape[0] * self.dt, job.caught)
+
+    def _finish(self, job: _Chunk) -> ImuRecord:
+        """The chunk's IMU output and truth.  Reads nothing of MuJoCo's model or data (the next chunk
+        may be rolling out meanwhile): only ``job`` and the IMU's own state."""
+        sd = job.sensordata[0]
+        w, f = self._sensed(sd, job.t_k, job.t_mid)
+        saturated = np.zeros(sd.shape[0], dtype=bool)
         if self.imu_model is not None:
             w, f, saturated = self.imu_model.corrupt(w, f)
         dtheta, dvel, sat = self._increments(w, f, saturated)
-        return self._record(sd, t0, active, dtheta, dvel, sat)
+        return self._record(sd, job.t0, job.active, dtheta, dvel, sat, job.m_sprung)
 
     def _controls(self, t_k: np.ndarray, g_mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rollout's per-step controls for the physics steps starting at ``t_k`` (s), and whether any
@@ -386,38 +452,6 @@ class ParkedVehicle:
                 active |= dist.active(t_k)
         return control, active
 
-    def _step(self, control: np.ndarray) -> np.ndarray:
-        """Step MuJoCo through ``control`` (1, n, ...); the sensor readings of every step, (n, nsensordata)."""
-        m, d = self.model, self.data
-        n = control.shape[1]
-        t0 = d.time
-        sensordata = np.empty((1, n, m.nsensordata))
-        mujoco.mj_getState(m, d, self._state[0], _FULL)
-        # MuJoCo's warning text is kept, not printed (nor logged to MUJOCO_LOG.TXT): it becomes the
-        # SimulationUnstable message.  The handler is process-wide, so the previous one is put back.
-        caught: list[str] = []
-        previous = mujoco.get_mju_user_warning()
-        mujoco.set_mju_user_warning(caught.append)
-        try:
-            # Hand the solver's warm start across chunks, as consecutive mj_step calls would.
-            self._rollout.rollout(
-                [m],
-                [d],
-                self._state,
-                control,
-                control_spec=_CONTROL,
-                nstep=n,
-                skip_checks=True,
-                initial_warmstart=d.qacc_warmstart[None].copy(),
-                state=None,
-                sensordata=sensordata,
-            )
-        finally:
-            mujoco.set_mju_user_warning(previous)
-        if d.warning.number.any():
-            self._raise_unstable(t0, t0 + n * self.dt, caught)
-        return sensordata[0]
-
     def _raise_unstable(self, t0: float, t1: float, caught: list[str]) -> None:
         """Raise :class:`SimulationUnstable` for the first warning MuJoCo counted in the chunk ``[t0, t1]`` s
         (its simulated time read from MuJoCo's text in ``caught``), and clear the counters."""
@@ -446,13 +480,14 @@ class ParkedVehicle:
         f = sd[:, self._sl["imu_accel"]] + d_e @ r_es_mid
         return w, f
 
-    def _record(self, sd, t0: float, active, dtheta, dvel, saturated) -> ImuRecord:
+    def _record(self, sd, t0: float, active, dtheta, dvel, saturated, m_sprung: float) -> ImuRecord:
         """The chunk's record: the IMU output, and the truth read at the last physics step of each
-        interval from the per-step sensor rows ``sd`` (n, nsensordata) and disturbance flags ``active`` (n,)."""
+        interval from the per-step sensor rows ``sd`` (n, nsensordata), disturbance flags ``active`` (n,)
+        and the sprung mass ``m_sprung`` (kg) of the chunk."""
         spo = self.steps_per_output
         last = np.arange(spo - 1, sd.shape[0], spo)
         sl = sd[last]
-        extras = self._stillness_truth(sl, active.reshape(last.shape[0], -1).any(axis=1))
+        extras = self._stillness_truth(sl, active.reshape(last.shape[0], -1).any(axis=1), m_sprung)
         return ImuRecord(
             t=t0 + self.dt * (last + 1),
             dt_out=self.dt_out,
@@ -467,7 +502,7 @@ class ParkedVehicle:
             extras=extras,
         )
 
-    def _stillness_truth(self, sl: np.ndarray, active: np.ndarray) -> dict:
+    def _stillness_truth(self, sl: np.ndarray, active: np.ndarray, m_sprung: float) -> dict:
         """Stillness truth per output sample (from the sensor rows ``sl`` of the last physics step of
         each interval): the sprung body's kinetic energy relative to the ground (J), whether any
         disturbance acted during the interval, and the stillness label."""
@@ -477,7 +512,6 @@ class ParkedVehicle:
         w_rel = sl[:, self._sl["chassis_angvel_n"]] - w_e
         v_rel = sl[:, self._sl["chassis_linvel_n"]] - np.cross(w_e, sl[:, self._sl["chassis_pos_n"]])
         w_b = np.einsum("nji,nj->ni", frames.quat_to_dcm(sl[:, self._sl["chassis_quat_n"]]), w_rel)
-        m_sprung = self._body_mass[self.sprung_bodies].sum()
         energy = 0.5 * m_sprung * np.einsum("ni,ni->n", v_rel, v_rel) + 0.5 * (self._chassis_inertia * w_b**2).sum(
             axis=1
         )

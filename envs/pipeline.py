@@ -1,0 +1,137 @@
+"""The run loop's driver: chunks of one or many vehicles, MuJoCo on worker threads, the rest overlapped.
+
+A chunk of a :class:`~ins_testbed.envs.sim.ParkedVehicle` has four parts: ``_begin`` (the disturbances'
+model changes, the per-step controls), ``_roll`` (MuJoCo's rollout, which releases the GIL), ``_end``
+(MuJoCo's warning counters) and ``_finish`` (the IMU error model, the increments and the truth, from
+the chunk's sensor rows only).  :func:`rounds` runs them round by round: the rollouts of a round
+run on a pool of ``nthread`` threads while the calling thread finishes the round before, and it waits
+for the rollouts before it yields, so the caller never runs alongside MuJoCo.  Every vehicle sees
+its own parts in the same order and on the same data as if it ran alone, so its numbers are the same
+to the last bit, alone or in a batch of any size, whatever ``nthread``.
+
+``nthread = 0`` rolls out on the calling thread (no overlap).
+"""
+
+from __future__ import annotations
+
+import os
+import threading
+from collections.abc import Iterator, Sequence
+from concurrent.futures import ThreadPoolExecutor
+
+import mujoco
+
+_pools: dict[tuple[int, int], ThreadPoolExecutor] = {}
+_tls = threading.local()
+_lock = threading.Lock()
+
+
+def pool(nthread: int) -> ThreadPoolExecutor:
+    """The process's pool of ``nthread`` worker threads (a forked child makes its own)."""
+    key = (os.getpid(), int(nthread))
+    with _lock:
+        if key not in _pools:
+            _pools[key] = ThreadPoolExecutor(max_workers=int(nthread), thread_name_prefix="ins-testbed-rollout")
+        return _pools[key]
+
+
+def catch_into(target: list | None) -> None:
+    """Send MuJoCo's warning text raised on this thread to ``target`` (None: stop)."""
+    _tls.target = target
+
+
+def _warning(msg: str) -> None:
+    target = getattr(_tls, "target", None)
+    if target is not None:
+        target.append(msg)
+
+
+class catching_warnings:
+    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`,
+    not to the terminal (nor MUJOCO_LOG.TXT).  The handler is process-wide: the previous one is put back."""
+
+    _depth = 0
+
+    def __enter__(self):
+        with _lock:
+            if catching_warnings._depth == 0:
+                catching_warnings._previous = mujoco.get_mju_user_warning()
+                mujoco.set_mju_user_warning(_warning)
+            catching_warnings._depth += 1
+        return self
+
+    def __exit__(self, *exc):
+        with _lock:
+            catching_warnings._depth -= 1
+            if catching_warnings._depth == 0:
+                mujoco.set_mju_user_warning(catching_warnings._previous)
+        return False
+
+
+def rounds(vehicles: Sequence, n_outs: Sequence[int], nthread: int = 1, progress=None) -> Iterator[list]:
+    """Simulate ``n_outs[i]`` output intervals of each of ``vehicles``, chunk by chunk.
+
+    Yields
+    ------
+    list
+        One entry per vehicle per round: its next chunk (an :class:`~ins_testbed.envs.sim.ImuRecord`),
+        or None once its intervals are done.  Rounds go on until every vehicle is done.
+
+    ``progress``, if given, is called with each vehicle's simulated seconds of the round, as
+    ``progress(seconds)`` (one vehicle) per chunk.
+
+    Raises
+    ------
+    SimulationUnstable
+        When MuJoCo went unstable in a vehicle's chunk, after the round's rollouts have all ended.
+    """
+    left = [int(n) for n in n_outs]
+    run = pool(nthread).submit if nthread > 0 else _inline
+    with catching_warnings():
+        jobs = _launch(vehicles, left, run)
+        while any(j is not None for j in jobs):
+            _wait(jobs)
+            for v, j in zip(vehicles, jobs):
+                if j is not None:
+                    v._end(j[0])
+            done = jobs
+            for i, j in enumerate(done):
+                if j is not None:
+                    left[i] -= j[0].n_out
+            jobs = _launch(vehicles, left, run)
+            try:
+                out = [None if j is None else v._finish(j[0]) for v, j in zip(vehicles, done)]
+            finally:
+                _wait(jobs)  # the caller never runs alongside MuJoCo
+            yield out
+            if progress is not None:
+                for v, rec in zip(vehicles, out):
+                    if rec is not None:
+                        progress(len(rec) * v.dt_out)
+
+
+def _launch(vehicles, left, run) -> list:
+    jobs = []
+    for v, n in zip(vehicles, left):
+        if n <= 0:
+            jobs.append(None)
+            continue
+        job = v._begin(v._next_outputs(n))
+        jobs.append((job, run(v._roll, job)))
+    return jobs
+
+
+def _wait(jobs) -> None:
+    for j in jobs:
+        if j is not None:
+            j[1].result()
+
+
+class _Done:
+    def result(self):
+        return None
+
+
+def _inline(fn, *args):
+    fn(*args)
+    return _Done()
