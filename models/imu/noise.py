@@ -144,16 +144,22 @@ class Ar1Filter:
             return x
         slow = self.slow
         if slow.any():
-            us = u[:, slow] if not slow.all() else u
-            xs = np.empty_like(us)
+            every = bool(slow.all())
+            us = u if every else u[:, slow]
+            xs = x if every else np.empty_like(us)  # written in place when every channel is slow
             prev = x0[slow]
+            buf = np.empty((min(n, self.block), us.shape[1]))
             for start in range(0, n, self.block):
                 blk = us[start : start + self.block]
                 m = blk.shape[0]
-                xb = self._down[:m] * (prev + np.cumsum(self._up[:m] * blk, axis=0))
-                xs[start : start + m] = xb
-                prev = xb[-1]
-            x[:, slow] = xs
+                b = buf[:m]
+                np.multiply(self._up[:m], blk, out=b)
+                np.cumsum(b, axis=0, out=b)
+                b += prev
+                np.multiply(self._down[:m], b, out=xs[start : start + m])
+                prev = xs[start + m - 1]
+            if not every:
+                x[:, slow] = xs
         fast = ~slow
         if fast.any():
             af = self.a[fast]
@@ -192,6 +198,7 @@ class GaussMarkovStep:
         self.filter = Ar1Filter(np.exp(-r))
         self.s1 = np.sqrt(var * om_a2)
         self.mean = r > _GM_MEAN_ABOVE
+        self._mean_idx = np.flatnonzero(self.mean)
         rm, vm, om, om2 = r[self.mean], var[self.mean], om_a[self.mean], om_a2[self.mean]
         bracket = np.where(
             rm < 1e-2,
@@ -206,12 +213,17 @@ class GaussMarkovStep:
 
     def __call__(self, rng, n, x_prev):
         """``(y, x_last)``: outputs (n, size) and the state after the last step."""
-        k = int(self.mean.sum())
+        mi = self._mean_idx
+        k = mi.size
         z = rng.standard_normal((n, self.size + k))
         z1 = z[:, : self.size]
         x = self.filter(self.s1 * z1, x_prev)
+        if not n:
+            return x, x_prev
         y = x.copy()
         if k:
-            before = np.concatenate([x_prev[None, self.mean], x[:-1, self.mean]])
-            y[:, self.mean] = self.beta * before + self.c21 * z1[:, self.mean] + self.s2 * z[:, self.size :]
-        return y, (x[-1].copy() if n else x_prev)
+            before = np.empty((n, k))
+            before[0] = x_prev[mi]
+            before[1:] = x[:-1, mi]
+            y[:, mi] = self.beta * before + self.c21 * z1[:, mi] + self.s2 * z[:, self.size :]
+        return y, x[-1].copy()
