@@ -1,0 +1,84 @@
+"""The batched testbed: vehicle k of a batch is the vehicle run alone, to the last bit."""
+
+import numpy as np
+import pytest
+
+from ins_testbed.envs.batch import VehicleBatch
+from ins_testbed.envs.experiment import Experiment, Simulation
+from ins_testbed.envs.random_scenarios import LEVELS
+from ins_testbed.envs.sim import ImuRecord, SimulationUnstable
+from ins_testbed.models.scene import Site
+
+_FIELDS = ("t", "dtheta", "dvel", "saturated", "q_ns", "q_nb", "pos_n", "vel_n", "angvel_n")
+DURATION = 6.0
+
+
+def _vehicles():
+    """Three different vehicles: site, slope, IMU, scenario (masses changing mid-run) and seed."""
+    out = []
+    for i, (imu, lat, level) in enumerate(
+        (("tactical-fog", 50.0, "busy"), ("navigation", -20.0, "windy"), ("ideal", 10.0, "calm"))
+    ):
+        exp = Experiment(
+            site=Site(lat, 30.0, 40.0 * i, 1.0 - i, 0.5 * i),
+            imu=imu,
+            duration=DURATION,
+            settle=0.0,
+            timestep=2.5e-3,
+            seed=11 + i,
+        )
+        sc = LEVELS[level].draw(DURATION, np.random.default_rng(100 + i))
+        out.append(Simulation.of(exp, scenario=sc).vehicle)
+    return out
+
+
+def _same(a: ImuRecord, b: ImuRecord) -> None:
+    for k in _FIELDS:
+        np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+    assert a.extras.keys() == b.extras.keys()
+    for k in a.extras:
+        np.testing.assert_array_equal(a.extras[k], b.extras[k], err_msg=k)
+
+
+def test_vehicle_k_of_a_batch_equals_it_alone():
+    alone = [ImuRecord.concatenate(list(v.stream(DURATION))) for v in _vehicles()]
+    for nthread in (0, 2):
+        batch = VehicleBatch(_vehicles(), nthread=nthread)
+        for k, rec in enumerate(batch.run(DURATION)):
+            _same(rec, alone[k])
+    # some vehicle changed mass mid-run, so the vehicles' chunks were not all alike
+    assert len({len(c) for v in _vehicles() for c in v.stream(DURATION)}) > 1
+
+
+def test_batch_of_one_equals_parked_vehicle_and_durations_per_vehicle():
+    (v,) = _vehicles()[:1]
+    chunks = list(v.stream(DURATION))
+    v2 = _vehicles()[0]
+    got = [c[0] for c in VehicleBatch([v2], nthread=1).stream(DURATION)]
+    assert len(got) == len(chunks)
+    for a, b in zip(got, chunks):
+        _same(a, b)
+    # per-vehicle durations: a vehicle given 0 s is left as it is, the others run their own time
+    vs = _vehicles()
+    recs = VehicleBatch(vs, nthread=2).run([2.0, 0.0, 1.0])
+    assert recs[1] is None and vs[1].time == 0.0
+    assert len(recs[0]) == 400 and len(recs[2]) == 200
+    _same(recs[0], ImuRecord.concatenate(list(_vehicles()[0].stream(2.0))))
+
+
+def test_batch_refuses_bad_input():
+    with pytest.raises(ValueError, match="at least one vehicle"):
+        VehicleBatch([])
+    batch = VehicleBatch(_vehicles()[:2], nthread=1)
+    with pytest.raises(ValueError, match="2 durations for 2|durations for 2 vehicles"):
+        batch.run([1.0, 1.0, 1.0])
+    with pytest.raises(ValueError, match="duration"):
+        batch.run([1.0, -1.0])
+
+
+def test_unstable_vehicle_in_a_batch_raises():
+    vs = _vehicles()[:2]
+    vs[1].model.body_mass[vs[1].model.body("chassis").id] = 1e-12  # no mass: MuJoCo warns
+    vs[1].model.body_inertia[vs[1].model.body("chassis").id] = 1e-12
+    with pytest.raises(SimulationUnstable, match="MuJoCo: the simulation"):
+        VehicleBatch(vs, nthread=2).run(1.0)
