@@ -133,14 +133,25 @@ class _Episode:
 
     def stretch(self, i: int) -> _Stretch:
         while len(self.stretches) <= i:
-            n = min(self.block, self.max_stretches - len(self.stretches))
-            parts = list(self.vehicle.stream(n * self.k * self.vehicle.dt_out))
-            for p in parts:
-                self._log(p)
-            rec = ImuRecord.concatenate(parts)
-            for j in range(n):
-                self.stretches.append(self._make(rec.slice(slice(j * self.k, (j + 1) * self.k))))
+            self.add_block(list(self.vehicle.stream(self.block_s())))
         return self.stretches[i]
+
+    def needs_block(self, i: int) -> bool:
+        """Whether stretch ``i`` is not simulated yet (the vector env simulates the block ahead)."""
+        return len(self.stretches) <= i < self.max_stretches
+
+    def block_s(self) -> float:
+        """Simulated seconds of the next block of stretches, s."""
+        n = min(self.block, self.max_stretches - len(self.stretches))
+        return n * self.k * self.vehicle.dt_out
+
+    def add_block(self, parts: list) -> None:
+        """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""
+        for p in parts:
+            self._log(p)
+        rec = ImuRecord.concatenate(parts)
+        for j in range(len(rec) // self.k):
+            self.stretches.append(self._make(rec.slice(slice(j * self.k, (j + 1) * self.k))))
 
     def _make(self, rec: ImuRecord) -> _Stretch:
         f, w = rec.specific_force, rec.rate

@@ -60,6 +60,20 @@ ENVIRONMENTS = {
     },
     "InsTestbed/AlignTiming-v0": {"entry_point": _ENTRY, "kwargs": {"scenario": "mixed"}, "max_episode_steps": _STEPS},
 }
+#: The vector environment's entry point.
+_VECTOR_ENTRY = "ins_testbed.envs.align_timing_vector:make_vector"
+#: Vector ids: ``InsTestbed/AlignTimingVec-...`` for each ``InsTestbed/AlignTiming-...-v1``, with the same
+#: arguments and limit and a ``vector_entry_point``
+#: (:class:`ins_testbed.envs.align_timing_vector.AlignTimingVectorEnv`).
+#: Separate ids because gymnasium 1.4's ``make_vec(..., vectorization_mode="vector_entry_point")`` refuses a
+#: spec with ``additional_wrappers``, which the single ids need for :class:`ScoreOnTruncation`; the vector env
+#: wraps each sub-environment in it itself.  ``gym.make`` of a vector id gives the single environment
+#: without that wrapper (scored at its own step limit, not under a shorter ``max_episode_steps``).
+VECTOR_ENVIRONMENTS = {
+    env_id.replace("/AlignTiming-", "/AlignTimingVec-"): {**entry, "vector_entry_point": _VECTOR_ENTRY}
+    for env_id, entry in ENVIRONMENTS.items()
+    if env_id.endswith("-v1")
+}
 #: The default id (the command line's ``--env`` default).
 DEFAULT_ENV = "InsTestbed/AlignTiming-v1"
 #: The wrapper every id adds after its ``TimeLimit``.
@@ -80,4 +94,13 @@ def register() -> None:
                 kwargs=dict(entry["kwargs"]),
                 max_episode_steps=entry["max_episode_steps"],
                 additional_wrappers=(score,),
+            )
+    for env_id, entry in VECTOR_ENVIRONMENTS.items():
+        if env_id not in gym.registry:
+            gym.register(
+                id=env_id,
+                entry_point=entry["entry_point"],
+                vector_entry_point=entry["vector_entry_point"],
+                kwargs=dict(entry["kwargs"]),
+                max_episode_steps=entry["max_episode_steps"],
             )

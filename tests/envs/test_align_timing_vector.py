@@ -1,0 +1,66 @@
+"""The vector AlignTiming env: the sync vector env's trajectories, to the last bit, with autoreset."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+from gymnasium.vector import AutoresetMode
+
+import ins_testbed
+from ins_testbed.envs.align_timing_vector import AlignTimingVectorEnv
+from ins_testbed.envs.registration import VECTOR_ENVIRONMENTS
+
+ins_testbed.register_envs()
+SHORT = {"max_time_s": 4.0, "settle_s": 1.0}  # 8 steps an episode
+
+
+def _same_step(a, b, t):
+    for name, x, y in zip(("obs", "reward", "terminated", "truncated"), a[:4], b[:4]):
+        assert x.dtype == y.dtype, (t, name)
+        np.testing.assert_array_equal(x, y, err_msg=f"step {t}: {name}")
+    assert a[4].keys() == b[4].keys(), t
+    for k in a[4]:
+        np.testing.assert_array_equal(a[4][k], b[4][k], err_msg=f"step {t}: info {k}")
+
+
+@pytest.mark.parametrize("nthread", [0, 2])
+def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread):
+    n = 3
+    vec = gym.make_vec(
+        "InsTestbed/AlignTimingVec-busy-v1",
+        num_envs=n,
+        vectorization_mode="vector_entry_point",
+        nthread=nthread,
+        **SHORT,
+    )
+    sync = gym.make_vec("InsTestbed/AlignTiming-busy-v1", num_envs=n, vectorization_mode="sync", **SHORT)
+    assert isinstance(vec, AlignTimingVectorEnv) and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
+    assert vec.observation_space == sync.observation_space and vec.action_space == sync.action_space
+    a, b = vec.reset(seed=7), sync.reset(seed=7)
+    np.testing.assert_array_equal(a[0], b[0])
+    rng = np.random.default_rng(3)
+    ends = 0
+    for t in range(30):  # about three episodes each, some finished early, some truncated
+        actions = rng.choice(3, size=n, p=[0.3, 0.62, 0.08])
+        sa, sb = vec.step(actions), sync.step(actions)
+        _same_step(sa, sb, t)
+        ends += int(np.sum(sa[2] | sa[3]))
+    assert ends >= n * 2  # autoreset happened, several times per env
+    vec.close()
+    sync.close()
+
+
+def test_every_variant_has_a_vector_id():
+    assert sorted(VECTOR_ENVIRONMENTS) == sorted(
+        i.replace("/AlignTiming-", "/AlignTimingVec-")
+        for i in ins_testbed.envs.registration.ENVIRONMENTS
+        if i.endswith("v1")
+    )
+    for env_id in VECTOR_ENVIRONMENTS:
+        assert gym.spec(env_id).vector_entry_point is not None
+
+
+def test_vector_env_refuses_bad_arguments():
+    with pytest.raises(ValueError, match="num_envs"):
+        AlignTimingVectorEnv(num_envs=0)
+    with pytest.raises(ValueError, match="render_mode"):
+        AlignTimingVectorEnv(num_envs=1, render_mode="rgb_array")
