@@ -47,8 +47,9 @@ def _warning(msg: str) -> None:
 
 
 class catching_warnings:
-    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`,
-    not to the terminal (nor MUJOCO_LOG.TXT).  The handler is process-wide: the previous one is put back."""
+    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`
+    (dropped on a thread that named none), not to the terminal (nor MUJOCO_LOG.TXT).  The handler is
+    process-wide: the previous one is put back when the last of nested blocks (on any thread) ends."""
 
     _depth = 0
 
@@ -89,35 +90,42 @@ def rounds(vehicles: Sequence, n_outs: Sequence[int], nthread: int = 1, progress
     run = pool(nthread).submit if nthread > 0 else _inline
     with catching_warnings():
         jobs = _launch(vehicles, left, run)
-        while any(j is not None for j in jobs):
-            _wait(jobs)
-            for v, j in zip(vehicles, jobs):
-                if j is not None:
-                    v._end(j[0])
-            done = jobs
-            for i, j in enumerate(done):
-                if j is not None:
-                    left[i] -= j[0].n_out
-            jobs = _launch(vehicles, left, run)
+        _wait(jobs)
+    while any(j is not None for j in jobs):
+        for v, j in zip(vehicles, jobs):
+            if j is not None:
+                v._end(j[0])
+        for i, j in enumerate(jobs):
+            if j is not None:
+                left[i] -= j[0].n_out
+        # MuJoCo's warnings are caught only while rollouts run: not between rounds, in the caller's code
+        with catching_warnings():
+            nxt = _launch(vehicles, left, run)
             try:
-                out = [None if j is None else v._finish(j[0]) for v, j in zip(vehicles, done)]
+                out = [None if j is None else v._finish(j[0]) for v, j in zip(vehicles, jobs)]
             finally:
-                _wait(jobs)  # the caller never runs alongside MuJoCo
-            yield out
-            if progress is not None:
-                for v, rec in zip(vehicles, out):
-                    if rec is not None:
-                        progress(len(rec) * v.dt_out)
+                _wait(nxt)  # the caller never runs alongside MuJoCo
+        jobs = nxt
+        yield out
+        if progress is not None:
+            for v, rec in zip(vehicles, out):
+                if rec is not None:
+                    progress(len(rec) * v.dt_out)
 
 
 def _launch(vehicles, left, run) -> list:
+    """Begin each unfinished vehicle's next chunk and start its rollout; None for a finished one."""
     jobs = []
-    for v, n in zip(vehicles, left):
-        if n <= 0:
-            jobs.append(None)
-            continue
-        job = v._begin(v._next_outputs(n))
-        jobs.append((job, run(v._roll, job)))
+    try:
+        for v, n in zip(vehicles, left):
+            if n <= 0:
+                jobs.append(None)
+                continue
+            job = v._begin(v._next_outputs(n))
+            jobs.append((job, run(v._roll, job)))
+    except BaseException:
+        _wait(jobs)  # no rollout left running behind an error
+        raise
     return jobs
 
 

@@ -300,7 +300,9 @@ class ParkedVehicle:
         Yields
         ------
         ImuRecord
-            One chunk of IMU output and truth (at most ``chunk_s`` long).
+            One chunk of IMU output and truth (at most ``chunk_s`` long).  MuJoCo has by then simulated the
+            next chunk of the same call too (:mod:`.pipeline`), so while a chunk is handled the vehicle's
+            ``time`` and ``data`` may be one chunk ahead of it; at the end of the call they are at its end.
 
         Raises
         ------

@@ -82,3 +82,21 @@ def test_unstable_vehicle_in_a_batch_raises():
     vs[1].model.body_inertia[vs[1].model.body("chassis").id] = 1e-12
     with pytest.raises(SimulationUnstable, match="MuJoCo: the simulation"):
         VehicleBatch(vs, nthread=2).run(1.0)
+
+
+def test_the_warning_handler_is_mujocos_own_between_chunks_and_restored():
+    import mujoco
+
+    mine = []
+    mujoco.set_mju_user_warning(mine.append)
+    try:
+        v = _vehicles()[2]
+        seen = []
+        for _ in v.stream(5.0):
+            seen.append(mujoco.get_mju_user_warning() is not None)
+            # the caller's code between chunks sees its own handler, not the run loop's
+            assert mujoco.get_mju_user_warning() == mine.append
+        assert len(seen) == 3
+        assert mujoco.get_mju_user_warning() == mine.append
+    finally:
+        mujoco.set_mju_user_warning(None)
