@@ -91,7 +91,7 @@ class _Episode:
     already simulated and simulates on only past them.
     """
 
-    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None):
+    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None):
         self.key, self.sim, self.vehicle = key, sim, sim.vehicle
         self.recorder = recorder
         v = sim.vehicle
@@ -112,7 +112,8 @@ class _Episode:
         self.sd_f = max(float(np.max(e["vrw"])), 1e-9) / math.sqrt(env.decision_s)
         self.sd_w = max(float(np.max(e["arw"])), 1e-12) / math.sqrt(env.decision_s)
         self.stretches: list[_Stretch] = []
-        settle = list(v.stream(env.settle_s))
+        # the settling chunks: simulated here, or given (the vector env simulates them in a batch)
+        settle = list(v.stream(env.settle_s)) if settle is None else settle
         for c in settle:
             self._log(c)
         # The detectors' window reaches back into the settling data before the first stretch.
@@ -426,12 +427,7 @@ class AlignTimingEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        rng = self.np_random
-        lat = float(rng.uniform(*self.lat_range_deg))
-        site = Site(lat, 30.0, float(rng.uniform(0, 360)), float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
-        sc = self.distribution.draw(self.run_length_s, rng) if self.scenario is None else None
-        run_seed = int(rng.integers(2**31))
-        key = (site, run_seed)
+        key, site, run_seed, sc = self._draw_day(self.np_random)
         self._close_recording()
         if self._episode is None or self._episode.key != key or self.render_mode is not None:
             self._episode = self._new_episode(key, site, run_seed, sc)
@@ -503,7 +499,20 @@ class AlignTimingEnv(gym.Env):
             self._renderer = None
 
     # ------------------------------------------------------------------ the episode
+    def _draw_day(self, rng):
+        """The episode's draws from ``rng``, in order: ``(key, site, run_seed, scenario or None)``."""
+        lat = float(rng.uniform(*self.lat_range_deg))
+        site = Site(lat, 30.0, float(rng.uniform(0, 360)), float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
+        sc = self.distribution.draw(self.run_length_s, rng) if self.scenario is None else None
+        run_seed = int(rng.integers(2**31))
+        return (site, run_seed), site, run_seed, sc
+
     def _new_episode(self, key, site, run_seed, sc) -> _Episode:
+        sim = self._new_simulation(site, run_seed, sc)
+        recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
+        return _Episode(key, sim, self, recorder)
+
+    def _new_simulation(self, site, run_seed, sc) -> Simulation:
         exp = Experiment(
             site=site,
             imu=self.imu,
@@ -514,9 +523,7 @@ class AlignTimingEnv(gym.Env):
             seed=run_seed,
             scenario=self.scenario or "calm",
         )
-        sim = Simulation.of(exp) if self.scenario is not None else Simulation.of(exp, scenario=sc)
-        recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
-        return _Episode(key, sim, self, recorder)
+        return Simulation.of(exp) if self.scenario is not None else Simulation.of(exp, scenario=sc)
 
     def _sigma(self, t_s: float) -> np.ndarray:
         """(latitude, azimuth) 1-sigma, rad, this IMU attains on still data over ``t_s`` s here (truth geometry)."""

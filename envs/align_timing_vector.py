@@ -14,17 +14,21 @@ sub-environment) are simulated for all the sub-environments at once, their MuJoC
 (``metadata["autoreset_mode"]``), and since vehicle k of a batch is vehicle k alone, the trajectories are
 those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")`` for the same seeds, to the last bit.
 
-Not batched: a reset's settling and first block (7 s of the 125 s of an episode at the defaults) are
-simulated by the resetting sub-environment alone.
+Resets are batched too: a new episode's draws are made ahead on a copy of the generator the reset will
+use, its settling and first block simulated with the others, and the episode left for the reset to find
+(as a reset with the same seed replays an episode).  Not batched: a first reset without a seed.
 """
 
 from __future__ import annotations
 
+import copy
+
 import numpy as np
+from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import OrderEnforcing, TimeLimit
 
-from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation
+from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation, _Episode
 from .batch import VehicleBatch, default_threads
 
 
@@ -56,31 +60,73 @@ class AlignTimingVectorEnv(SyncVectorEnv):
 
         super().__init__([make for _ in range(num_envs)], autoreset_mode=AutoresetMode.NEXT_STEP)
 
+    def reset(self, *, seed=None, options=None):
+        seeds = (
+            [None] * self.num_envs
+            if seed is None
+            else [seed + i for i in range(self.num_envs)]
+            if isinstance(seed, int)
+            else seed
+        )
+        if options is None and len(seeds) == self.num_envs:
+            self._simulate_ahead(None, {i: s for i, s in enumerate(seeds) if s is not None})
+        return super().reset(seed=seed, options=options)
+
     def step(self, actions):
-        self._simulate_ahead(np.asarray(actions))
+        resets = {i: None for i in range(self.num_envs) if self._autoreset_envs[i]}
+        self._simulate_ahead(np.asarray(actions), resets)
         return super().step(actions)
 
-    def _simulate_ahead(self, actions: np.ndarray) -> None:
-        """Simulate, as one batch, the block every sub-environment's coming step will observe."""
+    def _simulate_ahead(self, actions, resets: dict) -> None:
+        """Simulate, as batches, what the coming step or reset of every sub-environment will observe:
+        the next block of a running episode, and the settling and first block of a new one.
+
+        ``resets`` maps the sub-environments about to reset to their seed (None: they go on with their
+        generator).  A new episode is drawn from a copy of the generator the reset will use, with the
+        draws the reset makes (``AlignTimingEnv._draw_day``), and left in the environment, whose reset
+        then finds it under its key and replays it instead of simulating (the replay of
+        :class:`_Episode`)."""
         episodes, durations = [], []
-        for i, env in enumerate(self.envs):
-            if self._autoreset_envs[i] or int(actions[i]) == FINISH:
-                continue
-            base = env.unwrapped
-            ep = base._episode
-            if ep is not None and not base._done and ep.needs_block(base._step + 1):
-                episodes.append(ep)
-                durations.append(ep.block_s())
-        if not episodes:
-            return
-        records = VehicleBatch([ep.vehicle for ep in episodes], self.nthread).stream(durations)
-        parts: list[list] = [[] for _ in episodes]
-        for recs in records:
-            for p, r in zip(parts, recs):
-                if r is not None:
-                    p.append(r)
-        for ep, p in zip(episodes, parts):
-            ep.add_block(p)
+        if actions is not None:
+            for i, env in enumerate(self.envs):
+                base = env.unwrapped
+                if i in resets or int(actions[i]) == FINISH or base._episode is None or base._done:
+                    continue
+                if base._episode.needs_block(base._step + 1):
+                    episodes.append(base._episode)
+                    durations.append(base._episode.block_s())
+        fresh = []
+        for i, seed in resets.items():
+            base = self.envs[i].unwrapped
+            if seed is None and base._np_random is None:
+                continue  # an unseeded first reset: its draws are unknown until it happens
+            rng = seeding.np_random(seed)[0] if seed is not None else copy.deepcopy(base.np_random)
+            key, site, run_seed, sc = base._draw_day(rng)
+            if base._episode is not None and base._episode.key == key:
+                continue  # replayed as it is
+            sim = base._new_simulation(site, run_seed, sc)
+            fresh.append((base, key, sim))
+        settles = self._batch(
+            [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
+            [b.settle_s for b, _, _ in fresh] + durations,
+        )
+        for ep, parts in zip(episodes, settles[len(fresh) :]):
+            ep.add_block(parts)
+        new = [_Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
+        for ep, parts in zip(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new])):
+            ep.add_block(parts)
+        for (base, _, _), ep in zip(fresh, new):
+            base._episode = ep
+
+    def _batch(self, vehicles, durations) -> list[list]:
+        """Each vehicle's chunks of its duration, simulated as one :class:`VehicleBatch`."""
+        parts: list[list] = [[] for _ in vehicles]
+        if vehicles:
+            for recs in VehicleBatch(vehicles, self.nthread).stream(durations):
+                for p, r in zip(parts, recs):
+                    if r is not None:
+                        p.append(r)
+        return parts
 
 
 def make_vector(num_envs: int = 1, **kwargs) -> AlignTimingVectorEnv:

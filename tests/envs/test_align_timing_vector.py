@@ -8,6 +8,7 @@ from gymnasium.vector import AutoresetMode
 import ins_testbed
 from ins_testbed.envs.align_timing_vector import AlignTimingVectorEnv
 from ins_testbed.envs.registration import VECTOR_ENVIRONMENTS
+from ins_testbed.envs.sim import ParkedVehicle
 
 ins_testbed.register_envs()
 SHORT = {"max_time_s": 4.0, "settle_s": 1.0}  # 8 steps an episode
@@ -23,8 +24,22 @@ def _same_step(a, b, t):
 
 
 @pytest.mark.parametrize("nthread", [0, 2])
-def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread):
+def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread, monkeypatch):
     n = 3
+    alone = {"vector": 0, "sync": 0}  # simulations a sub-environment ran by itself, not in a batch
+    phase = ["vector"]
+    stream = ParkedVehicle.stream
+
+    def counted(self, *args, **kwargs):
+        alone[phase[0]] += 1
+        return stream(self, *args, **kwargs)
+
+    def both(f, g):
+        phase[0] = "vector"
+        a = f()
+        phase[0] = "sync"
+        return a, g()
+
     vec = gym.make_vec(
         "InsTestbed/AlignTimingVec-busy-v1",
         num_envs=n,
@@ -35,16 +50,18 @@ def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread):
     sync = gym.make_vec("InsTestbed/AlignTiming-busy-v1", num_envs=n, vectorization_mode="sync", **SHORT)
     assert isinstance(vec, AlignTimingVectorEnv) and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert vec.observation_space == sync.observation_space and vec.action_space == sync.action_space
-    a, b = vec.reset(seed=7), sync.reset(seed=7)
+    monkeypatch.setattr(ParkedVehicle, "stream", counted)
+    a, b = both(lambda: vec.reset(seed=7), lambda: sync.reset(seed=7))
     np.testing.assert_array_equal(a[0], b[0])
     rng = np.random.default_rng(3)
     ends = 0
     for t in range(30):  # about three episodes each, some finished early, some truncated
         actions = rng.choice(3, size=n, p=[0.3, 0.62, 0.08])
-        sa, sb = vec.step(actions), sync.step(actions)
+        sa, sb = both(lambda a=actions: vec.step(a), lambda a=actions: sync.step(a))
         _same_step(sa, sb, t)
         ends += int(np.sum(sa[2] | sa[3]))
     assert ends >= n * 2  # autoreset happened, several times per env
+    assert alone["vector"] == 0 and alone["sync"] > 0  # the vector env simulated in batches only
     vec.close()
     sync.close()
 
