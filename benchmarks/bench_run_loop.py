@@ -6,7 +6,9 @@ included), the same for a bare ``mj_step(model, data, nstep=k)`` loop with no Py
 and their ratio.  Target: ratio >= 0.9 at 1 ms and 2.5 ms, ideal IMU and tactical-FOG.  The run loop
 rolls MuJoCo out on a worker thread while the calling thread computes the IMU and truth of the chunk
 before (:mod:`ins_testbed.envs.pipeline`): with a second core free that work is hidden; on one core it is
-not.  Best of ``--repeat`` interleaved trials, so that a busy machine affects both loops alike.
+not.  The ratio of simulated s per *CPU* s (all the process's threads) is printed beside it: the work the
+run loop adds whatever the load (the wall ratio is the one the target is for).  Best of ``--repeat``
+interleaved trials, so that a busy machine affects both loops alike.
 
     python benchmarks/bench_run_loop.py [--sim-seconds 60] [--repeat 3] [--timestep 0.001 0.0025]
                                         [--imu ideal tactical-fog]
@@ -24,24 +26,26 @@ from ins_testbed.envs.experiment import Experiment, Simulation
 from ins_testbed.envs.sim import ParkedVehicle
 
 
-def bench_testbed(tb: ParkedVehicle, seconds: float) -> float:
+def bench_testbed(tb: ParkedVehicle, seconds: float) -> tuple[float, float]:
+    """Simulated s per wall s and per CPU s (all the process's threads) of the run loop."""
     tb.reset()
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for _ in tb.stream(seconds):
         pass
-    return seconds / (time.perf_counter() - t)
+    return seconds / (time.perf_counter() - t), seconds / (time.process_time() - c)
 
 
-def bench_bare(tb: ParkedVehicle, seconds: float) -> float:
+def bench_bare(tb: ParkedVehicle, seconds: float) -> tuple[float, float]:
+    """The same for a bare mj_step loop on the same model, in the same chunks."""
     m = tb.model
     d = mujoco.MjData(m)
     tb.scene.initial_state(d)
     nstep = int(round(seconds / m.opt.timestep))
     k = tb.steps_per_chunk
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     for _ in range(nstep // k):
         mujoco.mj_step(m, d, nstep=k)
-    return seconds / (time.perf_counter() - t)
+    return seconds / (time.perf_counter() - t), seconds / (time.process_time() - c)
 
 
 def main(argv=None) -> int:
@@ -59,10 +63,12 @@ def main(argv=None) -> int:
             for _ in range(a.repeat):
                 ours.append(bench_testbed(tb, a.sim_seconds))
                 bare.append(bench_bare(tb, a.sim_seconds))
-            o, b = max(ours), max(bare)
+            o, oc = max(x[0] for x in ours), max(x[1] for x in ours)
+            b, bc = max(x[0] for x in bare), max(x[1] for x in bare)
             print(
                 f"timestep {ts:g} s, IMU {imu} at {1 / tb.dt_out:g} Hz, chunk {tb.steps_per_chunk} steps: "
-                f"testbed {o:7.1f}, bare mj_step {b:7.1f} simulated s / wall s, ratio {o / b:.3f} (target >= 0.9)"
+                f"testbed {o:7.1f}, bare mj_step {b:7.1f} simulated s / wall s, ratio {o / b:.3f} (target >= 0.9); "
+                f"per CPU s (all threads) ratio {oc / bc:.3f}"
             )
     return 0
 
