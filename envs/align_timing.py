@@ -91,7 +91,7 @@ class _Episode:
     already simulated and simulates on only past them.
     """
 
-    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None):
+    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None):
         self.key, self.sim, self.vehicle = key, sim, sim.vehicle
         self.recorder = recorder
         v = sim.vehicle
@@ -112,7 +112,8 @@ class _Episode:
         self.sd_f = max(float(np.max(e["vrw"])), 1e-9) / math.sqrt(env.decision_s)
         self.sd_w = max(float(np.max(e["arw"])), 1e-12) / math.sqrt(env.decision_s)
         self.stretches: list[_Stretch] = []
-        settle = list(v.stream(env.settle_s))
+        # the settling chunks: simulated here, or given (the vector env simulates them in a batch)
+        settle = list(v.stream(env.settle_s)) if settle is None else settle
         for c in settle:
             self._log(c)
         # The detectors' window reaches back into the settling data before the first stretch.
@@ -133,14 +134,25 @@ class _Episode:
 
     def stretch(self, i: int) -> _Stretch:
         while len(self.stretches) <= i:
-            n = min(self.block, self.max_stretches - len(self.stretches))
-            parts = list(self.vehicle.stream(n * self.k * self.vehicle.dt_out))
-            for p in parts:
-                self._log(p)
-            rec = ImuRecord.concatenate(parts)
-            for j in range(n):
-                self.stretches.append(self._make(rec.slice(slice(j * self.k, (j + 1) * self.k))))
+            self.add_block(list(self.vehicle.stream(self.block_s())))
         return self.stretches[i]
+
+    def needs_block(self, i: int) -> bool:
+        """Whether stretch ``i`` is not simulated yet (the vector env simulates the block ahead)."""
+        return len(self.stretches) <= i < self.max_stretches
+
+    def block_s(self) -> float:
+        """Simulated seconds of the next block of stretches, s."""
+        n = min(self.block, self.max_stretches - len(self.stretches))
+        return n * self.k * self.vehicle.dt_out
+
+    def add_block(self, parts: list) -> None:
+        """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""
+        for p in parts:
+            self._log(p)
+        rec = ImuRecord.concatenate(parts)
+        for j in range(len(rec) // self.k):
+            self.stretches.append(self._make(rec.slice(slice(j * self.k, (j + 1) * self.k))))
 
     def _make(self, rec: ImuRecord) -> _Stretch:
         f, w = rec.specific_force, rec.rate
@@ -418,12 +430,7 @@ class AlignTimingEnv(gym.Env):
     # ------------------------------------------------------------------ gymnasium API
     def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
-        rng = self.np_random
-        lat = float(rng.uniform(*self.lat_range_deg))
-        site = Site(lat, 30.0, float(rng.uniform(0, 360)), float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
-        sc = self.distribution.draw(self.run_length_s, rng) if self.scenario is None else None
-        run_seed = int(rng.integers(2**31))
-        key = (site, run_seed)
+        key, site, run_seed, sc = self._draw_day(self.np_random)
         self._close_recording()
         self._reset_seed = seed
         if self._episode is None or self._episode.key != key or self.render_mode is not None:
@@ -502,7 +509,20 @@ class AlignTimingEnv(gym.Env):
             self._renderer = None
 
     # ------------------------------------------------------------------ the episode
+    def _draw_day(self, rng):
+        """The episode's draws from ``rng``, in order: ``(key, site, run_seed, scenario or None)``."""
+        lat = float(rng.uniform(*self.lat_range_deg))
+        site = Site(lat, 30.0, float(rng.uniform(0, 360)), float(rng.uniform(-3, 3)), float(rng.uniform(-3, 3)))
+        sc = self.distribution.draw(self.run_length_s, rng) if self.scenario is None else None
+        run_seed = int(rng.integers(2**31))
+        return (site, run_seed), site, run_seed, sc
+
     def _new_episode(self, key, site, run_seed, sc) -> _Episode:
+        sim = self._new_simulation(site, run_seed, sc)
+        recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
+        return _Episode(key, sim, self, recorder)
+
+    def _new_simulation(self, site, run_seed, sc) -> Simulation:
         exp = Experiment(
             site=site,
             imu=self.imu,
@@ -513,9 +533,7 @@ class AlignTimingEnv(gym.Env):
             seed=run_seed,
             scenario=self.scenario or "calm",
         )
-        sim = Simulation.of(exp) if self.scenario is not None else Simulation.of(exp, scenario=sc)
-        recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
-        return _Episode(key, sim, self, recorder)
+        return Simulation.of(exp) if self.scenario is not None else Simulation.of(exp, scenario=sc)
 
     def _sigma(self, t_s: float) -> np.ndarray:
         """(latitude, azimuth) 1-sigma, rad, this IMU attains on still data over ``t_s`` s here (truth geometry)."""
