@@ -19,7 +19,7 @@ from ..signals import TERMINATED_EXIT, Terminated, sigterm_as_interrupt
 from ._args import StoreGiven
 
 #: Subcommand modules, in the order ``--help`` lists them.
-COMMANDS = ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "detect", "review", "rl")
+COMMANDS = ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "compare", "detect", "review", "rl")
 
 
 #: A command-line word that is a negative number, in any syntax ``float`` reads: argparse's own pattern

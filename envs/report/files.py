@@ -109,3 +109,53 @@ def write_paper_outputs(out_dir) -> tuple[Path, Path, Path]:
     for method, path in zip(paper.FIG3_FORMULAS, figures):
         plots.save(plots.fig3_figure(method), path)
     return (out / "table1.csv", *figures)
+
+
+def write_compare_runs_csv(results: list[dict], path: Path) -> None:
+    """Method comparison: one row per run and method, its place and seed, errors and predicted 1-sigmas (arcsec)."""
+    quantities = ("latitude", "azimuth", "roll", "pitch")
+    fields = ["run", "method", "lat_deg", "azimuth_deg", "slope_pitch_deg", "slope_roll_deg", "seed"]
+    fields += [f"error_{q}_arcsec" for q in quantities] + [f"sigma_{q}_arcsec" for q in quantities] + ["note"]
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(fields)
+        for r in results:
+            site = r["scenario"]["site"]
+            head = [r["run"], None, site["lat_deg"], site["azimuth_deg"], site["slope_pitch_deg"]]
+            head += [site["slope_roll_deg"], r["scenario"]["seed"]]
+            for m, v in r["methods"].items():
+                head[1] = m
+                w.writerow(
+                    head
+                    + [_csv_number(v["error"][f"{q}_arcsec"]) for q in quantities]
+                    + [_csv_number(v["predicted_sigma"][f"{q}_arcsec"]) for q in quantities]
+                    + [v.get("note", "")]
+                )
+
+
+def write_compare_stats_csv(stats: dict, path: Path) -> None:
+    """Method comparison: per method and quantity the RMS, its standard error, the 95th percentile of the
+    errors' size and the RMS predicted 1-sigma (arcsec); empty where none (a latitude given)."""
+    keys = ("runs", "rms", "rms_se", "p95", "mean", "predicted_sigma")
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["method", "quantity", "runs"] + [f"{k}_arcsec" for k in keys[1:]])
+        for m, per in stats["final"].items():
+            for q, s in per.items():
+                w.writerow([m, q] + [_csv_number(s[k]) for k in keys])
+
+
+def write_compare_curves_csv(stats: dict, times_s, path: Path) -> None:
+    """Method comparison: per method, quantity and averaging time (s) the RMS error and RMS predicted 1-sigma."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(["method", "quantity", "averaging_time_s", "rms_arcsec", "predicted_sigma_arcsec"])
+        for m, per in stats["curves"].items():
+            for q, c in per.items():
+                for t, e, s in zip(times_s, c["rms"], c["predicted_sigma"]):
+                    w.writerow([m, q, f"{t:g}", _csv_number(e), _csv_number(s)])
+
+
+def _csv_number(v):
+    """A number for a CSV cell: empty for None or NaN (not a number here: e.g. a latitude given)."""
+    return "" if v is None or (isinstance(v, float) and not np.isfinite(v)) else v

@@ -193,3 +193,33 @@ def fig3_figure(method: str) -> Figure:
     ax.grid(True, alpha=0.3)
     ax.legend()
     return fig
+
+
+#: Line colours of the method comparison, one per method of :data:`ins_testbed.envs.compare_run.METHODS`.
+METHOD_COLORS = {"coarse": "tab:red", "i0": "tab:blue", "i0-nolat": "tab:purple", "kf": "tab:green"}
+
+
+def compare_figure(curves: dict, times_s, title: str) -> Figure:
+    """``ins-testbed compare``: RMS error (arcsec, log) against averaging time (s) per method, one panel per
+    quantity, the methods' own predicted 1-sigma dashed.
+
+    ``curves`` is the ``"curves"`` part of :func:`ins_testbed.envs.compare.compare_statistics`.
+    """
+    fig = _figure((11, 7.5), 110)
+    t = np.asarray(times_s, dtype=float)
+    for ax, q in zip(fig.subplots(2, 2).ravel(), ("latitude", "azimuth", "roll", "pitch")):
+        for m, c in curves.items():
+            rms, sig = (np.asarray(c[q][k], dtype=float) for k in ("rms", "predicted_sigma"))
+            if not np.any(np.isfinite(rms)):
+                continue  # the latitude of a method given it
+            color = METHOD_COLORS.get(m, "k")
+            ax.loglog(t, np.maximum(rms, 1e-6), "o-", color=color, lw=1.4, ms=3, label=m)
+            if np.any(sig > 0):
+                ax.loglog(t, sig, "--", color=color, lw=0.9)
+        ax.set_xlabel("averaging time [s]")
+        ax.set_ylabel(f"RMS {q} error [arcsec]")
+        ax.set_title(f"{q} (dashed: each method's predicted 1-sigma)", fontsize=9)
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=8)
+    fig.suptitle(title, fontsize=10)
+    return fig

@@ -259,3 +259,34 @@ def scenarios_table(scenarios: dict, duration_s: float) -> str:
             end = "end of run" if t1 == float("inf") or t1 >= duration_s else f"{t1:.2f} s"
             lines.append(f"      {t0:7.2f} s .. {end:>10s}  {text}")
     return "\n".join(lines)
+
+
+def compare_table(study, stats: dict) -> str:
+    """``ins-testbed compare``: per quantity and method, the RMS (with its standard error) and 95th percentile
+    of the errors beside the RMS of the method's own predicted 1-sigma, arcsec.
+
+    ``study`` is the :class:`ins_testbed.envs.compare.Comparison`, ``stats`` the ``"final"`` part of
+    :func:`ins_testbed.envs.compare.compare_statistics`.
+    """
+    lo, hi = study.lat_range_deg
+    lat = f"{lo:g}" if lo == hi else f"{lo:g}..{hi:g}"
+    lines = [
+        f"scenario {study.scenario}, IMU {study.imu}: runs {study.seed_start}..{study.seed_start + study.runs - 1}, "
+        f"{study.duration:g} s window after {study.settle:g} s settling, latitude {lat} deg",
+        f"{'[arcsec]':10s} {'method':9s} {'RMS':>11s} {'+-se':>9s} {'95th pct':>11s} {'1-sigma':>11s} "
+        f"{'RMS/sigma':>10s}",
+    ]
+    for q in ("latitude", "azimuth", "roll", "pitch"):
+        for m, per in stats.items():
+            s = per[q]
+            if s["rms"] is None:
+                why = "given" if q == "latitude" and "given" in s.get("note", "") else "n/a"
+                lines.append(f"{q:10s} {m:9s} {why:>11s}")
+                continue
+            ratio = s["rms"] / s["predicted_sigma"] if s["predicted_sigma"] > 0 else None
+            lines.append(
+                f"{q:10s} {m:9s} {s['rms']:11.4g} {s['rms_se']:9.2g} {s['p95']:11.4g} "
+                f"{s['predicted_sigma']:11.4g} {_ratio(ratio):>10s}"
+            )
+    lines.append("1-sigma: RMS over runs of the method's own prediction (coarse's: the still-vehicle bound)")
+    return "\n".join(lines)
