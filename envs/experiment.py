@@ -57,7 +57,8 @@ class Experiment:
     seed : int
         Seed for the IMU errors, the disturbances and the sighting error.
     scenario : str
-        Disturbance scenario: a preset (calm, engine-idle, windy, busy, mixed) or a TOML file.
+        Disturbance scenario: a preset (calm, engine-idle, windy, busy, mixed, rocking, settling) or a
+        TOML file.
     window : str
         Samples to align on: ``all`` after settling, ``auto`` (the :data:`AUTO_DETECTOR`), or the
         samples one stillness detector (shoe, mv, mag, are) accepts.

@@ -2,7 +2,8 @@
 
 A scenario file (read with the standard library's ``tomllib``) has an optional ``description``
 and any of these tables; times are seconds from the start of the run (settling included), masses
-kg, speeds m/s.  Every key is optional and defaults to the value in :mod:`ins_testbed.envs.disturbances`.
+kg, speeds m/s.  Every key is optional and defaults to the value in :mod:`ins_testbed.envs.disturbances`
+(:mod:`ins_testbed.envs.sway` for ``rocking`` and ``shift``).
 
 .. code-block:: toml
 
@@ -33,6 +34,15 @@ kg, speeds m/s.  Every key is optional and defaults to the value in :mod:`ins_te
 
     [[tremor]]                  # Tremor(time_s, ppv_mm_s, freq_hz, duration_s)
     time_s = 90.0
+
+    [rocking]                   # continuous: Rocking(...), body sway at 0.5-2 Hz, no net tilt
+    roll_torque_nm = 40.0
+    random_torque_nm = 30.0
+
+    [shift]                     # continuous: Shifting(...), a passenger sliding on a bench
+    mass_kg = 70.0              # between seat and to_seat, slides of min_step..max_step of the
+    seat = "rl"                 # bench after quiet stretches of min_quiet_s..max_quiet_s
+    to_seat = "rr"
 
     [random]                    # Poisson arrivals, drawn from the run's seed
     start_s = 0.0               # window for arrivals (default: the whole run)
@@ -67,7 +77,7 @@ import numpy as np
 from ins_testbed.models import presets
 
 from . import disturbances as D
-from . import seeds
+from . import seeds, sway
 from .limits import MAX_SCENARIO_EVENTS, check_run_length
 
 PRESET_DIR = Path(__file__).resolve().parent / "scenarios"
@@ -79,7 +89,11 @@ _FIXED = {
     "slam": D.Slam,
     "load": D.CargoLoad,
     "tremor": D.Tremor,
+    "rocking": sway.Rocking,
+    "shift": sway.Shifting,
 }
+#: Continuous disturbances: one table each (``[wind]``), not an array of tables.
+_SINGLE = ("wind", "rocking", "shift")
 _RANDOM_KEYS = {
     "slam": {"rate_per_min", "impulse_n_s", "where"},
     "board": {"rate_per_min", "mass_kg", "stay_s"},
@@ -88,7 +102,7 @@ _RANDOM_KEYS = {
     "engine": {"rate_per_min", "on_s"},
 }
 #: Keys holding names, not numbers.
-_STRINGS = {"seat", "where"}
+_STRINGS = {"seat", "where", "to_seat"}
 #: Physically meaningful range (low, high, unit) of every numeric key, by table; times (``*_s`` that
 #: schedule, checked against the run) are not listed.  Past these a disturbance is no longer what its
 #: name says (a 5 t person, a 0 Hz tremor) and MuJoCo goes unstable or divides by zero.
@@ -127,6 +141,24 @@ _BOUNDS = {
         "stay_s": (1.0, 1e6, "s"),
     },
     "tremor": {"ppv_mm_s": (0.0, 100.0, "mm/s"), "freq_hz": (0.5, 100.0, "Hz"), "duration_s": (0.1, 600.0, "s")},
+    "rocking": {
+        "roll_torque_nm": (0.0, 2000.0, "N m"),
+        "pitch_torque_nm": (0.0, 2000.0, "N m"),
+        "random_torque_nm": (0.0, 2000.0, "N m"),
+        "tones": (0, 32, ""),
+        "components": (0, 512, ""),
+        "freq_low_hz": (0.05, 20.0, "Hz"),
+        "freq_high_hz": (0.05, 20.0, "Hz"),
+        "ramp_s": (0.01, 60.0, "s"),
+    },
+    "shift": {
+        "mass_kg": (5.0, 250.0, "kg"),
+        "min_step": (0.01, 0.5, ""),
+        "max_step": (0.01, 0.5, ""),
+        "min_quiet_s": (1.0, 3600.0, "s"),
+        "max_quiet_s": (1.0, 3600.0, "s"),
+        "shift_s": (0.1, 30.0, "s"),
+    },
     "random": {"rate_per_min": (0.0, 60.0, "per min")},
 }
 _BOUNDS["random"].update({"on_s": (1.0, 1e6, "s")})
@@ -197,6 +229,8 @@ def _build(path, table: str, entry: dict, duration: float):
     for a, b in (("start_s", "end_s"), ("time_s", "leave_s"), ("time_s", "unload_s")):
         if a in kwargs and b in kwargs and kwargs[b] <= kwargs[a]:
             raise ValueError(f"{_where(path)}: [{table}] {b} = {kwargs[b]:g} s must come after {a} = {kwargs[a]:g} s")
+    if table == "shift":
+        kwargs.setdefault("end_s", duration)  # slides are drawn for the run, not for 48 h
     try:
         return cls(**kwargs)
     except ValueError as exc:
@@ -292,8 +326,20 @@ def _free_seats(events: list) -> list:
     return kept
 
 
+def _check_shift_seats(path, dist: list) -> None:
+    """A passenger shifting on a bench owns the mass of its two seats: no one may board them."""
+    benches = {s for d in dist if isinstance(d, sway.Shifting) for s in (d.seat, d.to_seat)}
+    for d in dist:
+        if isinstance(d, D.Boarding) and d.seat in benches:
+            raise ValueError(
+                f"{_where(path)}: a person boards seat {d.seat!r}, which the [shift] passenger occupies "
+                f"(seats {', '.join(sorted(benches))}); board another seat"
+            )
+
+
 def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario:
-    """Load a preset (``calm``, ``engine-idle``, ``windy``, ``busy``, ``mixed``) or a TOML file.
+    """Load a preset (``calm``, ``engine-idle``, ``windy``, ``busy``, ``mixed``, ``rocking``, ``settling``) or a
+    TOML file.
 
     Parameters
     ----------
@@ -323,16 +369,19 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
         if table not in data:
             continue
         entries = data[table]
-        if table == "wind":
+        if table in _SINGLE:
             if not isinstance(entries, dict):
-                raise ValueError(f"{_where(path)}: [wind] must be a single table")
+                raise ValueError(f"{_where(path)}: [{table}] must be a single table")
             entries = [entries]
         elif not isinstance(entries, list):
             raise ValueError(f"{_where(path)}: {table} must be an array of tables ([[{table}]])")
         dist += [_build(path, table, e, duration) for e in entries]
+    if "shift" in data and isinstance(data.get("random"), dict) and "board" in data["random"]:
+        raise ValueError(f"{_where(path)}: [shift] and [random.board] together: a random boarding could take its seats")
     if "random" in data:
         rng = seeds.stream(seed, seeds.SCENARIO)
         dist += _random_events(path, data["random"], duration, rng)
+    _check_shift_seats(path, dist)
     if len(dist) > MAX_SCENARIO_EVENTS:
         raise ValueError(f"{_where(path)}: {len(dist)} disturbances, beyond the limit of {MAX_SCENARIO_EVENTS}")
     return Scenario(path.stem, str(data.get("description", "")), dist)

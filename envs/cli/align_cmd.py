@@ -95,7 +95,8 @@ def add_parser(sub) -> None:
     g.add_argument(
         "--scenario",
         default="calm",
-        help="disturbances: calm, engine-idle, windy, busy, mixed, or a scenario TOML file (default calm)",
+        help="disturbances: calm, engine-idle, windy, busy, mixed, rocking, settling, or a scenario TOML file "
+        "(default calm)",
     )
     g.add_argument(
         "--window",
