@@ -200,3 +200,19 @@ def compare_statistics(results: list[dict]) -> dict:
             cs = np.array([r["curve_sigma"][key] for r in rows], dtype=float)
             curves[m][q] = {"rms": _nan_rms(ce).tolist(), "predicted_sigma": _nan_rms(cs).tolist()}
     return {"final": out, "curves": curves}
+
+
+def still_bound_ratios(final: dict, quantity: str = "azimuth") -> dict:
+    """Each method's RMS error over the still-vehicle bound, with its standard error: ``{method: (ratio, se)}``.
+
+    ``final`` is the ``"final"`` part of :func:`compare_statistics`; the bound is the RMS of ``coarse``'s
+    predicted 1-sigma (the white-noise and bias model of a still vehicle, see the module docstring), and the
+    standard error is that of the RMS alone (the bound is a prediction, not an estimate).
+    """
+    bound = final["coarse"][quantity]["predicted_sigma"]
+    out = {}
+    for m, per in final.items():
+        s = per[quantity]
+        ok = s["rms"] is not None and bound
+        out[m] = (s["rms"] / bound, s["rms_se"] / bound) if ok else (math.nan, math.nan)
+    return out

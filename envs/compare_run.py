@@ -17,9 +17,13 @@ Methods, and what each is compared with
     Kalman fine alignment with the true latitude, started from ``i0`` (true latitude) on the first
     :func:`kf_start_s` seconds of the window and run on the rest; its estimate at the window's end, against
     the attitude then.  An ``i0`` start holds on a swaying base (a ``coarse`` start can be off by degrees
-    there, beyond the filter's linear error model), and the two stretches do not overlap, so the filter's
-    start covariance (``i0``'s ``phi_cov``) is independent of the data it then sees.  Up to
-    :func:`kf_start_s`, the ``kf`` chain's estimate is ``i0``'s.  The filter assumes the IMU's velocity is
+    there, beyond the filter's linear error model), and the two stretches do not overlap, so the start is
+    independent of the data the filter then sees.  The filter's start covariance is its broad default
+    (:data:`ins_testbed.align.fine.DEFAULT_PHI_SIGMA`: 0.1, 0.1 and 1 deg), not ``i0``'s ``phi_cov``:
+    that first-order covariance misses the sway, and after a minute ``i0``'s azimuth errs 1.5 (calm) to
+    2.5 (rocking) times its own sigma (8 runs each, navigation IMU); started from it, the filter stayed
+    1.7 times over-confident at 300 s (290 against 167 arcsec on rocking).  Up to :func:`kf_start_s`, the
+    ``kf`` chain's estimate is ``i0``'s.  The filter assumes the IMU's velocity is
     white noise of ``zupt_sigma`` m/s about zero (:class:`ins_testbed.align.KfAligner`); its biases and
     noise come from the IMU's error spec (the navigation preset's for the ideal IMU, whose own spec is 0).
 
@@ -37,7 +41,7 @@ import math
 import numpy as np
 
 from ins_testbed import align
-from ins_testbed.align.fine import DEFAULT_ERRORS
+from ins_testbed.align.fine import DEFAULT_ERRORS, DEFAULT_PHI_SIGMA
 from ins_testbed.align.window import coarse_align_batch, predicted_sigma_batch
 from ins_testbed.models import frames
 from ins_testbed.models.units import ARCSEC, wrap_pi
@@ -176,8 +180,9 @@ def _kf(rec: ImuRecord, truth: _Truth, exp: Experiment, spec, times, i0_estimate
         rec.dvel[n0:],
         rec.dt_out,
         exp.site.lat_rad,
-        start,
+        start.dcm,
         errors=errors if errors is not None else DEFAULT_ERRORS,
+        phi_sigma=DEFAULT_PHI_SIGMA,
         zupt_sigma=zupt_sigma,
     )
     h = filt.history

@@ -274,7 +274,7 @@ def compare_table(study, stats: dict) -> str:
         f"scenario {study.scenario}, IMU {study.imu}: runs {study.seed_start}..{study.seed_start + study.runs - 1}, "
         f"{study.duration:g} s window after {study.settle:g} s settling, latitude {lat} deg",
         f"{'[arcsec]':10s} {'method':9s} {'RMS':>11s} {'+-se':>9s} {'95th pct':>11s} {'1-sigma':>11s} "
-        f"{'RMS/sigma':>10s}",
+        f"{'RMS/sigma':>10s} {'runs':>5s}",
     ]
     for q in ("latitude", "azimuth", "roll", "pitch"):
         for m, per in stats.items():
@@ -286,7 +286,8 @@ def compare_table(study, stats: dict) -> str:
             ratio = s["rms"] / s["predicted_sigma"] if s["predicted_sigma"] > 0 else None
             lines.append(
                 f"{q:10s} {m:9s} {s['rms']:11.4g} {s['rms_se']:9.2g} {s['p95']:11.4g} "
-                f"{s['predicted_sigma']:11.4g} {_ratio(ratio):>10s}"
+                f"{s['predicted_sigma']:11.4g} {_ratio(ratio):>10s} {s['runs']:5d}"
             )
-    lines.append("1-sigma: RMS over runs of the method's own prediction (coarse's: the still-vehicle bound)")
+    lines.append("1-sigma: RMS over runs of the method's own prediction (coarse's: the still-vehicle bound);")
+    lines.append("runs: those where the method gave a number (it refuses data it cannot align: see runs.csv)")
     return "\n".join(lines)
