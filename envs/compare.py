@@ -121,7 +121,7 @@ def _compare_one(args) -> tuple[int, dict]:
             "curve_error": _arcsec(r["curve_error"]),
             "curve_sigma": _arcsec(r["curve_sigma"]),
         }
-        for key in ("note", "kf_start_s"):
+        for key in ("note", "kf_start_s", "hemisphere_z"):
             if key in r:
                 m[key] = r[key]
         out["methods"][name] = m

@@ -149,7 +149,10 @@ def _i0(rec: ImuRecord, truth: _Truth, spec, times, latitude, f_mean, w_mean) ->
         aligner.errors = imu_errors(spec, float(t), f_mean, w_mean)  # the spec of this window's length
         estimates.append(aligner.estimate())
         start = end
-    return _from_estimates(truth, estimates, times, latitude is not None), estimates
+    out = _from_estimates(truth, estimates, times, latitude is not None)
+    if latitude is None and estimates[-1].hemisphere_z is not None:
+        out["hemisphere_z"] = float(estimates[-1].hemisphere_z)  # how surely the latitude's sign was decided
+    return out, estimates
 
 
 def _from_estimates(truth: _Truth, estimates: list, times, latitude_given: bool) -> dict:
@@ -228,8 +231,9 @@ def compare_record(rec: ImuRecord, exp: Experiment, spec=None, times=None, zupt_
     Returns
     -------
     dict
-        ``{method: {"error", "sigma": {quantity: rad}, "curve_error", "curve_sigma": {quantity: (m,) rad}}}``
-        (a method that refused the data also has ``"note"``).
+        ``{method: {"error", "sigma": {quantity: rad}, "curve_error", "curve_sigma": {quantity: (m,) rad}}}``;
+        a method that refused the data also has ``"note"``, ``kf`` has ``"kf_start_s"`` and ``i0-nolat``
+        (with an error spec) ``"hemisphere_z"`` (:class:`ins_testbed.align.InertialAlignment`).
     """
     times = curve_times(exp.duration) if times is None else np.asarray(times, dtype=float)
     truth = _Truth(rec, exp)

@@ -24,14 +24,15 @@ def _json(capsys, argv):
 
 
 def test_results_do_not_depend_on_jobs_or_on_how_the_runs_are_sliced(capsys, tmp_path):
-    one = _json(capsys, [*SMALL, "--runs", "3", "--jobs", "1", "--out", str(tmp_path / "a")])
-    two = _json(capsys, [*SMALL, "--runs", "3", "--jobs", "2", "--out", str(tmp_path / "b")])
+    short = [*SMALL, "--duration", "12"]  # the last --duration counts: windows of 12 s
+    one = _json(capsys, [*short, "--runs", "3", "--jobs", "1", "--out", str(tmp_path / "a")])
+    two = _json(capsys, [*short, "--runs", "3", "--jobs", "2", "--out", str(tmp_path / "b")])
     assert one == two
-    last = _json(capsys, [*SMALL, "--runs", "1", "--seed-start", "2", "--jobs", "1", "--out", str(tmp_path / "c")])
+    last = _json(capsys, [*short, "--runs", "1", "--seed-start", "2", "--jobs", "1", "--out", str(tmp_path / "c")])
     assert last["results"][0] == one["results"][2] and last["results"][0]["run"] == 2
     # three different runs, all methods reporting numbers with navigation-grade noise
     az = [r["methods"]["i0"]["error"]["azimuth_arcsec"] for r in one["results"]]
-    assert len(set(az)) == 3 and all(a != 0.0 for a in az)
+    assert len(set(az)) == 3 and all(a != 0.0 for a in az) and one["times_s"] == [10.0, 12.0]
 
 
 def test_json_and_csv_schema(capsys, tmp_path):
@@ -51,6 +52,7 @@ def test_json_and_csv_schema(capsys, tmp_path):
                 assert len(doc["curves"][m][q]["rms"]) == 2
     r = doc["results"][0]
     assert r["run"] == 0 and list(r["methods"]) == METHODS and r["methods"]["kf"]["kf_start_s"] == 10.0
+    assert r["methods"]["i0-nolat"]["hemisphere_z"] > 0 and "hemisphere_z" not in r["methods"]["i0"]
     assert r["methods"]["i0"]["error"]["latitude_arcsec"] is None
     assert r["methods"]["i0"]["error"]["latitude_arcsec_note"].startswith("not a finite number")
     with open(out / "runs.csv") as fh:
@@ -91,9 +93,19 @@ def test_table_names_every_method_and_quantity(capsys, tmp_path):
         (["--max-slope", "20"], "max slope 20.0 deg must be in"),
     ],
 )
-def test_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path):
-    p = subprocess.run([EXE, "compare", "--out", str(tmp_path), *argv], capture_output=True, text=True)
-    assert p.returncode == 2, p.stderr
-    assert needle in p.stderr
-    assert p.stderr.count("\n") == 1 and "Traceback" not in p.stderr
+def test_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, capsys):
+    """In this process (argparse's refusals exit, the command's return 2); the console script once below."""
+    try:
+        code = main(["compare", "--out", str(tmp_path), *argv])
+    except SystemExit as exc:
+        code = exc.code
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert needle in err
+    assert err.count("\n") == 1 and "Traceback" not in err
     assert not any(tmp_path.iterdir())  # refused before any run or file
+
+
+def test_the_console_script_refuses_bad_input_in_one_line(tmp_path):
+    p = subprocess.run([EXE, "compare", "--lat", "95", "--out", str(tmp_path)], capture_output=True, text=True)
+    assert p.returncode == 2 and p.stderr.count("\n") == 1 and "latitude range (95.0, 95.0)" in p.stderr
