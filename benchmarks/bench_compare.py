@@ -12,8 +12,8 @@ from the tests, which use runs 0 on), every method on each (:mod:`ins_testbed.en
 
 It writes each scenario's CSV files and PNG to ``--out``/SCENARIO (as ``ins-testbed compare --out``).
 
-    python benchmarks/bench_compare.py [--runs 50] [--duration 300] [--seed-start 1000] [--jobs 0] [--timestep 0.0025]
-        [--out DIR]
+    python benchmarks/bench_compare.py [--runs 50] [--duration 300] [--seed-start 1000] [--jobs 0]
+        [--timestep 0.0025] [--imu-rate 200] [--out DIR]
 """
 
 from __future__ import annotations
@@ -40,7 +40,7 @@ def compare(scenario: str, args) -> dict:
     """``ins-testbed compare --json`` on one scenario (files to ``args.out``/scenario)."""
     argv = ["compare", "--scenario", scenario, "--imu", "navigation", "--runs", str(args.runs)]
     argv += ["--duration", str(args.duration), "--seed-start", str(args.seed_start), "--jobs", str(args.jobs)]
-    argv += ["--timestep", str(args.timestep)]
+    argv += ["--timestep", str(args.timestep), "--imu-rate", str(args.imu_rate)]
     argv += ["--out", f"{args.out}/{scenario}", "--json"]
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
@@ -81,7 +81,8 @@ def main(argv=None) -> int:
     p.add_argument("--duration", type=float, default=300.0)
     p.add_argument("--seed-start", type=int, default=1000)
     p.add_argument("--jobs", type=int, default=0)
-    p.add_argument("--timestep", type=float, default=2.5e-3, help="physics timestep, s (5e-3 halves the cost)")
+    p.add_argument("--timestep", type=float, default=2.5e-3, help="physics timestep, s (1e-2 quarters the cost)")
+    p.add_argument("--imu-rate", type=float, default=200.0, help="IMU output rate, Hz (100 with a 1e-2 timestep)")
     p.add_argument("--scenarios", nargs="+", default=["settling", "rocking"])
     p.add_argument("--out", default="out/bench_compare")
     args = p.parse_args(argv)

@@ -12,6 +12,7 @@ from ._args import (
     job_count,
     nonneg_float,
     positive_float,
+    rate_hz,
     run_count,
     seed,
     settle_s,
@@ -40,6 +41,7 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--timestep", type=timestep_s, default=2.5e-3, help="physics timestep, s, 1e-05 to 0.05 (default 0.0025)"
     )
+    p.add_argument("--imu-rate", type=rate_hz, default=200.0, help="IMU output rate, Hz (default 200)")
     p.add_argument(
         "--lat",
         type=finite_float,
@@ -114,6 +116,7 @@ def _study(args):
         duration=args.duration,
         settle=args.settle,
         timestep=args.timestep,
+        imu_rate_hz=args.imu_rate,
         lat_range_deg=lat,
         azimuth_range_deg=tuple(args.azimuth_range),
         max_slope_deg=args.max_slope,
