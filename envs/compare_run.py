@@ -30,7 +30,8 @@ Methods, and what each is compared with
 Angles are those of the chassis (the mount's fixed rotation applied, as in ``ins-testbed align``);
 latitude errors of the methods that are given the latitude are NaN (not estimated).  A method that
 refuses the data (``ValueError``: a bias beyond the Earth rate, an estimate past the pole) gives NaN
-errors and its message.
+errors and its message; ``i0`` refusing only a shorter window of the curves (``i0-nolat``'s latitude can
+run to the pole on a 10 s window of a rocking base) gives NaN at that time alone.
 """
 
 from __future__ import annotations
@@ -104,8 +105,10 @@ class _Truth:
         return out
 
 
-def _sigma_dict(sigma, nan_latitude: bool) -> dict:
-    """A method's sigma dict (rad) with zeros for the ideal IMU (None) and NaN for a given latitude."""
+def _sigma_dict(sigma, nan_latitude: bool, refused: bool = False) -> dict:
+    """A method's sigma dict (rad): zeros for the ideal IMU (None), NaN for a given latitude or a refused window."""
+    if refused:
+        return {q: math.nan for q in COMPARE_QUANTITIES}
     s = {q: 0.0 for q in COMPARE_QUANTITIES} if sigma is None else {q: float(sigma[q]) for q in COMPARE_QUANTITIES}
     if nan_latitude:
         s["latitude"] = math.nan
@@ -143,23 +146,37 @@ def _i0(rec: ImuRecord, truth: _Truth, spec, times, latitude, f_mean, w_mean) ->
     """
     aligner = align.I0Aligner(rec.dt_out, latitude)
     ends = np.round(np.asarray(times) / rec.dt_out).astype(int)
-    start, estimates = 0, []
+    start, estimates, refused = 0, [], None
     for t, end in zip(times, ends):
         aligner.update(rec.dtheta[start:end], rec.dvel[start:end])
         aligner.errors = imu_errors(spec, float(t), f_mean, w_mean)  # the spec of this window's length
-        estimates.append(aligner.estimate())
+        try:
+            estimates.append(aligner.estimate())
+        except ValueError as exc:  # this window only (a short one's latitude past the pole): NaN there
+            estimates.append(None)
+            refused = f"at {t:g} s: {exc}"
         start = end
+    if estimates[-1] is None:
+        raise ValueError(refused)
     out = _from_estimates(truth, estimates, times, latitude is not None)
+    if refused:
+        out["note"] = f"a shorter window was refused ({refused})"
     if latitude is None and estimates[-1].hemisphere_z is not None:
         out["hemisphere_z"] = float(estimates[-1].hemisphere_z)  # how surely the latitude's sign was decided
     return out, estimates
 
 
+def _dcm_lat(estimates: list):
+    """DCMs (m, 3, 3) and latitudes (m,) of estimates, NaN where a window was refused (None)."""
+    dcm = np.stack([np.full((3, 3), np.nan) if e is None else e.dcm for e in estimates])
+    return dcm, np.array([np.nan if e is None else e.latitude for e in estimates])
+
+
 def _from_estimates(truth: _Truth, estimates: list, times, latitude_given: bool) -> dict:
     """Final and curve errors and sigmas (rad) of a sway method's estimates at the curve times."""
-    dcm = np.stack([e.dcm for e in estimates])
-    err = truth.errors_at(np.asarray(times), dcm, [e.latitude for e in estimates])
-    sig = [_sigma_dict(e.sigma, latitude_given) for e in estimates]
+    dcm, lat = _dcm_lat(estimates)
+    err = truth.errors_at(np.asarray(times), dcm, lat)
+    sig = [_sigma_dict(None if e is None else e.sigma, latitude_given, e is None) for e in estimates]
     if latitude_given:
         err["latitude"] = np.full(len(times), np.nan)
     curve_sigma = {q: np.array([s[q] for s in sig]) for q in COMPARE_QUANTITIES}
@@ -194,14 +211,14 @@ def _kf(rec: ImuRecord, truth: _Truth, exp: Experiment, spec, times, i0_estimate
     # the estimate available at each curve time: i0's up to the start, then the filter's last update
     pick = np.searchsorted(t_hist, np.asarray(times) + 1e-9 * rec.dt_out, side="right") - 1
     early = pick < 0
-    est_dcm = np.where(early[:, None, None], np.stack([e.dcm for e in i0_estimates]), dcm[np.maximum(pick, 0)])
+    est_dcm = np.where(early[:, None, None], _dcm_lat(i0_estimates)[0], dcm[np.maximum(pick, 0)])
     t_est = np.where(early, times, t_hist[np.maximum(pick, 0)])
     err = truth.errors_at(t_est, est_dcm, np.full(len(times), exp.site.lat_rad))
     err["latitude"] = np.full(len(times), np.nan)
     sig_h = {"azimuth": h.sigma_azimuth, "pitch": h.sigma_pitch, "roll": h.sigma_roll}
     curve_sigma = {"latitude": np.full(len(times), np.nan)}
     for q, s in sig_h.items():
-        early_sig = np.array([_sigma_dict(e.sigma, True)[q] for e in i0_estimates])
+        early_sig = np.array([_sigma_dict(None if e is None else e.sigma, True, e is None)[q] for e in i0_estimates])
         curve_sigma[q] = np.where(early, early_sig, s[np.maximum(pick, 0)])
     return {
         "error": {q: float(err[q][-1]) for q in COMPARE_QUANTITIES},
