@@ -14,7 +14,7 @@ EXE = str(Path(sys.executable).with_name("ins-testbed"))
 
 def test_help_lists_every_command():
     out = subprocess.run([EXE, "--help"], capture_output=True, text=True, check=True).stdout
-    for cmd in ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "detect", "review"):
+    for cmd in ("align", "paper", "imus", "scenarios", "allan", "montecarlo", "compare", "detect", "review"):
         assert cmd in out
 
 
