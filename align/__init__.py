@@ -8,7 +8,8 @@ line (formulas (7)-(11)).  Angles are in radians; frames and Euler conventions a
 Modules: ``latitude``, ``coarse`` (the analytic alignment), ``errors`` (first-order error models),
 ``rhumb`` (longitude), ``window`` (growing-window sums and estimates), ``stillness/`` (SHOE, MV,
 MAG, ARE), ``allan`` (Allan deviation and its fit), ``logs/`` (recorded CSV and PSINS logs), ``paper``
-(Table 1 and Fig. 3 numbers).  Nothing here imports MuJoCo or ``ins_testbed.envs``, and nothing
+(Table 1 and Fig. 3 numbers), ``methods`` (which
+alignment method runs on a window, and why).  Nothing here imports MuJoCo or ``ins_testbed.envs``, and nothing
 draws or prints: presentation lives in ``ins_testbed.envs.report``.
 """
 
@@ -27,6 +28,8 @@ from .errors import (
 from .fine import KalmanAlignment, KalmanHistory, KfAligner, kf_align
 from .inertial import I0Aligner, InertialAlignment, i0_align, i0_align_nolat
 from .latitude import gyrocompass_latitude, latitude
+from .methods import METHODS as ALIGNMENT_METHODS
+from .methods import MethodResult, WindowAligner, align_increments
 from .rhumb import isometric_latitude, longitude_error, rhumb_longitude
 from .stillness import (
     DETECTORS,
@@ -77,4 +80,9 @@ __all__ = [
     "i0_align",
     "i0_align_nolat",
     "kf_align",
+    # which method runs on a window, and why (``coarse`` ... ``auto``)
+    "ALIGNMENT_METHODS",
+    "MethodResult",
+    "WindowAligner",
+    "align_increments",
 ]

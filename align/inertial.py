@@ -93,6 +93,7 @@ reverse cumulative sums in O(epochs).
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import numpy as np
@@ -365,6 +366,20 @@ class I0Aligner:
         """Forget every sample: the next one starts a new window (b0 and i0 at its start)."""
         self._sd.reset()
         self._epochs = []
+
+    def with_latitude(self, latitude) -> I0Aligner:
+        """A copy that aligns the samples fed so far with the latitude prior ``latitude`` (rad; method ``"i0"``).
+
+        E.g. an ``i0-nolat`` aligner's own latitude estimate, without a second pass over the data: the
+        copy's estimate equals :func:`i0_align` on the same samples with that latitude, bit for bit.  The
+        copy can be fed on independently.
+        """
+        other = copy.copy(self)
+        other.latitude = check_method_latitude(latitude)
+        check_not_polar(other.latitude, "azimuth")
+        other._sd = copy.deepcopy(self._sd)
+        other._epochs = list(self._epochs)
+        return other
 
     def update(self, dtheta_b, dvel_b) -> None:
         """Feed the next samples: delta angles (m, 3), rad, and delta velocities (m, 3), m/s, IMU frame."""

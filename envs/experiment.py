@@ -17,6 +17,8 @@ from dataclasses import asdict, dataclass, field
 import numpy as np
 
 from ins_testbed import align
+from ins_testbed.align.methods import METHODS as ALIGN_METHODS
+from ins_testbed.align.methods import WindowAligner, check_window_fits
 from ins_testbed.align.rhumb import METHODS as RHUMB_METHODS
 from ins_testbed.models import earth, frames
 from ins_testbed.models.scene import ImuMount, Site
@@ -62,6 +64,10 @@ class Experiment:
     window : str
         Samples to align on: ``all`` after settling, ``auto`` (the :data:`AUTO_DETECTOR`), or the
         samples one stillness detector (shoe, mv, mag, are) accepts.
+    method : str
+        Alignment method (:mod:`ins_testbed.align.methods`): ``coarse`` (static, the default here; the
+        command line's default is ``auto``), ``i0``, ``i0-nolat``, ``kf`` (these need ``window="all"``; kf
+        at most :data:`ins_testbed.align.methods.MAX_KF_SAMPLES` samples) or ``auto``.
     ref_lat_deg, ref_lon_deg : float or None
         Reference point; None places it 200 km from the site along a rhumb line of azimuth
         -58 deg (the paper's A).
@@ -86,6 +92,7 @@ class Experiment:
     rhumb: str = "ellipsoid"
     scenario: str = "calm"
     window: str = "all"
+    method: str = "coarse"
 
     def __post_init__(self):
         for name in ("duration", "settle", "sight_error_arcsec"):
@@ -98,6 +105,9 @@ class Experiment:
             raise ValueError(f"rhumb method {self.rhumb!r} is not one of {', '.join(RHUMB_METHODS)}")
         if self.window not in WINDOWS:
             raise ValueError(f"window {self.window!r} is not one of {', '.join(WINDOWS)}")
+        if self.method not in ALIGN_METHODS:
+            raise ValueError(f"alignment method {self.method!r} is not one of {', '.join(ALIGN_METHODS)}")
+        check_window_fits(self.method, self.window == "all", self.window_samples)
         if (self.ref_lat_deg is None) != (self.ref_lon_deg is None):
             raise ValueError("give both --ref-lat and --ref-lon, or neither")
         limit = math.degrees(align.POLE_LATITUDE_LIMIT)
@@ -107,6 +117,11 @@ class Experiment:
                 f"azimuth undefined near the pole: latitude {self.site.lat_deg:g} deg is beyond +-{limit:g} deg "
                 "(horizontal Earth rate cos(lat) * OMEGA_IE too small)"
             )
+
+    @property
+    def window_samples(self) -> int:
+        """IMU samples in the window (``duration`` at ``imu_rate_hz``)."""
+        return int(round(self.duration * self.imu_rate_hz))
 
     def reference_point(self) -> tuple[float, float]:
         """(lat, lon) of the reference point, deg."""
@@ -218,10 +233,17 @@ class WindowSums:
     (``all``, ``auto`` or a detector name, the detector run in streaming form: bit-identical to
     :func:`run_detector` on the whole record) add to the sums of specific force, rate and true
     chassis DCM, counted with their saturated samples; the stillness truth is counted over every
-    sample.  The sums are those numpy forms on the whole record, to the last bit.
+    sample.  The sums are those numpy forms on the whole record, to the last bit.  For an alignment
+    ``method`` other than ``coarse`` every increment also goes to an :class:`ins_testbed.align.WindowAligner`
+    (bounded memory but for kf), and the true chassis attitude is kept at every whole second and at the
+    last sample (the epochs of the sway methods' estimates).
     """
 
-    def __init__(self, window: str, spec=None, dt_out: float | None = None):
+    def __init__(self, window: str, spec=None, dt_out: float | None = None, method: str = "coarse", samples=None):
+        self.aligner = WindowAligner(method, dt_out, contiguous=window == "all", samples=samples)
+        self._truth_k = max(1, int(round(1.0 / dt_out)))
+        self._truth_marks: list = []
+        self._truth_last = None
         self.method = window
         self._detector = None
         if window != "all":
@@ -249,10 +271,26 @@ class WindowSums:
         self.has_truth_still &= "still" in chunk.extras
         if self.has_truth_still:
             self.still += int(chunk.extras["still"].sum())
+        if self.aligner.method != "coarse":
+            self.aligner.update(chunk.dtheta, chunk.dvel)
+            first = self.n_seen - len(chunk)  # samples before this chunk
+            marks = np.flatnonzero((first + np.arange(len(chunk)) + 1) % self._truth_k == 0)
+            self._truth_marks.append(chunk.q_nb[marks])
+            self._truth_last = chunk.q_nb[-1]
         if keep.any():
             self.f_sum = _running_sum(self.f_sum, f[keep])
             self.w_sum = _running_sum(self.w_sum, w[keep])
             self.dcm_sum = _running_sum(self.dcm_sum, frames.quat_to_dcm(chunk.q_nb[keep]))
+
+    def truth_at(self, epoch_s: float) -> np.ndarray:
+        """True chassis attitude (quaternion w, x, y, z) at ``epoch_s`` s from the window's start: the end of
+        the last sample, or a whole second."""
+        idx = int(round(epoch_s / self.dt_out))
+        if idx == self.n_seen:
+            return self._truth_last
+        if idx % self._truth_k:
+            raise ValueError(f"no truth kept at {epoch_s:g} s into the window (kept at whole seconds)")
+        return np.concatenate(self._truth_marks)[idx // self._truth_k - 1]
 
     def summary(self) -> dict:
         """The ``window`` part of the result; refuses a window with fewer than two samples."""
@@ -282,13 +320,13 @@ def _sighted_longitude(exp: Experiment, ref_rad, course_t: float, lat_est: float
     return float(align.rhumb_longitude(*ref_rad, lat_est, course_est, exp.rhumb))
 
 
-def _predicted_sigma(est: align.Alignment, errors, exp: Experiment, lat0: float, course_t: float) -> dict:
-    """Predicted 1-sigma (rad) of each of :data:`QUANTITIES` (0 for the ideal IMU, ``errors`` None)."""
+def _predicted_sigma(s: dict | None, errors, exp: Experiment, lat0: float, course_t: float) -> dict:
+    """Predicted 1-sigma (rad) of each of :data:`QUANTITIES` from the method's ``s`` (0 for the ideal IMU,
+    ``errors`` None)."""
     sigma = {k: 0.0 for k in QUANTITIES}
-    if errors is not None:
+    if errors is not None and s is not None:
         # Predicted 1-sigma of the vehicle's angles: those of the IMU frame's estimate (the mount is
         # a fixed rotation, so first-order sigmas of a level-ish mount carry over).
-        s = est.sigma
         sigma.update({k: float(s[k]) for k in ("latitude", "azimuth", "roll", "pitch")})
     # Formula (11) is linear in the azimuth and latitude errors: propagate their sigmas through it.
     lat_t = exp.site.lat_rad
@@ -313,7 +351,7 @@ def align_record(rec: ImuRecord, exp: Experiment, spec=None, rng=None) -> dict:
     """Align on a record (on the samples ``exp.window`` accepts) and compare with its truth: the
     ``window, truth, estimate, error, predicted_sigma`` parts of the ``ins-testbed align --json``
     object."""
-    sums = WindowSums(exp.window, spec, rec.dt_out)
+    sums = WindowSums(exp.window, spec, rec.dt_out, exp.method, len(rec))
     sums.add(rec)
     return align_window(sums, exp, spec, rng)
 
@@ -325,11 +363,18 @@ def align_window(sums: WindowSums, exp: Experiment, spec=None, rng=None) -> dict
     t_avg = sums.n * sums.dt_out
     f_mean, w_mean = sums.f_sum / sums.n, sums.w_sum / sums.n
     errors = imu_errors(spec, t_avg, f_mean, w_mean)
-    est = align.coarse_align(f_mean, w_mean, errors=errors, averaging_time=t_avg)
+    coarse = align.coarse_align(f_mean, w_mean, errors=errors, averaging_time=t_avg)
+    sums.aligner.set_errors(errors)
+    ran = sums.aligner.estimate(coarse)
+    est = ran.estimate
     az, pitch, roll = (float(x) for x in frames.euler_from_dcm(est.dcm @ exp.mount.dcm_bs.T))
-    # The truth is the vehicle's attitude averaged over the samples aligned on (which is what a
-    # static alignment estimates when the vehicle settles into a new tilt during the window).
-    az_t, pitch_t, roll_t = (float(x) for x in frames.euler_from_dcm(frames.mean_dcm(sums.dcm_sum)))
+    if ran.epoch == "window mean":
+        # The truth is the vehicle's attitude averaged over the samples aligned on (which is what a
+        # static alignment estimates when the vehicle settles into a new tilt during the window).
+        dcm_t = frames.mean_dcm(sums.dcm_sum)
+    else:  # the sway methods' attitude is that at the epoch of the estimate (the window's end)
+        dcm_t = frames.quat_to_dcm(sums.truth_at(ran.epoch_s))
+    az_t, pitch_t, roll_t = (float(x) for x in frames.euler_from_dcm(dcm_t))
 
     lat_t, lon_t = exp.site.lat_rad, math.radians(exp.site.lon_deg)
     lat0, lon0 = (math.radians(v) for v in exp.reference_point())
@@ -343,10 +388,11 @@ def align_window(sums: WindowSums, exp: Experiment, spec=None, rng=None) -> dict
     error = {k: float(wrap_pi(estimate[k] - truth[k])) for k in QUANTITIES}
     return {
         "window": window,
+        "method": ran.describe(),
         "truth": _deg(truth),
         "estimate": _deg(estimate),
         "error": _arcsec(error),
-        "predicted_sigma": _arcsec(_predicted_sigma(est, errors, exp, lat0, course_t)),
+        "predicted_sigma": _arcsec(_predicted_sigma(ran.sigma, errors, exp, lat0, course_t)),
     }
 
 
@@ -432,7 +478,7 @@ def run_experiment(exp: Experiment, progress=None, on_chunk=None, keep_record: b
 def align_simulation(sim: Simulation, progress=None, on_chunk=None, keep_record: bool = True):
     """:func:`run_experiment` on a :class:`Simulation` already built (e.g. to record its scene first)."""
     exp, spec = sim.experiment, sim.vehicle.imu_spec
-    sums = WindowSums(exp.window, spec, sim.vehicle.dt_out)
+    sums = WindowSums(exp.window, spec, sim.vehicle.dt_out, exp.method, exp.window_samples)
     parts = []
     for chunk in sim.stream(progress, on_chunk):
         sums.add(chunk)

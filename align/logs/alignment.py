@@ -1,4 +1,4 @@
-"""Align a recorded IMU log at rest: :func:`align_log`, and its table, :func:`format_log_result`."""
+"""Align a recorded IMU log: :func:`align_log`, and its table, :func:`format_log_result`."""
 
 from __future__ import annotations
 
@@ -10,6 +10,7 @@ from ins_testbed.models.earth import OMEGA_IE
 from ins_testbed.models.units import DEG_PER_H
 
 from ..coarse import coarse_align
+from ..methods import align_increments
 from ._text import fail
 from .psins import psins_euler
 from .reader import read_log
@@ -20,12 +21,15 @@ def _wrap_deg(a: float) -> float:
     return (a + 180.0) % 360.0 - 180.0
 
 
-def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None) -> dict:
-    """Align a recorded IMU log at rest: latitude (formula (4)) and analytic coarse alignment.
+def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None, method="coarse", errors_for=None) -> dict:
+    """Align a recorded IMU log by ``method`` (:mod:`align.methods`: ``coarse``, ``i0``, ``i0-nolat``, ``kf``
+    or ``auto``).
 
     The window of the record (:meth:`ImuLog.window`) is averaged (:meth:`ImuLog.mean`) and passed
-    to :func:`align.coarse_align`.  Nothing is known of the truth: the position and attitude the file
-    records, if any, are shown beside the estimate with the difference ``estimate - log``.
+    to :func:`align.coarse_align`; the other methods take its increments (mean rate and specific force
+    times the sample interval).  Nothing is known of the truth: the position and attitude the file
+    records, if any, are shown beside the estimate with the difference ``estimate - log`` (the sway
+    methods' attitude is that at the window's end, the log's that it records, at its start).
 
     Parameters
     ----------
@@ -35,6 +39,12 @@ def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None) -> 
         Seconds skipped at the start of the log (default 0).
     duration_s : float, optional
         Seconds averaged after them (default: the rest of the log).
+    method : str
+        Alignment method, one of :data:`align.methods.METHODS`.
+    errors_for : callable, optional
+        ``errors_for(duration_s, f_mean_b, w_mean_b) -> ImuErrors``: the error spec of the IMU that
+        recorded the log, for the window's length and mean readings (the predicted 1-sigma and the
+        ``auto`` rule's comparisons); None: no spec (no 1-sigma).
 
     Returns
     -------
@@ -46,9 +56,10 @@ def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None) -> 
         height_m``; the last two may be None) or None, ``log_attitude`` (``azimuth_deg, pitch_deg,
         roll_deg``) or None, ``difference`` (``latitude_arcsec`` when the log has a position;
         ``azimuth_arcsec, roll_arcsec, pitch_arcsec`` when it has an attitude; angle differences
-        wrapped to [-180, 180) deg) or None, ``psins`` (for a PSINS log: the estimate and the
-        recorded attitude as PSINS ``pitch_deg, roll_deg, yaw_deg``) or None, and ``text``, the
-        human-readable table.
+        wrapped to [-180, 180) deg) or None, ``method`` (:meth:`align.MethodResult.describe`),
+        ``predicted_sigma`` (``latitude_arcsec, azimuth_arcsec, roll_arcsec, pitch_arcsec``) or None,
+        ``psins`` (for a PSINS log: the estimate and the recorded attitude as PSINS ``pitch_deg, roll_deg,
+        yaw_deg``) or None, and ``text``, the human-readable table.
 
     Raises
     ------
@@ -59,10 +70,16 @@ def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None) -> 
     whole = read_log(path, rate_hz=rate_hz, units=units)
     log = whole.window(settle_s, duration_s)
     f_mean, w_mean = log.mean()
+    errors = None if errors_for is None else errors_for(log.duration, f_mean, w_mean)
     try:
-        a = coarse_align(f_mean, w_mean)
+        c = coarse_align(f_mean, w_mean, errors=errors, averaging_time=log.duration if errors else None)
     except ValueError as exc:
         fail(log.path, f"cannot align the mean of {log.samples} samples: {exc}")
+    try:
+        ran = align_increments(method, log.w_b * log.dt, log.f_b * log.dt, log.dt, c, errors)
+    except ValueError as exc:
+        fail(log.path, f"cannot align {log.samples} samples by {method}: {exc}")
+    a = ran.estimate
     deg = math.degrees
     estimate = {
         "latitude_deg": deg(a.latitude),
@@ -82,6 +99,10 @@ def align_log(path, rate_hz=None, units=None, settle_s=0.0, duration_s=None) -> 
         "log_position": log_position,
         "log_attitude": log_attitude,
         "difference": difference,
+        "method": ran.describe(),
+        "predicted_sigma": None
+        if ran.sigma is None
+        else {f"{k}_arcsec": math.degrees(ran.sigma[k]) * 3600.0 for k in ("latitude", "azimuth", "roll", "pitch")},
         "psins": _psins_attitudes(log, a.dcm),
     }
     out["text"] = format_log_result(out)
@@ -135,6 +156,13 @@ def _log_summary(log, f_mean, w_mean):
     }
 
 
+def method_line(m: dict) -> str:
+    """One line: the method that ran, the epoch of its attitude, where its latitude came from, and why."""
+    epoch = m["attitude_epoch"] + (f" ({m['attitude_epoch_s']:.6g} s)" if m["attitude_epoch_s"] is not None else "")
+    asked = "" if m["asked"] == m["ran"] else f" (asked {m['asked']})"
+    return f"method {m['ran']}{asked}: attitude at the {epoch}, latitude {m['latitude_source']}; {m['reason']}"
+
+
 def format_log_result(out: dict) -> str:
     """The human-readable table of :func:`align_log`: estimate, the log's own values, difference."""
     lg, w = out["log"], out["window"]
@@ -147,15 +175,21 @@ def format_log_result(out: dict) -> str:
         f"mean |f| {lg['mean_specific_force_mps2']:.6f} m/s^2, mean |w| {lg['mean_rate_deg_h']:.4f} deg/h "
         f"(Earth rate {OMEGA_IE / DEG_PER_H:.4f} deg/h)",
         "",
-        f"{'':10s} {'estimate [deg]':>15s} {'log [deg]':>15s} {'est - log [arcsec]':>19s}",
+        method_line(out["method"]),
+        "",
+        f"{'':10s} {'estimate [deg]':>15s} {'log [deg]':>15s} {'est - log [arcsec]':>19s} {'1-sigma [arcsec]':>17s}",
     ]
     pos, att, diff = out["log_position"], out["log_attitude"], out["difference"] or {}
+
+    sig = out.get("predicted_sigma") or {}
 
     def row(name, est, logged, d, unit_fmt="15.7f"):
         e = "-" if est is None else format(est, unit_fmt)
         v = "-" if logged is None else format(logged, unit_fmt)
         dd = "-" if d is None else f"{d:.4f}"
-        return f"{name:10s} {e:>15s} {v:>15s} {dd:>19s}"
+        s = sig.get(f"{name}_arcsec")
+        ss = "-" if s is None or est is None else f"{s:.4f}"
+        return f"{name:10s} {e:>15s} {v:>15s} {dd:>19s} {ss:>17s}"
 
     est = out["estimate"]
     lines.append(row("latitude", est["latitude_deg"], pos and pos["latitude_deg"], diff.get("latitude_arcsec")))

@@ -2,8 +2,10 @@
 
 from __future__ import annotations
 
+import functools
 import sys
 
+from ins_testbed.align.methods import METHODS as ALIGN_METHODS
 from ins_testbed.align.rhumb import METHODS as RHUMB_METHODS
 
 from ..windows import WINDOWS
@@ -25,7 +27,7 @@ from ._paths import out_file
 
 #: The options that apply to a recorded log (``--log``); every other option configures a simulation and
 #: is refused with ``--log``, whatever its value, rather than ignored.
-LOG_OPTIONS = ("log", "log_rate", "log_units", "settle", "duration", "json")
+LOG_OPTIONS = ("log", "log_rate", "log_units", "settle", "duration", "json", "method", "imu")
 #: The options that apply to a recorded log only.
 _LOG_ONLY = ("log_rate", "log_units")
 
@@ -90,7 +92,12 @@ def add_parser(sub) -> None:
         "--timestep", type=timestep_s, default=1e-3, help="physics timestep, s, 1e-05 to 0.05 (default 0.001)"
     )
     g.add_argument("--imu-rate", type=rate_hz, default=200.0, help="IMU output rate, Hz (default 200)")
-    g.add_argument("--imu", default="ideal", help="IMU: ideal, a preset (see `ins-testbed imus`) or a TOML file")
+    g.add_argument(
+        "--imu",
+        default="ideal",
+        help="IMU: ideal, a preset (see `ins-testbed imus`) or a TOML file; with --log, the error spec of the "
+        "IMU that recorded it (for the 1-sigma and the auto rule; default none)",
+    )
     g.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     g.add_argument(
         "--scenario",
@@ -104,6 +111,15 @@ def add_parser(sub) -> None:
         choices=WINDOWS,
         help="samples to align on: all after settling (default), auto (the best detector), "
         "or those one stillness detector accepts",
+    )
+    g.add_argument(
+        "--method",
+        default="auto",
+        choices=ALIGN_METHODS,
+        help="alignment method: coarse (static: mean f and w), i0 / i0-nolat (inertial frame, tracks sway; "
+        "i0 takes i0-nolat's latitude), kf (Kalman fine alignment started from i0-nolat), or auto (default: "
+        "coarse on a still or scattered window, else i0-nolat, or kf where it predicts better; the rule is in "
+        "align/methods.py)",
     )
     g = p.add_argument_group("longitude")
     g.add_argument("--ref-lat", type=finite_float, default=None, help="reference point latitude, deg")
@@ -127,7 +143,7 @@ def add_parser(sub) -> None:
         default=None,
         metavar="FILE",
         help="align a recorded IMU log (CSV or PSINS .imu) instead of simulating; takes --settle, --duration, "
-        "--log-rate, --log-units and --json, and refuses the options of a simulation",
+        "--log-rate, --log-units, --method, --imu and --json, and refuses the options of a simulation",
     )
     g.add_argument(
         "--log-rate",
@@ -177,6 +193,7 @@ def run(args) -> int:
         rhumb=args.rhumb,
         scenario=args.scenario,
         window=args.window,
+        method=args.method,
     )
     with progress_bar(exp.settle + exp.duration, "simulating", disable=args.json) as bar:
         if args.rrd is not None:
@@ -208,14 +225,23 @@ def _run_log(args) -> int:
         raise ValueError(
             f"{', '.join(simulation)} {'configures' if len(simulation) == 1 else 'configure'} a simulated run "
             "and cannot be combined with --log (a log records its own IMU, place and sampling; --log takes "
-            "--settle, --duration, --log-rate, --log-units and --json)"
+            "--settle, --duration, --log-rate, --log-units, --method, --imu and --json)"
         )
+    errors_for = None
+    if "imu" in options and args.imu != "ideal":
+        from ins_testbed.models.imu import resolve_imu
+
+        from ..experiment import imu_errors
+
+        errors_for = functools.partial(imu_errors, resolve_imu(args.imu))  # (duration, f_mean, w_mean) -> errors
     out = align_log(
         args.log,
         rate_hz=args.log_rate,
         units=args.log_units,
         settle_s=args.settle if "settle" in options else 0.0,
         duration_s=args.duration if "duration" in options else None,
+        method=args.method,
+        errors_for=errors_for,
     )
     if args.json:
         print(dumps(out))

@@ -39,6 +39,11 @@ def alignment_table(result: dict) -> str:
         lines.append(
             f"warning: {w['saturated_samples']} of the aligned samples saturated the IMU (clipped at its range)"
         )
+    m = result.get("method")
+    if m and (m["asked"] != "coarse" or m["ran"] != "coarse"):
+        from ins_testbed.align.logs.alignment import method_line
+
+        lines.append(method_line(m))
     lines += [
         "",
         f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",

@@ -1,0 +1,361 @@
+"""Which alignment method runs on a window, and why: ``coarse``, ``i0``, ``i0-nolat``, ``kf`` or ``auto``.
+
+The methods themselves are :func:`align.coarse_align` (static: mean f and w), :class:`align.I0Aligner`
+(inertial frame, with or without a latitude prior) and :class:`align.KfAligner` (Kalman fine alignment);
+this module runs the one asked for on a window fed chunk by chunk (:class:`WindowAligner`), for a
+simulation and a recorded log alike, and reports what ran with its predicted 1-sigma.
+
+Nothing here has a latitude prior (the testbed's point is autonomy): ``i0`` and ``kf`` take the latitude
+that ``i0-nolat`` finds on the same window, and say so.
+
+The rule of ``auto`` (the most accurate method that suits the window)
+---------------------------------------------------------------------
+1. A window of scattered samples (a stillness detector's, ``--window shoe`` ...): ``coarse``, the only
+   method that averages samples that are not contiguous (the others integrate every increment).
+2. A still window: ``coarse``.  ``i0-nolat`` runs first; the body's net rotation over the window relative
+   to the Earth, ``dtheta = vee(C_b^n(T) C_b^n(0)^T)``, follows from its solution (gyro-integrated: no sway
+   is averaged into it).  It biases the static method's mean rate by ``dtheta / T``, so its azimuth by
+   ``e_sway = |dtheta_EN| / (T Omega cos lat)``.  On a still base ``e_sway`` is noise: the gyro's random
+   walk (about the static method's own azimuth 1-sigma) and, since i0-nolat's polar axis turns the Earth
+   rate out of the gyro's rotation, its latitude error over ``cos lat`` (an axis error ``d lat`` leaves
+   ``Omega T d lat`` of rotation about east).  If ``e_sway`` is within :data:`STILL_SIGMAS` times
+   ``hypot(sigma_azimuth(coarse), sigma_lat(i0-nolat) / cos lat)`` (or under :data:`STILL_FLOOR_RAD` when
+   both are 0), the base is still as far as this window can tell.  Without an error spec (a log) the two
+   sigmas come from white noise measured on the data (:meth:`WindowAligner.measured_errors`: the
+   sample-to-sample spread of rate and specific force, which sway at 0.5-2 Hz barely has); they steer
+   the rule only and are not reported (biases unknown), and there the static method is the better one: exact for an
+   ideal IMU (``i0-nolat`` errs 1e-5 arcsec in latitude over 60 s, ``coarse`` 1e-9), at the white-noise
+   bound in azimuth (``i0`` 1.2 times it) and in latitude ``N / (Omega sqrt(T))`` against i0-nolat's
+   ``N / (Omega |sin lat| sqrt(T))`` (the align module docstrings).  On a still navigation-grade base
+   ``e_sway`` is the gyro's own random walk, about its 1-sigma (2.1 times in the testbed's 60 s calm run);
+   on the ``rocking`` and ``settling`` presets it is 600 to 2000 times it.
+3. A swaying window: ``i0-nolat``'s attitude and latitude (README table: on the synthetic rocking base
+   ``coarse`` errs -14 deg in azimuth and -2.8 deg in latitude with an ideal IMU, ``i0-nolat`` 0.1 arcsec).
+   The latitude's sign lives in the ``t^3`` term of the loci alone; where the hemisphere test is weak
+   (``hemisphere_z`` under :data:`HEMISPHERE_Z_MIN`, or no error spec to give it: no wrong hemisphere was
+   seen at z >= 2.3 in the align tests' Monte Carlo, a third of runs at z < 1; on 60 s navigation-grade
+   windows z is 0.1-0.3) the sign is taken from formula (4), which the sway leaves alone (its mean vertical
+   rate is ``Omega sin lat``; a tilt turns the body about horizontal axes), and ``|lat|`` from
+   ``i0-nolat``: then ``i0`` runs at that latitude (a wrong hemisphere costs about 680 arcsec of azimuth
+   at 50 deg; a latitude error of 1 deg, 5 arcsec).
+4. Then ``kf`` is tried from that attitude at the window's start, with that latitude: the filter's weak
+   default start sigma (0.1, 0.1, 1 deg), so that the window's data, which gave the start, is not counted
+   twice (a 1/4000 share at most), and a zero-velocity sigma that covers the lever-arm speed of the sway,
+   ``max(1 mm/s, 1.5 m x rms body rate about its mean)`` (an IMU up to 1.5 m from the sway's pivot).
+   ``kf`` wins when it predicts a smaller azimuth 1-sigma (both 1-sigmas agree with Monte Carlo: spread /
+   sigma 0.92-1.00 for i0, 0.99-1.04 for kf); under strong sway the wide zero-velocity sigma makes it the
+   weaker one (the README's rocking row: kf 197 arcsec against i0's 161).  It is not tried without an
+   error spec (nothing to compare), on a window under :data:`MIN_KF_S`, or past :data:`MAX_KF_SAMPLES`
+   (the filter needs a second pass over the increments, which are kept: an hour at 200 Hz is 35 MB;
+   ``i0`` streams in bounded memory for any length).
+
+``i0`` with the latitude of ``i0-nolat`` solves the same least squares with that latitude fixed and gives
+the same attitude.  The attitude of ``coarse`` is the mean over the window; that of the others is at the
+window's end (:attr:`MethodResult.epoch`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from ins_testbed.models.earth import OMEGA_IE
+
+from .coarse import Alignment, coarse_align
+from .errors import ImuErrors
+from .fine import KfAligner
+from .inertial import I0Aligner
+from .strapdown import check_dt, check_increments
+
+METHODS = ("auto", "coarse", "i0", "i0-nolat", "kf")
+#: The methods that integrate every increment: they need the window's samples contiguous.
+SWAY_METHODS = ("i0", "i0-nolat", "kf")
+#: A window is still when coarse's azimuth bias from its net rotation is within this many of coarse's 1-sigma.
+STILL_SIGMAS = 4.0
+#: ... or, for noise-free data, under this azimuth bias, rad (0.01 arcsec).
+STILL_FLOOR_RAD = np.deg2rad(0.01 / 3600.0)
+#: Smallest hemisphere margin ``auto`` trusts (:attr:`align.InertialAlignment.hemisphere_z`).
+HEMISPHERE_Z_MIN = 3.0
+#: Distance of the IMU from the pivot of the sway that kf's zero-velocity sigma assumes, m.
+ZUPT_LEVER_ARM_M = 1.5
+#: Smallest zero-velocity sigma, m/s (the filter's default: a still base with residual vibration).
+MIN_ZUPT_SIGMA = 1e-3
+#: Most samples kf keeps for its second pass (1 h at 200 Hz: 35 MB of increments).
+MAX_KF_SAMPLES = 720_000
+#: Shortest window on which ``auto`` tries kf, s (30 updates of 1 s: the filter has converged).
+MIN_KF_S = 30.0
+
+
+def check_method(method) -> str:
+    """``method`` if it is one of :data:`METHODS`, else a one-line ``ValueError``."""
+    if method not in METHODS:
+        raise ValueError(f"alignment method {method!r} is not one of {', '.join(METHODS)}")
+    return method
+
+
+def check_window_fits(method: str, contiguous: bool, samples: int | None) -> None:
+    """Refuse, before any data, a method the window cannot take: a sway method on scattered samples, or kf
+    on more samples than :data:`MAX_KF_SAMPLES` (``samples`` None: not known yet)."""
+    check_method(method)
+    if not contiguous and method in SWAY_METHODS:
+        raise ValueError(
+            f"method {method!r} integrates every increment of the window, and a stillness detector's window "
+            "keeps scattered samples: use --window all, or --method coarse or auto"
+        )
+    if method == "kf" and samples is not None and samples > MAX_KF_SAMPLES:
+        raise ValueError(
+            f"method 'kf' keeps the window's increments for its second pass: {samples} samples is beyond the "
+            f"limit of {MAX_KF_SAMPLES} (1 h at 200 Hz); use --method i0-nolat, which streams"
+        )
+
+
+@dataclass(frozen=True)
+class MethodResult:
+    """What ran on a window and its estimate.
+
+    Attributes
+    ----------
+    asked, method : str
+        The method asked for (one of :data:`METHODS`) and the one that ran (``auto`` resolved).
+    reason : str
+        Why that method ran (for ``auto``, the rule's decision with its figures).
+    estimate : Alignment or SwayAlignment
+        The method's result (``latitude, azimuth, pitch, roll, dcm``, rad).
+    sigma : dict or None
+        Predicted 1-sigma, rad, keyed ``latitude, azimuth, roll, pitch`` (the latitude's from
+        ``i0-nolat`` where the latitude came from it); None without an error spec.
+    epoch : str
+        ``"window mean"`` (coarse: the attitude averaged over the window) or ``"window end"``.
+    epoch_s : float or None
+        For ``"window end"``: the epoch of the attitude, s from the window's start.
+    latitude_source : str
+        Where the latitude came from.
+    hemisphere_z : float or None
+        ``i0-nolat``'s hemisphere margin where it ran and had an error spec.
+    """
+
+    asked: str
+    method: str
+    reason: str
+    estimate: object
+    sigma: dict | None
+    epoch: str
+    epoch_s: float | None
+    latitude_source: str
+    hemisphere_z: float | None
+
+    def describe(self) -> dict:
+        """JSON-ready: ``asked, ran, reason, attitude_epoch, attitude_epoch_s, latitude_source, hemisphere_z``."""
+        z = self.hemisphere_z
+        out = {
+            "asked": self.asked,
+            "ran": self.method,
+            "reason": self.reason,
+            "attitude_epoch": self.epoch,
+            "attitude_epoch_s": self.epoch_s,
+            "latitude_source": self.latitude_source,
+            "hemisphere_z": z if z is None or math.isfinite(z) else None,
+        }
+        if z is not None and not math.isfinite(z):
+            out["hemisphere_z_note"] = "infinite: a noise-free error spec"
+        return out
+
+
+class WindowAligner:
+    """Run ``method`` on a window fed chunk by chunk (:meth:`update`), in bounded memory but for kf.
+
+    Parameters
+    ----------
+    method : str
+        One of :data:`METHODS` (rule of ``auto`` in the module docstring).
+    dt : float
+        Sample interval, s.
+    errors : ImuErrors, optional
+        Error spec of the IMU, for the predicted 1-sigma, the hemisphere test and kf's noise model.
+    contiguous : bool
+        Whether the window's samples follow one another (False for a stillness detector's window).
+    samples : int, optional
+        The window's length in samples if known, to refuse kf beyond :data:`MAX_KF_SAMPLES` at once.
+    """
+
+    def __init__(self, method, dt, errors=None, *, contiguous=True, samples=None):
+        check_window_fits(method, contiguous, samples)
+        self.method, self.dt, self.errors = method, check_dt(dt), errors
+        sway = contiguous and method != "coarse"
+        self._nolat = I0Aligner(self.dt, None, errors=errors) if sway else None
+        self._keep = sway and method in ("kf", "auto") and (samples is None or samples <= MAX_KF_SAMPLES)
+        self._parts: list = []
+        self._n = 0
+        self._w_sum, self._w2_sum = np.zeros(3), 0.0
+        self._dw2_sum, self._df2_sum, self._last = 0.0, 0.0, None
+
+    @property
+    def n_samples(self) -> int:
+        return self._n
+
+    def set_errors(self, errors) -> None:
+        """Give the IMU error spec once the window is known (its averaging time and mean readings set it)."""
+        self.errors = errors
+        if self._nolat is not None:
+            self._nolat.errors = errors
+
+    def update(self, dtheta_b, dvel_b) -> None:
+        """Feed the window's next increments: delta angles (m, 3), rad, and delta velocities (m, 3), m/s."""
+        if self._nolat is None:
+            return
+        th, dv = check_increments(dtheta_b, dvel_b, allow_empty=True)
+        self._nolat.update(th, dv)
+        self._n += th.shape[0]
+        w = th / self.dt
+        self._w_sum = self._w_sum + w.sum(axis=0)
+        self._w2_sum += float(np.square(w).sum())
+        if w.shape[0]:
+            x = np.concatenate([w, dv / self.dt], axis=1)
+            prev = x[:1] if self._last is None else self._last[None]
+            d2 = np.square(np.diff(np.concatenate([prev, x]), axis=0)).sum(axis=0)
+            self._dw2_sum += float(d2[:3].sum())
+            self._df2_sum += float(d2[3:].sum())
+            self._last = x[-1].copy()
+        if not self._keep:
+            return
+        if self._n > MAX_KF_SAMPLES:
+            check_window_fits(self.method, True, self._n)  # kf asked for: refused; auto: goes without kf
+            self._keep, self._parts = False, []
+        else:
+            self._parts.append((th.copy(), dv.copy()))
+
+    def sway_rate_rms(self) -> float:
+        """RMS of the body rate about its window mean, rad/s (sway, plus the gyro noise)."""
+        if self._n == 0:
+            return 0.0
+        mean = self._w_sum / self._n
+        return math.sqrt(max(self._w2_sum / self._n - float(mean @ mean), 0.0))
+
+    def measured_errors(self) -> ImuErrors:
+        """White noise measured on the window: per-axis sigmas of rate and specific force from their
+        sample-to-sample spread (``sigma^2 = mean |x_k - x_(k-1)|^2 / 6`` over three axes), as ARW and VRW
+        (``sigma sqrt(dt)``); no biases.  What ``auto`` uses without an error spec."""
+        k = 6.0 * max(self._n - 1, 1)
+        root = math.sqrt(self.dt)
+        return ImuErrors(arw=math.sqrt(self._dw2_sum / k) * root, vrw=math.sqrt(self._df2_sum / k) * root)
+
+    def estimate(self, coarse: Alignment) -> MethodResult:
+        """The result of the method on the window fed; ``coarse`` is the static alignment of the same window
+        (run by the caller on its means: it is the answer of ``coarse`` and the fallback of ``auto``)."""
+        if self.method == "coarse":
+            return _coarse(self.method, coarse, "asked for")
+        if self._nolat is None:
+            why = "the window's samples are scattered (a stillness detector's): the static method averages them"
+            return _coarse(self.method, coarse, f"auto: {why}")
+        try:
+            nl = self._nolat.estimate()
+        except ValueError as exc:
+            if self.method != "auto":
+                raise
+            return _coarse(self.method, coarse, f"auto: window too short for i0-nolat ({exc})")
+        if self.method == "i0-nolat":
+            return _sway(self.method, nl, "asked for", nl, "estimated by i0-nolat")
+        source = "from i0-nolat on the same window (no latitude prior)"
+        if self.method == "i0":
+            return _sway(self.method, self._nolat.with_latitude(nl.latitude).estimate(), "asked for", nl, source)
+        if self.method == "kf":
+            return _sway(self.method, self._kf(nl), self._kf_note(), nl, source)
+        return self._auto(nl, coarse, source)
+
+    def _auto(self, nl, coarse: Alignment, source: str) -> MethodResult:
+        e_sway = _static_bias(nl)
+        s_coarse, s_lat = coarse.sigma, nl.sigma
+        if self.errors is None:  # steer by white noise measured on the data (not reported)
+            measured = self.measured_errors()
+            s_coarse = coarse_align(coarse.f_mean, coarse.w_mean, errors=measured, averaging_time=nl.duration).sigma
+            s_lat = self._nolat_with(measured).sigma
+        noise = math.hypot(s_coarse["azimuth"], s_lat["latitude"] / math.cos(nl.latitude))
+        limit = max(STILL_FLOOR_RAD, STILL_SIGMAS * noise)
+        still = f"static azimuth bias of the net rotation {_arcsec(e_sway)} arcsec"
+        if e_sway <= limit:
+            return _coarse("auto", coarse, f"auto: still window ({still} <= {_arcsec(limit)})", nl.hemisphere_z)
+        head = f"auto: swaying window ({still} > {_arcsec(limit)})"
+        z = nl.hemisphere_z
+        if (
+            z is not None
+            and z >= HEMISPHERE_Z_MIN
+            or math.copysign(1.0, nl.latitude) == math.copysign(1.0, coarse.latitude)
+        ):
+            best, why = nl, f"{head}: i0-nolat"
+            if z is not None:
+                why += f" (hemisphere z = {z:.2f})"
+            src = "estimated by i0-nolat"
+        else:
+            lat = math.copysign(abs(nl.latitude), coarse.latitude)
+            best = self._nolat.with_latitude(lat).estimate()
+            zs = "no error spec" if z is None else f"z = {z:.2f} < {HEMISPHERE_Z_MIN:g}"
+            why = f"{head}: i0, the hemisphere of i0-nolat uncertain ({zs}) and against formula (4)'s"
+            src = "|lat| by i0-nolat, its sign by formula (4)"
+        if self.errors is None or best.sigma is None:
+            return _sway("auto", best, f"{why}; kf not tried: no IMU error spec to compare 1-sigmas", nl, src)
+        if not self._keep or self._n * self.dt < MIN_KF_S:
+            too = "longer than kf's limit" if not self._keep else f"under {MIN_KF_S:g} s"
+            return _sway("auto", best, f"{why}; kf not tried: window {too}", nl, src)
+        kf = self._kf(best)
+        s_kf, s_best = kf.sigma["azimuth"], best.sigma["azimuth"]
+        cmp = f"azimuth 1-sigma kf {_arcsec(s_kf)} vs {best.method} {_arcsec(s_best)} arcsec"
+        if s_kf < s_best:
+            return _sway("auto", kf, f"{why}; kf from it predicts better ({cmp}; {self._kf_note()})", nl, src)
+        return _sway("auto", best, f"{why}; kf from it does not predict better ({cmp})", nl, src)
+
+    def _nolat_with(self, errors):
+        """i0-nolat's estimate on the window with another error spec (the same fit, other sigmas)."""
+        saved = self._nolat.errors
+        self._nolat.errors = errors
+        try:
+            return self._nolat.estimate()
+        finally:
+            self._nolat.errors = saved
+
+    def _zupt_sigma(self) -> float:
+        return max(MIN_ZUPT_SIGMA, ZUPT_LEVER_ARM_M * self.sway_rate_rms())
+
+    def _kf_note(self) -> str:
+        return f"kf started from i0-nolat, zero-velocity sigma {self._zupt_sigma() * 1e3:.3g} mm/s"
+
+    def _kf(self, start):
+        th = np.concatenate([p[0] for p in self._parts])
+        dv = np.concatenate([p[1] for p in self._parts])
+        kf = KfAligner(self.dt, start.latitude, start.dcm_b0_i0, errors=self.errors, zupt_sigma=self._zupt_sigma())
+        kf.update(th, dv)
+        return kf.estimate()
+
+
+def _arcsec(angle_rad: float) -> str:
+    return f"{math.degrees(angle_rad) * 3600.0:.3g}"
+
+
+def _static_bias(nl) -> float:
+    """Azimuth bias (rad) the static method takes from the body's net rotation over the window (rule 2)."""
+    r = nl.dcm @ nl.dcm_b0_i0.T
+    d_e, d_n = 0.5 * (r[2, 1] - r[1, 2]), 0.5 * (r[0, 2] - r[2, 0])
+    return math.hypot(d_e, d_n) / (nl.duration * OMEGA_IE * math.cos(nl.latitude))
+
+
+def _coarse(asked: str, a: Alignment, reason: str, z=None) -> MethodResult:
+    return MethodResult(asked, "coarse", reason, a, a.sigma, "window mean", None, "formula (4)", z)
+
+
+def _sway(asked: str, est, reason: str, nl, source: str) -> MethodResult:
+    sigma = None
+    if est.sigma is not None:
+        sigma = dict(est.sigma)
+        if nl.sigma is not None:
+            sigma["latitude"] = nl.sigma["latitude"]
+    ran = est.method
+    return MethodResult(asked, ran, reason, est, sigma, "window end", float(est.duration), source, nl.hemisphere_z)
+
+
+def align_increments(method, dtheta_b, dvel_b, dt, coarse: Alignment, errors=None) -> MethodResult:
+    """Batch form of :class:`WindowAligner` on a contiguous record (a recorded log's window)."""
+    th, dv = check_increments(dtheta_b, dvel_b)
+    aligner = WindowAligner(method, dt, errors, samples=th.shape[0])
+    aligner.update(th, dv)
+    return aligner.estimate(coarse)
