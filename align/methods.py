@@ -6,7 +6,8 @@ this module runs the one asked for on a window fed chunk by chunk (:class:`Windo
 simulation and a recorded log alike, and reports what ran with its predicted 1-sigma.
 
 Nothing here has a latitude prior (the testbed's point is autonomy): ``i0`` and ``kf`` take the latitude
-that ``i0-nolat`` finds on the same window, and say so.
+that ``i0-nolat`` finds on the same window (with formula (4)'s sign where i0-nolat's hemisphere test is weak
+and the two disagree: rule 3), and say so.
 
 The rule of ``auto`` (the most accurate method that suits the window)
 ---------------------------------------------------------------------
@@ -257,14 +258,29 @@ class WindowAligner:
             return _coarse(self.method, coarse, f"auto: window too short for i0-nolat ({exc})")
         if self.method == "i0-nolat":
             return _sway(self.method, nl, "asked for", nl, "estimated by i0-nolat")
-        source = "from i0-nolat on the same window (no latitude prior)"
+        start, src, flip = self._start(nl, coarse)
         if self.method == "i0":
-            return _sway(self.method, self._nolat.with_latitude(nl.latitude).estimate(), "asked for", nl, source)
+            i0 = start if start.method == "i0" else self._nolat.with_latitude(start.latitude).estimate()
+            return _sway(self.method, i0, "asked for" + flip, nl, src)
         if self.method == "kf":
-            return _sway(self.method, self._kf(nl), self._kf_note(), nl, source)
-        return self._auto(nl, coarse, source)
+            return _sway(self.method, self._kf(start), self._kf_note() + flip, nl, src)
+        return self._auto(nl, coarse, start, src, flip)
 
-    def _auto(self, nl, coarse: Alignment, source: str) -> MethodResult:
+    def _start(self, nl, coarse: Alignment):
+        """The sway solution that i0 and kf start from, its latitude's source, and a note if its sign was
+        changed: i0-nolat's, but where its hemisphere test is weak (``hemisphere_z`` under
+        :data:`HEMISPHERE_Z_MIN`, or none) and its latitude's sign disagrees with formula (4)'s, i0 at
+        ``|lat|`` with formula (4)'s sign (module docstring, rule 3)."""
+        z = nl.hemisphere_z
+        same_sign = math.copysign(1.0, nl.latitude) == math.copysign(1.0, coarse.latitude)
+        if (z is not None and z >= HEMISPHERE_Z_MIN) or same_sign:
+            return nl, "from i0-nolat on the same window (no latitude prior)", ""
+        lat = math.copysign(abs(nl.latitude), coarse.latitude)
+        zs = "no error spec" if z is None else f"z = {z:.2f} < {HEMISPHERE_Z_MIN:g}"
+        flip = f"; i0-nolat's hemisphere uncertain ({zs}) and against formula (4)'s: its sign taken from (4)"
+        return self._nolat.with_latitude(lat).estimate(), "|lat| by i0-nolat, its sign by formula (4)", flip
+
+    def _auto(self, nl, coarse: Alignment, start, src: str, flip: str) -> MethodResult:
         e_sway = _static_bias(nl)
         s_coarse, s_lat = coarse.sigma, nl.sigma
         if self.errors is None:  # steer by white noise measured on the data (not reported)
@@ -276,23 +292,11 @@ class WindowAligner:
         still = f"static azimuth bias of the net rotation {_arcsec(e_sway)} arcsec"
         if e_sway <= limit:
             return _coarse("auto", coarse, f"auto: still window ({still} <= {_arcsec(limit)})", nl.hemisphere_z)
-        head = f"auto: swaying window ({still} > {_arcsec(limit)})"
-        z = nl.hemisphere_z
-        if (
-            z is not None
-            and z >= HEMISPHERE_Z_MIN
-            or math.copysign(1.0, nl.latitude) == math.copysign(1.0, coarse.latitude)
-        ):
-            best, why = nl, f"{head}: i0-nolat"
-            if z is not None:
-                why += f" (hemisphere z = {z:.2f})"
+        best, z = start, nl.hemisphere_z
+        why = f"auto: swaying window ({still} > {_arcsec(limit)}): {best.method}"
+        why += (f" (hemisphere z = {z:.2f})" if z is not None else "") + flip
+        if best is nl:
             src = "estimated by i0-nolat"
-        else:
-            lat = math.copysign(abs(nl.latitude), coarse.latitude)
-            best = self._nolat.with_latitude(lat).estimate()
-            zs = "no error spec" if z is None else f"z = {z:.2f} < {HEMISPHERE_Z_MIN:g}"
-            why = f"{head}: i0, the hemisphere of i0-nolat uncertain ({zs}) and against formula (4)'s"
-            src = "|lat| by i0-nolat, its sign by formula (4)"
         if self.errors is None or best.sigma is None:
             return _sway("auto", best, f"{why}; kf not tried: no IMU error spec to compare 1-sigmas", nl, src)
         if not self._keep or self._n * self.dt < MIN_KF_S:
