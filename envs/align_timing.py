@@ -195,7 +195,8 @@ class AlignTimingEnv(gym.Env):
     agent sees the last ``decision_s`` seconds of IMU data (summarised, or raw) and decides whether to
     add that stretch to the alignment, leave it out, or finish.  On finishing, the testbed runs the
     analytic coarse alignment (:func:`ins_testbed.align.coarse_align`) on the mean specific force and
-    rate of the collected samples and scores the azimuth and the latitude against the truth.
+    rate of the collected samples and scores the azimuth and the latitude against the truth (or, with
+    ``method``, another alignment method: see Arguments).
 
     What ruins a static alignment is the vehicle *turning* while data are collected: the mean rate
     then carries the net turn divided by the collected time, and a net turn of 1e-5 rad (2 arcsec)
@@ -309,9 +310,17 @@ class AlignTimingEnv(gym.Env):
     | ``lat_range_deg`` | (-60, 60) | latitude range, deg |
     | ``timestep`` | 0.0025 | physics timestep, s (divides the 5 ms IMU interval) |
     | ``obs_mode`` | ``"summary"`` | ``"summary"`` or ``"window"`` |
+    | ``method`` | ``"coarse"`` | alignment scored: ``coarse``, ``i0``, ``i0-nolat``, ``kf`` or ``auto`` (below) |
     | ``render_mode`` | None | ``"rerun"``: record the episode to ``rrd_path``; ``"rgb_array"``: offscreen image |
     | ``rrd_path`` | ``"align_timing.rrd"`` | where ``render_mode="rerun"`` writes |
     | ``width``, ``height`` | 480, 360 | image size of ``"rgb_array"``, pixels |
+
+    ``method`` (:mod:`ins_testbed.align.methods`): ``coarse`` averages the collected samples, wherever they
+    lie.  The others integrate every increment, so scattered stretches will not do: they align on the
+    *span* from the first collected stretch to the last, the skipped stretches between included (their
+    motion is tracked, not averaged), and are scored against the attitude at the span's end; a span under
+    3 s scores as no estimate.  ``auto``'s static fallback is coarse on the collected samples.  The
+    observation and the reward's reference sigma do not depend on the method.
 
     ## Version History
     * v1: disturbances drawn per episode from documented laws (a difficulty ladder of registered
@@ -339,6 +348,7 @@ class AlignTimingEnv(gym.Env):
         lat_range_deg=(-60.0, 60.0),
         timestep=2.5e-3,
         obs_mode="summary",
+        method="coarse",
         render_mode=None,
         rrd_path="align_timing.rrd",
         width=480,
@@ -348,6 +358,9 @@ class AlignTimingEnv(gym.Env):
             raise ValueError(f"render_mode {render_mode!r} is not one of None, 'rerun', 'rgb_array'")
         if obs_mode not in OBS_MODES:
             raise ValueError(f"obs_mode {obs_mode!r} is not one of {', '.join(map(repr, OBS_MODES))}")
+        if method not in align.ALIGNMENT_METHODS:
+            raise ValueError(f"method {method!r} is not one of {', '.join(align.ALIGNMENT_METHODS)}")
+        self.method = method
         self.decision_s = _positive("decision_s", decision_s)
         self.max_time_s = _positive("max_time_s", max_time_s)
         self.settle_s = _positive("settle_s", settle_s)
@@ -429,6 +442,7 @@ class AlignTimingEnv(gym.Env):
         self._events = self._scenario.events()
         self._sigma_ref = self._sigma(self.reference_s)
         self._collected = WindowSums()
+        self._span = None  # (first, last) collected stretch index
         self._score_cache = None
         self._rotation_sum_b = np.zeros(3)
         self._step, self._prev_collected, self._done, self._started = 0, False, False, True
@@ -450,6 +464,7 @@ class AlignTimingEnv(gym.Env):
             if action == COLLECT:
                 s = self._stretch
                 self._collected.add(s.f_b, s.w_b, s.dcm_nb)
+                self._span = (self._step if self._span is None else self._span[0], self._step)
                 self._rotation_sum_b = self._rotation_sum_b + s.rotation_b
             self._prev_collected = action == COLLECT
             r_time = -self.time_cost * self.decision_s
@@ -558,7 +573,9 @@ class AlignTimingEnv(gym.Env):
         if self._score_cache is not None and self._score_cache[0] == c.n:
             return self._score_cache[1]
         e_az, e_lat = math.pi, math.pi / 2  # no estimate: the largest errors there are
-        if c.n >= 2:
+        if c.n >= 2 and self.method != "coarse":
+            e_az, e_lat = self._span_errors()
+        elif c.n >= 2:
             est = coarse_align_batch(c.f_mean_b[None], c.w_mean_b[None])
             if est["valid"][0]:
                 az_true = frames.euler_from_dcm(frames.mean_dcm(c.dcm_sum_nb))[0]
@@ -569,6 +586,26 @@ class AlignTimingEnv(gym.Env):
         out = {"reward": -0.5 * math.log1p(z2), "z2": z2, "e_az": e_az, "e_lat": e_lat}
         self._score_cache = (c.n, out)
         return out
+
+    def _span_errors(self) -> tuple[float, float]:
+        """Azimuth and latitude errors (rad) of ``method`` on the span of collected stretches (Arguments)."""
+        ep, c, (first, last) = self._episode, self._collected, self._span
+        parts = [ep.stretch(i) for i in range(first, last + 1)]
+        dt = ep.vehicle.dt_out
+        w, f = (np.concatenate([getattr(p, k) for p in parts]) for k in ("w_b", "f_b"))
+        t = len(w) * dt
+        errors = imu_errors(self.imu_spec, t, f.mean(axis=0), w.mean(axis=0))
+        try:
+            coarse = align.coarse_align(c.f_mean_b, c.w_mean_b, errors=errors, averaging_time=c.n * dt)
+            ran = align.align_increments(self.method, w * dt, f * dt, dt, coarse, errors)
+        except ValueError:  # a span too short (under 3 s for i0) or a degenerate mean: no estimate
+            return math.pi, math.pi / 2
+        if ran.epoch == "window mean":
+            az_true = frames.euler_from_dcm(frames.mean_dcm(c.dcm_sum_nb))[0]
+        else:
+            az_true = frames.euler_from_dcm(parts[-1].dcm_nb[-1])[0]
+        az = frames.euler_from_dcm(ran.estimate.dcm @ ep.dcm_bs.T)[0]
+        return float(wrap_pi(az - az_true)), float(ran.estimate.latitude - self._site.lat_rad)
 
     # ------------------------------------------------------------------ observation and info
     def _observe(self) -> np.ndarray:
