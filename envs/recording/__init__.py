@@ -34,6 +34,8 @@ units, frames as in :mod:`ins_testbed.models.frames`::
     truth/log10_energy_j                   Scalars: log10 of the energy, floored at 1 nJ (what the blueprint plots)
     align/<q>/value_deg                    Scalars (estimate, truth), q in latitude, azimuth, roll, pitch
     align/<q>/error_arcsec                 Scalars (estimate - truth, +1 sigma, -1 sigma) predicted
+    align/<method>/<q>/value_deg,          the same for a sway method (i0-nolat, kf) when ``align --method`` is not
+      .../error_arcsec                     coarse: growing-window estimates converging over the window
     align/window/accepted                  Scalars 0/1 and StateChange: a stillness detector's decisions
     align/final                            AnyValues (static): final estimate, error, 1-sigma of every quantity
     detect/<name>/statistic                Scalars: a stillness detector's test statistic (``ins-testbed detect``;

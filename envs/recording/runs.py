@@ -6,6 +6,11 @@
 
 from __future__ import annotations
 
+import numpy as np
+
+from ins_testbed import align
+from ins_testbed.models import frames
+
 from ..experiment import Simulation, align_simulation, imu_errors, stillness_mask
 from ..sim import ImuRecord
 from .writer import RunRecorder
@@ -38,7 +43,8 @@ def record_experiment(exp, path, progress=None, n_points: int = 200, kind: str =
     the accepted samples), and the detector's decisions are logged as ``align/window/accepted`` (0/1).
 
     ``kind`` is the kind of recording (``align``, or ``montecarlo`` for one run of a Monte Carlo):
-    its application id and blueprint.
+    its application id and blueprint.  With an ``exp.method`` other than ``coarse`` (and ``window ==
+    "all"``) the sway methods' growing windows are logged too (:func:`log_sway_methods`).
 
     Returns what :func:`ins_testbed.envs.experiment.run_experiment` returns.
     """
@@ -60,9 +66,77 @@ def record_experiment(exp, path, progress=None, n_points: int = 200, kind: str =
             estimates=streamed,
         )
         result, rec = align_simulation(sim, progress, recorder.log_chunk)
+        if streamed and exp.method != "coarse":
+            log_sway_methods(recorder, rec, exp, spec)
         if not streamed:
             mask = stillness_mask(rec, exp.window, spec)
             recorder.log_accepted(rec.t, mask, exp.window)
             recorder.log_window_estimates(rec.slice(mask))
         recorder.log_final(result)
     return result, rec
+
+
+#: Window ends at which i0-nolat is re-estimated in a recording (each a fit over the epochs so far).
+SWAY_POINTS = 30
+#: Quantities of a growing-window estimate.
+_QUANTITIES = ("latitude", "azimuth", "roll", "pitch")
+
+
+def log_sway_methods(recorder: RunRecorder, rec: ImuRecord, exp, spec, n_points: int = SWAY_POINTS) -> None:
+    """The sway methods converging over the window: ``align/i0-nolat/<q>`` and ``align/kf/<q>`` (``value_deg``,
+    ``error_arcsec`` with the +-1 sigma band, q in latitude, azimuth, roll, pitch), beside the static
+    method's ``align/<q>``.
+
+    i0-nolat is estimated at ``n_points`` window ends (one :class:`ins_testbed.align.I0Aligner` fed up to
+    each, the error spec of each growing window as ``align`` uses it); kf is one run over the window, started
+    as ``--method kf`` starts it (from the whole window's i0-nolat), and its history gives every update.
+    Each against the truth at its epoch (the chassis attitude at the window end so far).
+    """
+    dt, n, bs = rec.dt_out, len(rec), exp.mount.dcm_bs
+    ends = np.unique(np.linspace(0, n, n_points + 1).round().astype(int)[1:])
+    ends = ends[ends >= 3 * round(1.0 / dt)]  # i0 needs three 1 s loci epochs
+    if ends.size == 0:
+        return
+    f_cum, w_cum = np.cumsum(rec.dvel, axis=0), np.cumsum(rec.dtheta, axis=0)
+    aligner, prev, dcms, lats, sigmas = align.I0Aligner(dt, None), 0, [], [], []
+    for e in ends:  # one fit per plotted point, not per sample
+        aligner.update(rec.dtheta[prev:e], rec.dvel[prev:e])
+        prev, t_avg = e, e * dt
+        aligner.errors = imu_errors(spec, t_avg, f_cum[e - 1] / t_avg, w_cum[e - 1] / t_avg)
+        r = aligner.estimate()
+        dcms.append(r.dcm)
+        lats.append(r.latitude)
+        sigmas.append(r.sigma)
+    _log_method(recorder, "i0-nolat", rec, ends, np.array(dcms), np.array(lats), sigmas, bs, exp.site.lat_rad)
+    t_avg = n * dt
+    errors = imu_errors(spec, t_avg, f_cum[-1] / t_avg, w_cum[-1] / t_avg)
+    coarse = align.coarse_align(f_cum[-1] / t_avg, w_cum[-1] / t_avg)
+    kf = align.WindowAligner("kf", dt, errors, samples=n)
+    kf.update(rec.dtheta, rec.dvel)
+    ran = kf.estimate(coarse).estimate
+    h = ran.history
+    idx = np.round(h.time / dt).astype(int)
+    dcm = frames.dcm_from_euler(h.azimuth, h.pitch, h.roll)
+    sig = [
+        {"latitude": 0.0, "azimuth": a, "roll": r, "pitch": p}
+        for a, r, p in zip(h.sigma_azimuth, h.sigma_roll, h.sigma_pitch)
+    ]
+    lat = np.full(len(idx), ran.latitude)
+    _log_method(
+        recorder, "kf", rec, idx, dcm, lat, sig if errors is not None else [None] * len(idx), bs, exp.site.lat_rad
+    )
+
+
+def _log_method(recorder, method, rec, ends, dcm_ns, lat, sigmas, dcm_bs, lat_true) -> None:
+    """One method's growing-window estimates (IMU DCMs ``dcm_ns`` (m, 3, 3), latitudes (m,), sigma dicts or
+    None) at the window ends ``ends`` (samples) against the truth there."""
+    est = frames.euler_from_dcm(dcm_ns @ dcm_bs.T)
+    tru = frames.euler_from_dcm(frames.quat_to_dcm(rec.q_nb[ends - 1]))
+    estimates = {"latitude": lat, "azimuth": est[0], "pitch": est[1], "roll": est[2]}
+    truth = {"latitude": lat_true, "azimuth": tru[0], "pitch": tru[1], "roll": tru[2]}
+    sigma = None
+    if all(s is not None for s in sigmas):
+        sigma = {q: np.array([s[q] for s in sigmas]) for q in _QUANTITIES}
+    recorder.log_estimates(
+        rec.t[ends - 1], {q: estimates[q] for q in _QUANTITIES}, truth, sigma, prefix=f"align/{method}"
+    )

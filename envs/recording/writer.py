@@ -252,7 +252,9 @@ class RunRecorder:
                     send("truth/log10_energy_j", idx, rr.Scalars.columns(scalars=log_e))
         self._last_t = max(self._last_t, float(t[-1]))
 
-    def log_estimates(self, t, estimates: dict, truth: dict, sigma: dict | None = None, dcm_ns=None) -> None:
+    def log_estimates(
+        self, t, estimates: dict, truth: dict, sigma: dict | None = None, dcm_ns=None, prefix: str = "align"
+    ) -> None:
         """Growing-window estimates against the truth, whole columns.
 
         Parameters
@@ -265,6 +267,10 @@ class RunRecorder:
             Predicted 1-sigma, rad (zeros if None).
         dcm_ns : (m, 3, 3) float, optional
             Estimated IMU-to-ENU DCMs: logged as the estimated north arrow in the IMU frame.
+
+        prefix : str
+            Entity path above the quantities: ``align`` (the static method's growing window), or
+            ``align/<method>`` for another alignment method's (:func:`ins_testbed.envs.recording.runs`).
 
         Logged per quantity ``q``: ``align/q/value_deg`` = (estimate, truth) in deg (azimuth in
         [0, 360) for the truth and unwrapped next to it for the estimate) and
@@ -281,22 +287,22 @@ class RunRecorder:
             err = wrap_pi(est - tru)
             sd = np.zeros_like(t) if sigma is None else np.broadcast_to(np.asarray(sigma[q], dtype=float), t.shape)
             tru_deg = np.degrees(tru) % 360.0 if q == "azimuth" else np.degrees(tru)
-            self._series(f"align/{q}/value_deg", ["estimate", "truth"], [EST_COLOR, TRUE_COLOR])
+            self._series(f"{prefix}/{q}/value_deg", ["estimate", "truth"], [EST_COLOR, TRUE_COLOR])
             self._rec.send_columns(
-                f"align/{q}/value_deg",
+                f"{prefix}/{q}/value_deg",
                 idx,
                 rr.Scalars.columns(scalars=np.stack([tru_deg + np.degrees(err), tru_deg], axis=1)),
             )
             # The same name twice: the viewer's legend shows the band once.
             self._series(
-                f"align/{q}/error_arcsec",
+                f"{prefix}/{q}/error_arcsec",
                 ["estimate - truth", "+-1 sigma", "+-1 sigma"],
                 [EST_COLOR, SIGMA_COLOR, SIGMA_COLOR],
             )
             e = err * ARCSEC_PER_RAD
             s = sd * ARCSEC_PER_RAD
             self._rec.send_columns(
-                f"align/{q}/error_arcsec", idx, rr.Scalars.columns(scalars=np.stack([e, s, -s], axis=1))
+                f"{prefix}/{q}/error_arcsec", idx, rr.Scalars.columns(scalars=np.stack([e, s, -s], axis=1))
             )
         if dcm_ns is not None:
             dcm = np.asarray(dcm_ns, dtype=float)
