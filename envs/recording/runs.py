@@ -89,7 +89,8 @@ def log_sway_methods(recorder: RunRecorder, rec: ImuRecord, exp, spec, n_points:
 
     i0-nolat is estimated at ``n_points`` window ends (one :class:`ins_testbed.align.I0Aligner` fed up to
     each, the error spec of each growing window as ``align`` uses it); kf is one run over the window, started
-    as ``--method kf`` starts it (from the whole window's i0-nolat), and its history gives every update.
+    as ``--method kf`` starts it (from the whole window's i0-nolat), and its history gives every update (not
+    past :data:`ins_testbed.align.methods.MAX_KF_SAMPLES`).
     Each against the truth at its epoch (the chassis attitude at the window end so far).
     """
     dt, n, bs = rec.dt_out, len(rec), exp.mount.dcm_bs
@@ -108,6 +109,8 @@ def log_sway_methods(recorder: RunRecorder, rec: ImuRecord, exp, spec, n_points:
         lats.append(r.latitude)
         sigmas.append(r.sigma)
     _log_method(recorder, "i0-nolat", rec, ends, np.array(dcms), np.array(lats), sigmas, bs, exp.site.lat_rad)
+    if n > align.methods.MAX_KF_SAMPLES:  # kf keeps the increments: not past its limit (1 h at 200 Hz)
+        return
     t_avg = n * dt
     errors = imu_errors(spec, t_avg, f_cum[-1] / t_avg, w_cum[-1] / t_avg)
     coarse = align.coarse_align(f_cum[-1] / t_avg, w_cum[-1] / t_avg)
