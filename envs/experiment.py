@@ -240,8 +240,8 @@ class WindowSums:
     """
 
     def __init__(self, window: str, spec=None, dt_out: float | None = None, method: str = "coarse", samples=None):
-        self.aligner = WindowAligner(method, dt_out, contiguous=window == "all", samples=samples)
-        self._truth_k = max(1, int(round(1.0 / dt_out)))
+        self._aligner_args = (method, window == "all", samples)
+        self.aligner = None if dt_out is None else self._new_aligner(dt_out)
         self._truth_marks: list = []
         self._truth_last = None
         self.method = window
@@ -257,8 +257,15 @@ class WindowSums:
         self.has_truth_still = True
         self.dt_out = dt_out
 
+    def _new_aligner(self, dt_out: float) -> WindowAligner:
+        method, contiguous, samples = self._aligner_args
+        self._truth_k = max(1, int(round(1.0 / dt_out)))
+        return WindowAligner(method, dt_out, contiguous=contiguous, samples=samples)
+
     def add(self, chunk: ImuRecord) -> None:
         """Add a chunk of window samples (an :class:`ImuRecord`)."""
+        if self.aligner is None:
+            self.aligner = self._new_aligner(chunk.dt_out)
         f, w = chunk.specific_force, chunk.rate
         if self._detector is None:
             keep = np.ones(len(chunk), dtype=bool)
