@@ -85,6 +85,9 @@ ZUPT_LEVER_ARM_M = 1.5
 MIN_ZUPT_SIGMA = 1e-3
 #: Most samples kf keeps for its second pass (1 h at 200 Hz: 35 MB of increments).
 MAX_KF_SAMPLES = 720_000
+#: Most loci epochs i0 keeps for a window of known length: one a second up to an hour, sparser beyond, so
+#: that a long window's memory is bounded (the loci are smooth: 48 h at 48 s spacing loses nothing visible).
+MAX_I0_EPOCHS = 3600
 #: Shortest window on which ``auto`` tries kf, s (30 updates of 1 s: the filter has converged).
 MIN_KF_S = 30.0
 
@@ -178,14 +181,16 @@ class WindowAligner:
     contiguous : bool
         Whether the window's samples follow one another (False for a stillness detector's window).
     samples : int, optional
-        The window's length in samples if known, to refuse kf beyond :data:`MAX_KF_SAMPLES` at once.
+        The window's length in samples if known, to refuse kf beyond :data:`MAX_KF_SAMPLES` at once and to
+        space i0's loci epochs so that there are at most :data:`MAX_I0_EPOCHS` (1 s apart up to an hour).
     """
 
     def __init__(self, method, dt, errors=None, *, contiguous=True, samples=None):
         check_window_fits(method, contiguous, samples)
         self.method, self.dt, self.errors = method, check_dt(dt), errors
         sway = contiguous and method != "coarse"
-        self._nolat = I0Aligner(self.dt, None, errors=errors) if sway else None
+        epoch_s = max(1.0, samples * self.dt / MAX_I0_EPOCHS) if samples else 1.0
+        self._nolat = I0Aligner(self.dt, None, errors=errors, epoch_s=epoch_s) if sway else None
         self._keep = sway and method in ("kf", "auto") and (samples is None or samples <= MAX_KF_SAMPLES)
         self._parts: list = []
         self._n = 0
