@@ -26,6 +26,9 @@ Methods, and what each is compared with
     ``kf`` chain's estimate is ``i0``'s.  The filter assumes the IMU's velocity is
     white noise of ``zupt_sigma`` m/s about zero (:class:`ins_testbed.align.KfAligner`); its biases and
     noise come from the IMU's error spec (the navigation preset's for the ideal IMU, whose own spec is 0).
+    ``ins-testbed align --method kf`` (:mod:`ins_testbed.align.methods`) runs the filter differently: over
+    the whole window, from ``i0-nolat``'s attitude at its start, with a zero-velocity sigma from the sway's
+    rate; this module keeps the start's data apart from the filter's and gives ``kf`` the true latitude.
 
 Angles are those of the chassis (the mount's fixed rotation applied, as in ``ins-testbed align``);
 latitude errors of the methods that are given the latitude are NaN (not estimated).  A method that
