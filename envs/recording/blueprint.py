@@ -57,6 +57,7 @@ def default_blueprint(
     *,
     kind: str | None = None,
     obs_names: Sequence[str] = (),
+    methods: Sequence[str] = (),
     active_tab: int | str = 0,
 ) -> RunBlueprint:
     """The layout a reviewer sees first for a kind of recording.
@@ -74,6 +75,10 @@ def default_blueprint(
         ``align`` (default without detectors), ``detect``, ``montecarlo`` or ``align-timing``.
     obs_names : sequence of str
         ``align-timing``: the observation features, one plot each (one plot of them all if empty).
+    methods : sequence of str
+        Alignment methods besides the static one whose growing windows the recording holds under
+        ``align/<method>/<q>`` (``i0-nolat``, ``kf``): a tab per quantity with every method's error and
+        1-sigma band on one plot, the static method's included.
     active_tab : int or str
         The tab shown first (index or name; default the first).
     """
@@ -86,6 +91,7 @@ def default_blueprint(
         tabs = [
             *_detector_tabs(detectors),
             *(_alignment_tabs() if alignment else []),
+            *(_method_tabs(methods) if alignment and methods else []),
             _imu_tab(accepted=alignment and not detectors),
         ]
     tabs.append(_run_tab())
@@ -151,6 +157,21 @@ def _alignment_tabs() -> list[rrb.Vertical]:
         name="estimates vs truth",
     )
     return [errors, values]
+
+
+def _method_tabs(methods: Sequence[str]) -> list[rrb.Vertical]:
+    """One tab holding a plot per quantity: the error and 1-sigma band of the static method (``align/<q>``)
+    and of each other method (``align/<method>/<q>``), to see which converges and where."""
+    plots = [
+        rrb.TimeSeriesView(
+            origin="/",
+            contents=[f"/align/{q}/error_arcsec", *(f"/align/{m}/{q}/error_arcsec" for m in methods)],
+            name=f"{q} error by method, arcsec",
+            axis_x=rrb.TimeAxis(view_range=WHOLE_RUN),
+        )
+        for q in WINDOW_QUANTITIES
+    ]
+    return [rrb.Vertical(*plots, name="methods")]
 
 
 def _imu_tab(accepted: bool) -> rrb.Vertical:

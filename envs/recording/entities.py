@@ -38,6 +38,13 @@ AXIS_COLORS = [[230, 60, 60], [60, 200, 60], [70, 110, 240]]
 TRUE_COLOR = [235, 235, 235]
 EST_COLOR = [255, 150, 20]
 SIGMA_COLOR = [150, 150, 150]
+#: Estimate and 1-sigma colours of the other alignment methods (``align/<method>/...``), beside the static
+#: method's EST_COLOR and SIGMA_COLOR on the "methods" tab.
+METHOD_COLORS = {
+    "i0": ([90, 140, 255], [60, 90, 170]),
+    "i0-nolat": ([190, 110, 255], [120, 70, 170]),
+    "kf": ([60, 210, 110], [40, 140, 75]),
+}
 THRESHOLD_COLOR = [230, 60, 60]
 #: Opacity (0-255) of the vehicle's body, so the IMU markers and the wheels show through it.
 BODY_ALPHA = 70

@@ -13,6 +13,7 @@ from ins_testbed.models import frames
 
 from ..experiment import Simulation, align_simulation, imu_errors, stillness_mask
 from ..sim import ImuRecord
+from .blueprint import default_blueprint
 from .writer import RunRecorder
 
 
@@ -52,7 +53,9 @@ def record_experiment(exp, path, progress=None, n_points: int = 200, kind: str =
     spec = sim.vehicle.imu_spec
     errors = window_errors(spec)
     streamed = exp.window == "all"
-    with RunRecorder(path, kind=kind) as recorder:
+    methods = SWAY_METHODS if streamed and exp.method != "coarse" else ()
+    blueprint = default_blueprint(kind=kind, methods=methods) if methods else None
+    with RunRecorder(path, kind=kind, blueprint=blueprint) as recorder:
         recorder.log_static(exp.describe(), exp.imu)
         recorder.log_scene_geometry(sim.vehicle.model)
         recorder.schedule_events(sim.scenario.events())
@@ -76,6 +79,8 @@ def record_experiment(exp, path, progress=None, n_points: int = 200, kind: str =
     return result, rec
 
 
+#: The other methods whose growing windows :func:`log_sway_methods` logs (the "methods" tab shows them).
+SWAY_METHODS = ("i0-nolat", "kf")
 #: Window ends at which i0-nolat is re-estimated in a recording (each a fit over the epochs so far).
 SWAY_POINTS = 30
 #: Quantities of a growing-window estimate.

@@ -55,6 +55,7 @@ from .entities import (
     FLAG_STATES,
     FORCE_ENTITY,
     IMU_ENTITY,
+    METHOD_COLORS,
     PROPERTY,
     RATE_ENTITY,
     RESULT_DOC,
@@ -294,10 +295,13 @@ class RunRecorder:
                 rr.Scalars.columns(scalars=np.stack([tru_deg + np.degrees(err), tru_deg], axis=1)),
             )
             # The same name twice: the viewer's legend shows the band once.
+            method = prefix.partition("/")[2]  # "" for the static method's own align/<q>
+            est_color, sigma_color = METHOD_COLORS.get(method, (EST_COLOR, SIGMA_COLOR))
+            label = f"{method}: " if method else ""
             self._series(
                 f"{prefix}/{q}/error_arcsec",
-                ["estimate - truth", "+-1 sigma", "+-1 sigma"],
-                [EST_COLOR, SIGMA_COLOR, SIGMA_COLOR],
+                [f"{label}estimate - truth", f"{label}+-1 sigma", f"{label}+-1 sigma"],
+                [est_color, sigma_color, sigma_color],
             )
             e = err * ARCSEC_PER_RAD
             s = sd * ARCSEC_PER_RAD

@@ -8,6 +8,8 @@ from ins_testbed.envs.recording import load_recording
 from ins_testbed.envs.recording.runs import SWAY_POINTS, record_experiment
 from ins_testbed.models.scene import Site
 
+from .recording_support import read_blueprint
+
 
 @pytest.fixture(scope="module")
 def settling_rrd(tmp_path_factory):
@@ -35,3 +37,20 @@ def test_each_method_converges_in_the_recording(settling_rrd, verify_rrd):
             assert err[-1] == pytest.approx(result["error"]["azimuth_arcsec"], abs=1e-3)
             assert sig[-1] == pytest.approx(result["predicted_sigma"]["azimuth_arcsec"], rel=1e-6)
     assert rec.has("align/azimuth/error_arcsec")  # the static method's growing window is still there
+
+
+def test_a_methods_tab_shows_every_method_on_one_plot_per_quantity(settling_rrd):
+    path, _ = settling_rrd
+    bp = read_blueprint(path)
+    assert list(bp.tabs()) == ["alignment errors", "estimates vs truth", "methods", "IMU", "run"]
+    views = bp.views_in(bp.tabs()["methods"])
+    assert [v.name for v in views] == [f"{q} error by method, arcsec" for q in ("latitude", "azimuth", "roll", "pitch")]
+    assert views[1].contents == [
+        "/align/azimuth/error_arcsec",
+        "/align/i0-nolat/azimuth/error_arcsec",
+        "/align/kf/azimuth/error_arcsec",
+    ]
+    assert {v.time_axis for v in views} == {("infinite", "infinite")}
+    # each method's series say whose they are, so one legend can hold them all
+    names = load_recording(path).static("/align/kf/azimuth/error_arcsec", "SeriesLines:names")
+    assert [str(n) for n in names] == ["kf: estimate - truth", "kf: +-1 sigma", "kf: +-1 sigma"]
