@@ -31,8 +31,8 @@ from pathlib import Path
 
 #: The runs recorded: long enough to show disturbances and the estimates converging.
 SCENARIO, IMU, SETTLE_S, DURATION_S = "busy", "navigation", 10.0, 60.0
-#: The gym episode recorded: environment, baseline policy and (held-out) seed.
-GYM_ENV, GYM_POLICY, GYM_SEED = "InsTestbed/AlignTiming-busy-v1", "mag", 1_000_000
+#: The gym episode recorded: environment, baseline policy and held-out seed (no wind, so the stillness truth changes).
+GYM_ENV, GYM_POLICY, GYM_SEED = "InsTestbed/AlignTiming-v1", "mag", 1_000_002  # a windless day, 6 events
 WINDOW = (1600, 1000)  # logical points: the PNGs' size
 
 
