@@ -41,6 +41,7 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
         (["rl", "evaluate", "--policy", "missing.zip", "--episodes", "1"], "missing.zip"),
         (["rl", "tune", "--seed-start", "999999", "--episodes", "2"], "reach the evaluation seeds"),
         (["rl", "tune", "--policy", "random"], "no parameters to tune"),
+        (["rl", "train", "--max-wall-s", "0"], "--max-wall-s: '0' must be > 0"),
     ],
 )
 def test_errors_are_one_line_and_exit_2(argv, message, capsys):
@@ -65,9 +66,9 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     out = tmp_path / "ppo"
     env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
     argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
-    assert main(argv) == 0
+    assert main([*argv, "--max-wall-s", "3600"]) == 0
     meta = json.loads(capsys.readouterr().out)
-    assert meta["steps"] == 200 and (out / "model.zip").is_file()
+    assert meta["steps"] == meta["steps_done"] == 200 and (out / "model.zip").is_file()
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_100_steps.zip", "model_200_steps.zip"]
     with open(out / "learning_curve.csv", encoding="utf-8") as fh:
         curve = list(csv.DictReader(fh))

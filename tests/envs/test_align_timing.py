@@ -35,11 +35,47 @@ def _episode(env, seed, policy):
     return total, info, rewards
 
 
+def _stacks(env_id: str) -> dict:
+    """The id made with gym.make (TimeLimit and ScoreOnTruncation, gymnasium's order and passive
+    checkers), bare and under the common wrappers; NormalizeObservation with frozen statistics (see
+    :func:`test_normalize_observation_with_running_statistics_fails_only_the_determinism_check`)."""
+    frozen = gym.wrappers.NormalizeObservation(gym.wrappers.RecordEpisodeStatistics(gym.make(env_id, settle_s=1.0)))
+    frozen.update_running_mean = False
+    return {
+        "unwrapped": gym.make(env_id, settle_s=1.0).unwrapped,
+        "made": gym.make(env_id, settle_s=1.0),
+        "RecordEpisodeStatistics": gym.wrappers.RecordEpisodeStatistics(gym.make(env_id, settle_s=1.0)),
+        "NormalizeObservation (frozen)": frozen,
+    }
+
+
+@pytest.mark.parametrize("stack", ["unwrapped", "made", "RecordEpisodeStatistics", "NormalizeObservation (frozen)"])
 @pytest.mark.parametrize("env_id", sorted(ENVIRONMENTS))
-def test_every_registered_variant_passes_the_checker_and_has_a_step_limit(env_id):
+def test_every_registered_variant_passes_the_checker_with_and_without_wrappers(env_id, stack):
     env = gym.make(env_id, settle_s=1.0)
     assert env.spec.max_episode_steps == env.unwrapped.max_steps == ENVIRONMENTS[env_id]["max_episode_steps"]
-    check_env(env.unwrapped, skip_render_check=True)
+    with warnings.catch_warnings():
+        warnings.filterwarnings("ignore", message=".*different from the unwrapped version.*")
+        check_env(_stacks(env_id)[stack], skip_render_check=True)
+
+
+def test_normalize_observation_with_running_statistics_fails_only_the_determinism_check():
+    """gymnasium's check_env (check_step_determinism) resets with seed 123 and steps with one action,
+    twice, and requires the same observation; NormalizeObservation updates its running mean and
+    variance with every observation it passes on (at reset and at every step), so the second step is
+    normalised by other statistics.  The environment itself is deterministic: its raw observations
+    agree, and so do the normalised ones with the statistics frozen (``update_running_mean = False``,
+    as for evaluation), which pass the checker (above)."""
+    env = gym.wrappers.NormalizeObservation(AlignTimingEnv(**SHORT))
+    with pytest.raises(AssertionError, match="Deterministic step observations are not equivalent"):
+        check_env(env, skip_render_check=True)
+    a = env.reset(seed=5)[0]
+    b = env.reset(seed=5)[0]
+    assert np.abs(a - b).max() > 1e-4  # the same raw observation, normalised twice by moving statistics
+    raw = env.unwrapped
+    np.testing.assert_array_equal(raw.reset(seed=5)[0], raw.reset(seed=5)[0])
+    env.update_running_mean = False
+    np.testing.assert_array_equal(env.reset(seed=5)[0], env.reset(seed=5)[0])
 
 
 def test_window_observations_pass_the_checker():
@@ -268,14 +304,54 @@ def test_rgb_array_renders_the_scene_offscreen():
     assert shape == "(48, 64, 3)" and dtype == "uint8" and std > 5  # a picture, not a blank frame
 
 
+@pytest.mark.skipif(
+    importlib.util.find_spec("moviepy") is None,
+    reason="moviepy not installed (RecordVideo writes with it; in the rl extra: pip install -e '.[rl]')",
+)
+def test_record_video_on_rgb_array_passes_the_checker_for_every_variant(tmp_path):
+    """RecordVideo over ``render_mode="rgb_array"`` (MuJoCo offscreen, EGL): the checker with its render
+    check, then one episode written as a video, for every registered id."""
+    code = (
+        "import sys, warnings, gymnasium as gym, ins_testbed\n"
+        "from gymnasium.utils.env_checker import check_env\n"
+        "from ins_testbed.envs.registration import ENVIRONMENTS\n"
+        "warnings.filterwarnings('ignore')\n"
+        "for env_id in sorted(ENVIRONMENTS):\n"
+        "    folder = sys.argv[1] + '/' + env_id.split('/')[1]\n"
+        "    env = gym.make(env_id, render_mode='rgb_array', settle_s=1.0, max_time_s=2.0, width=64, height=48)\n"
+        "    env = gym.wrappers.RecordVideo(env, folder, episode_trigger=lambda e: True, disable_logger=True)\n"
+        "    check_env(env)\n"
+        "    env.reset(seed=0)\n"
+        "    done = False\n"
+        "    while not done:\n"
+        "        done = any(env.step(1)[2:4])\n"
+        "    env.close()\n"
+        "    print(env_id)\n"
+    )
+    out = subprocess.run(
+        [sys.executable, "-c", code, str(tmp_path)],
+        capture_output=True,
+        text=True,
+        timeout=600,
+        env={**os.environ, "MUJOCO_GL": "egl"},
+    )
+    if out.returncode != 0 and ("EGL" in out.stderr or "OpenGL" in out.stderr or "gladLoadGL" in out.stderr):
+        pytest.skip(f"no offscreen OpenGL here: {out.stderr.strip().splitlines()[-1]}")
+    assert out.returncode == 0, out.stderr[-3000:]
+    assert out.stdout.split() == sorted(ENVIRONMENTS)
+    for env_id in ENVIRONMENTS:
+        videos = list((tmp_path / env_id.split("/")[1]).glob("*.mp4"))
+        assert videos and all(v.stat().st_size > 1000 for v in videos)
+
+
 def _wrapped():
     env = gym.wrappers.TimeLimit(AlignTimingEnv(**SHORT), 4)
     return gym.wrappers.NormalizeObservation(gym.wrappers.RecordEpisodeStatistics(ScoreOnTruncation(env)))
 
 
 def test_the_checker_accepts_the_env_under_the_common_wrappers():
-    """(Not under NormalizeObservation: its running mean makes two resets with one seed differ, by design;
-    it is run through whole episodes above and by stable-baselines3's checker below.)"""
+    """(NormalizeObservation with running statistics fails gymnasium's determinism check by design:
+    see above; it is run through whole episodes above and by stable-baselines3's checker below.)"""
     check_env(_wrapped().env, skip_render_check=True)
 
 
@@ -288,7 +364,8 @@ def test_stable_baselines3_checker_accepts_every_variant_and_the_wrapped_env():
 
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # sb3 warns about what it would not train on well
-        for env_id in sorted(ENVIRONMENTS):
-            warnings.filterwarnings("ignore", message=".*out of date.*")
+        warnings.filterwarnings("ignore", message=".*out of date.*")
+        for env_id in sorted(ENVIRONMENTS):  # without wrappers and as gym.make wraps it
             sb3_check_env(gym.make(env_id, settle_s=1.0).unwrapped)
-        sb3_check_env(_wrapped())
+            sb3_check_env(gym.make(env_id, settle_s=1.0))
+        sb3_check_env(_wrapped())  # RecordEpisodeStatistics, NormalizeObservation with running statistics
