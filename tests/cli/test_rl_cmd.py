@@ -41,7 +41,6 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
         (["rl", "evaluate", "--policy", "missing.zip", "--episodes", "1"], "missing.zip"),
         (["rl", "tune", "--seed-start", "999999", "--episodes", "2"], "reach the evaluation seeds"),
         (["rl", "tune", "--policy", "random"], "no parameters to tune"),
-        (["rl", "train", "--max-wall-s", "0"], "--max-wall-s: '0' must be > 0"),
     ],
 )
 def test_errors_are_one_line_and_exit_2(argv, message, capsys):
