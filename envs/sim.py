@@ -15,7 +15,7 @@ Per physics step the loop prescribes (through rollout's per-step controls):
   so the dynamics feel gravity turning smoothly with the Earth.  (Without the wheels' share the
   gravity they feel stepped at every chunk boundary: a 0.3-1 ug step in the specific force and a
   kinetic-energy spike of about 4e-12 J every chunk, ``tools/chunk_boundary.py``; their four
-  Jacobians cost about 9% of the run loop's CPU time.)  MuJoCo's accelerometer subtracts
+  Jacobians per step cost a few percent of the run loop's CPU time.)  MuJoCo's accelerometer subtracts
   ``opt.gravity``; the loop adds back ``R_ws^T (g_mid - g(t))`` (at most ``g OMEGA_IE T / 2`` for a
   chunk of ``T`` s: 73 ug for the default 2 s chunk; rotated with the IMU attitude at mid-chunk: the
   neglected term is that difference times the attitude change within the chunk) so that the reading
