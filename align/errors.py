@@ -278,7 +278,9 @@ def euler_error(dcm_nb, lat, eps_b, nabla_b, *, g=None, omega: float = OMEGA_IE)
     return {name: d[..., i] for i, name in enumerate(ANGLES)}
 
 
-def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=None, omega: float = OMEGA_IE) -> dict:
+def predicted_sigma(
+    dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=None, omega: float = OMEGA_IE, jacobian=None
+) -> dict:
     """Predicted 1-sigma of the coarse-alignment estimate by linear propagation.
 
     ``cov = J S J^T`` with ``J`` from :func:`error_jacobian` and ``S`` the body-frame covariance of
@@ -301,6 +303,9 @@ def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=No
         Length of the averaged record, s; required when ``errors`` has white noise.
     g, omega
         As in :func:`latitude_error`.
+    jacobian : ndarray, shape (..., 4, 6), optional
+        ``error_jacobian(dcm_nb, lat, g=g, omega=omega)`` computed before (a caller asking for many
+        averaging times at one attitude); then ``dcm_nb``, ``lat``, ``g`` and ``omega`` are not used.
 
     Returns
     -------
@@ -309,7 +314,7 @@ def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=No
     """
     if not isinstance(errors, ImuErrors):
         raise ValueError(f"errors must be an ImuErrors, got {type(errors).__name__}")
-    jac = error_jacobian(dcm_nb, lat, g=g, omega=omega)
+    jac = error_jacobian(dcm_nb, lat, g=g, omega=omega) if jacobian is None else jacobian
     var = np.einsum("...ij,jk,...ik->...i", jac, errors.mean_error_cov_b(averaging_time), jac)
     sigma = dict(zip(ANGLES, np.moveaxis(np.sqrt(var), -1, 0)))
     return {k: sigma[k] for k in ("latitude", "azimuth", "roll", "pitch")}

@@ -125,7 +125,9 @@ class _Episode:
         self._quiet = self._since_impact = 0.0
         self.dcm_bs = sim.experiment.mount.dcm_bs
         self.sigma_cache: dict[int, np.ndarray] = {}
-        self.jacobian = None  # (lat, az) per rad/s of IMU-frame rate error, set with the site
+        # the reference sigma's geometry, set with the site: the error Jacobian (4, 6) at the IMU's
+        # attitude, and the specific force and rate (IMU frame) it sees at rest
+        self.sigma_geometry = None
         self._w_prev = None
 
     def _log(self, chunk):
@@ -151,17 +153,21 @@ class _Episode:
         for p in parts:
             self._log(p)
         rec = ImuRecord.concatenate(parts)
-        for j in range(len(rec) // self.k):
-            self.stretches.append(self._make(rec.slice(slice(j * self.k, (j + 1) * self.k))))
+        n = len(rec) // self.k
+        # the DCMs of the whole block at once: the chassis's at every sample, the IMU's at each stretch's end
+        dcm_nb = frames.quat_to_dcm(rec.q_nb)
+        dcm_ns = frames.quat_to_dcm(rec.q_ns[self.k - 1 : n * self.k : self.k])
+        for j in range(n):
+            part = slice(j * self.k, (j + 1) * self.k)
+            self.stretches.append(self._make(rec.slice(part), dcm_nb[part], dcm_ns[j]))
 
-    def _make(self, rec: ImuRecord) -> _Stretch:
+    def _make(self, rec: ImuRecord, dcm_nb: np.ndarray, dcm_ns: np.ndarray) -> _Stretch:
+        """The stretch of ``rec``, given its chassis DCMs (k, 3, 3) and the IMU's DCM at its end (3, 3)."""
         f, w = rec.specific_force, rec.rate
         ff, ww = np.concatenate([self._tail_f, f]), np.concatenate([self._tail_w, w])
         self._tail_f, self._tail_w = ff[-(self.W - 1) :], ww[-(self.W - 1) :]
-        stats = {}
-        for name in align.DETECTORS:
-            s = align.detector_statistic(name, ff, ww, self.W, self.sig_a, self.sig_w)[-len(f) :]
-            stats[name] = np.nan_to_num(s, nan=np.inf)
+        stats = align.detector_statistics(ff, ww, self.W, self.sig_a, self.sig_w)
+        stats = {n: np.nan_to_num(s[-len(f) :], nan=np.inf) for n, s in stats.items()}
         feats = [_log10(np.median(stats[n]) / self.thr[n]) for n in align.DETECTORS]
         feats.append(_log10(np.max(stats["shoe"]) / self.thr["shoe"]))
         feats.append(float(np.mean(stats["shoe"] < self.thr["shoe"])))
@@ -179,7 +185,6 @@ class _Episode:
         self._quiet = 0.0 if feats[0] > 0 else self._quiet + dt
         self._since_impact = 0.0 if feats[4] > 2 else self._since_impact + dt
         feats += [self._quiet, self._since_impact]
-        dcm_ns = frames.quat_to_dcm(rec.q_ns[-1])
         d = self._dcm_prev.T @ dcm_ns  # the IMU's turn over the stretch, IMU frame
         self._dcm_prev = dcm_ns
         rot = 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]])
@@ -187,7 +192,7 @@ class _Episode:
             f_b=f,
             w_b=w,
             features=np.asarray(feats, dtype=float),
-            dcm_nb=frames.quat_to_dcm(rec.q_nb),
+            dcm_nb=dcm_nb,
             rotation_b=rot,
             still_fraction=float(rec.extras["still"].mean()),
             disturbed_fraction=float(rec.extras["disturbed"].mean()),
@@ -438,6 +443,8 @@ class AlignTimingEnv(gym.Env):
         ep = self._episode
         self._site, self._scenario = site, ep.sim.scenario
         self._events = self._scenario.events()
+        wind = [d for d in self._scenario.disturbances if type(d).__name__ == "Wind"]
+        self._wind_m_s = float(wind[0].mean_speed_m_s) if wind else 0.0
         self._sigma_ref = self._sigma(self.reference_s)
         self._collected = WindowSums()
         self._score_cache = None
@@ -544,11 +551,14 @@ class AlignTimingEnv(gym.Env):
         return cache[n]
 
     def _sigma_now(self, t_s: float) -> np.ndarray:
-        dcm = self._episode.dcm_ns0
-        lat = self._site.lat_rad
-        f_b = dcm.T @ np.array([0.0, 0.0, earth.normal_gravity(lat)])
-        w_b = dcm.T @ (earth.OMEGA_IE * np.array([0.0, math.cos(lat), math.sin(lat)]))
-        s = align.predicted_sigma(dcm, lat, imu_errors(self.imu_spec, t_s, f_b, w_b), t_s)
+        ep = self._episode
+        if ep.sigma_geometry is None:
+            dcm, lat = ep.dcm_ns0, self._site.lat_rad
+            f_b = dcm.T @ np.array([0.0, 0.0, earth.normal_gravity(lat)])
+            w_b = dcm.T @ (earth.OMEGA_IE * np.array([0.0, math.cos(lat), math.sin(lat)]))
+            ep.sigma_geometry = (align.error_jacobian(dcm, lat), f_b, w_b)
+        jac, f_b, w_b = ep.sigma_geometry
+        s = align.predicted_sigma(None, None, imu_errors(self.imu_spec, t_s, f_b, w_b), t_s, jacobian=jac)
         return np.array([float(s["latitude"]), float(s["azimuth"])])
 
     def _expected_z2(self, rotation_sum_b, n: int) -> float:
@@ -556,11 +566,9 @@ class AlignTimingEnv(gym.Env):
         if n < 2:
             return self._z2(math.pi, math.pi / 2)
         t = n * self._episode.vehicle.dt_out
-        ep = self._episode
-        if ep.jacobian is None:
-            ep.jacobian = align.error_jacobian(ep.dcm_ns0, self._site.lat_rad)[:2, :3]
-        motion = ep.jacobian @ (rotation_sum_b / t)
-        return float(0.5 * np.sum((motion**2 + self._sigma(t) ** 2) / self._sigma_ref**2))
+        sigma = self._sigma(t)
+        motion = self._episode.sigma_geometry[0][:2, :3] @ (rotation_sum_b / t)
+        return float(0.5 * np.sum((motion**2 + sigma**2) / self._sigma_ref**2))
 
     def _z2(self, e_az: float, e_lat: float) -> float:
         return 0.5 * ((e_az / self._sigma_ref[1]) ** 2 + (e_lat / self._sigma_ref[0]) ** 2)
@@ -628,7 +636,6 @@ class AlignTimingEnv(gym.Env):
 
     def _info(self, action: int, r_time: float, r_acc: float) -> dict:
         s, c, ep = self._stretch, self._collected, self._episode
-        wind = [d for d in self._scenario.disturbances if type(d).__name__ == "Wind"]
         info = {
             "step": self._step,
             "action": action,
@@ -639,7 +646,7 @@ class AlignTimingEnv(gym.Env):
             "scored": self._done,
             "truth_latitude_deg": self._site.lat_deg,
             "truth_azimuth_deg": self._site.azimuth_deg % 360.0,
-            "truth_wind_m_s": float(wind[0].mean_speed_m_s) if wind else 0.0,
+            "truth_wind_m_s": self._wind_m_s,
             "truth_events": len(self._events),
             "truth_still_fraction": s.still_fraction,
             "truth_disturbed_fraction": s.disturbed_fraction,

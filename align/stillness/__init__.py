@@ -9,7 +9,8 @@ importable from here:
 module                        holds
 ============================  ===================================================================
 :mod:`.detectors`             the statistics (formulas, Earth rate, gravity, first samples):
-                              :func:`detector_statistic`, :func:`detect`, :class:`StillnessDetector`
+                              :func:`detector_statistic`, :func:`detector_statistics`, :func:`detect`,
+                              :class:`StillnessDetector`
 :mod:`.moving_sums`           the blockwise moving sums that make streaming bit-identical to batch
 :mod:`.noise`                 per-sample sigmas from the IMU's noise densities, window length:
                               :func:`noise_sigmas`, :func:`window_samples`
@@ -21,7 +22,7 @@ module                        holds
 """
 
 from ._params import DETECTORS
-from .detectors import StillnessDetector, detect, detector_statistic
+from .detectors import StillnessDetector, detect, detector_statistic, detector_statistics
 from .noise import SIGMA_A_FLOOR, SIGMA_W_FLOOR, noise_sigmas, window_samples
 from .scoring import score
 from .thresholds import chi2_isf_approx, threshold_for_false_alarm
@@ -34,6 +35,7 @@ __all__ = [
     "chi2_isf_approx",
     "detect",
     "detector_statistic",
+    "detector_statistics",
     "noise_sigmas",
     "score",
     "threshold_for_false_alarm",

@@ -37,7 +37,7 @@ Windows and the first samples
 The statistic of sample ``k`` uses samples ``k-W+1 .. k`` only, so the batch functions and the
 streaming :class:`StillnessDetector` give the same numbers; the first ``W - 1`` samples of a record
 have no full window and get ``NaN`` (and are never declared still).  Both run the one core
-:func:`_statistic`, over the blockwise moving sums of :mod:`align.stillness.moving_sums`, which keep
+:func:`_statistics`, over the blockwise moving sums of :mod:`align.stillness.moving_sums`, which keep
 streaming bit-identical to batch however a record is chunked.
 
 Gravity
@@ -53,27 +53,43 @@ from __future__ import annotations
 
 import numpy as np
 
-from ._params import check_gravity, check_name, check_pair, check_positive, check_window
+from ._params import DETECTORS, check_gravity, check_name, check_pair, check_positive, check_window
 from .moving_sums import norm, sumsq, window_moments, window_sum
 
 
-def _statistic(name, f, w, W, sigma_a, sigma_w, g_k, lead):
-    """Statistics of every full window of (f, w), whose first sample has absolute index = lead mod W.
+def _statistics(names, f, w, W, sigma_a, sigma_w, g_k, lead) -> dict:
+    """Statistics of every full window of (f, w) for each detector of ``names``, whose first sample has
+    absolute index = lead mod W; the moving sums they share (the moments of ``f`` for MV and SHOE, the
+    sum of ``|w|^2`` for ARE and SHOE) are taken once.
 
     ``g_k`` is a float, or an array of the gravity estimate at each full window's last sample.
     """
     if f.shape[0] < W:
-        return np.empty(0)
-    if name == "are":
-        return window_sum(sumsq(w), W, lead) / (sigma_w * sigma_w * W)
-    if name == "mag":
-        mean, m2 = window_moments(norm(f)[:, None], W, lead)
-        return (m2 + W * (mean[:, 0] - g_k) ** 2) / (sigma_a * sigma_a * W)
-    mean, m2 = window_moments(f, W, lead)
-    if name == "mv":
-        return m2 / (sigma_a * sigma_a * W)
-    acc = (m2 + W * (norm(mean) - g_k) ** 2) / (sigma_a * sigma_a * W)
-    return acc + window_sum(sumsq(w), W, lead) / (sigma_w * sigma_w * W)
+        return {n: np.empty(0) for n in names}
+    out, shared = {}, {}
+
+    def rate():
+        if "rate" not in shared:
+            shared["rate"] = window_sum(sumsq(w), W, lead) / (sigma_w * sigma_w * W)
+        return shared["rate"]
+
+    def moments():
+        if "f" not in shared:
+            shared["f"] = window_moments(f, W, lead)
+        return shared["f"]
+
+    for name in names:
+        if name == "are":
+            out[name] = rate()
+        elif name == "mag":
+            mean, m2 = window_moments(norm(f)[:, None], W, lead)
+            out[name] = (m2 + W * (mean[:, 0] - g_k) ** 2) / (sigma_a * sigma_a * W)
+        elif name == "mv":
+            out[name] = moments()[1] / (sigma_a * sigma_a * W)
+        else:
+            mean, m2 = moments()
+            out[name] = (m2 + W * (norm(mean) - g_k) ** 2) / (sigma_a * sigma_a * W) + rate()
+    return out
 
 
 # --------------------------------------------------------------------------------------------------
@@ -118,7 +134,34 @@ def detector_statistic(name, f_b, w_b, window, sigma_a, sigma_w, g=None, *, lat_
     if n < W:
         return out
     g_k = g0 if g0 is not None else (np.cumsum(norm(f)) / np.arange(1.0, n + 1.0))[W - 1 :]
-    out[W - 1 :] = _statistic(name, f, w, W, sigma_a, sigma_w, g_k, 0)
+    out[W - 1 :] = _statistics((name,), f, w, W, sigma_a, sigma_w, g_k, 0)[name]
+    return out
+
+
+def detector_statistics(f_b, w_b, window, sigma_a, sigma_w, g=None, *, lat_rad=None, names=DETECTORS) -> dict:
+    """The statistics of several detectors on one record, their shared moving sums taken once.
+
+    Parameters are those of :func:`detector_statistic` (``window`` >= 2 when ``names`` has "mv"), and
+    ``names``, the detectors (default all of :data:`DETECTORS`).
+
+    Returns
+    -------
+    dict
+        ``{name: ndarray (n,)}``, each bit-identical to ``detector_statistic(name, ...)``.
+    """
+    names = tuple(check_name(n) for n in names)
+    W = check_window(window, "mv" if "mv" in names else "are")
+    sigma_a = check_positive(sigma_a, "sigma_a", "m/s^2")
+    sigma_w = check_positive(sigma_w, "sigma_w", "rad/s")
+    g0 = check_gravity(g, lat_rad)
+    f, w = check_pair(f_b, w_b)
+    n = f.shape[0]
+    out = {name: np.full(n, np.nan) for name in names}
+    if n < W:
+        return out
+    g_k = g0 if g0 is not None else (np.cumsum(norm(f)) / np.arange(1.0, n + 1.0))[W - 1 :]
+    for name, s in _statistics(names, f, w, W, sigma_a, sigma_w, g_k, 0).items():
+        out[name][W - 1 :] = s
     return out
 
 
@@ -216,7 +259,7 @@ class StillnessDetector:
         k = max(0, f.shape[0] - W + 1)  # new samples with a full window: the last k of the chunk
         if k:
             g_k = self.g if self.g is not None else g_all[m - k :]
-            stat[m - k :] = _statistic(self.name, f, w, W, self.sigma_a, self.sigma_w, g_k, start % W)
+            stat[m - k :] = _statistics((self.name,), f, w, W, self.sigma_a, self.sigma_w, g_k, start % W)[self.name]
         if self.g is None and m:
             self._norm_sum = float(run[-1])
         keep = min(W - 1, f.shape[0])

@@ -14,6 +14,7 @@ from ins_testbed.align.stillness import (
     chi2_isf_approx,
     detect,
     detector_statistic,
+    detector_statistics,
     noise_sigmas,
     score,
     threshold_for_false_alarm,
@@ -226,6 +227,20 @@ def test_streaming_in_random_chunks_is_bit_identical_to_batch(name, gravity):
     np.testing.assert_array_equal(
         np.concatenate([det.update(f[i : i + 1], w[i : i + 1])[0] for i in range(300)]), stat[:300]
     )
+
+
+@pytest.mark.parametrize("gravity", [{"g": G}, {}, {"lat_rad": LAT}])
+def test_statistics_sharing_their_sums_are_bit_identical_to_each_alone(gravity):
+    f, w = mixed_record(1_000, np.random.default_rng(11))
+    for names in (DETECTORS, ("are", "shoe"), ("mv",), ()):
+        got = detector_statistics(f, w, 37, SIGMA_A, SIGMA_W, names=names, **gravity)
+        assert tuple(got) == names
+        for name in names:
+            np.testing.assert_array_equal(got[name], detector_statistic(name, f, w, 37, SIGMA_A, SIGMA_W, **gravity))
+    short = detector_statistics(f[:20], w[:20], 37, SIGMA_A, SIGMA_W, **gravity)
+    assert all(s.shape == (20,) and np.all(np.isnan(s)) for s in short.values())
+    with pytest.raises(ValueError, match="window"):
+        detector_statistics(f, w, 1, SIGMA_A, SIGMA_W, names=("are", "mv"))
 
 
 def test_gravity_options():
