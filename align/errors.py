@@ -14,6 +14,7 @@ Conventions (all checked against a direct perturbation of :func:`align.coarse_al
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -28,6 +29,10 @@ ANGLES = ("latitude", "azimuth", "pitch", "roll")
 
 
 def _axes3(value, name: str, *, nonneg: bool) -> tuple[float, float, float]:
+    if isinstance(value, (tuple, list)) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value):
+        t = tuple(float(v) for v in value)  # three numbers (the common case, without an array)
+        if all(math.isfinite(v) and (not nonneg or v >= 0) for v in t):
+            return t
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:
         a = np.full(3, a)

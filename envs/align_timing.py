@@ -168,7 +168,8 @@ class _Episode:
         self._tail_f, self._tail_w = ff[-(self.W - 1) :], ww[-(self.W - 1) :]
         stats = align.detector_statistics(ff, ww, self.W, self.sig_a, self.sig_w)
         stats = {n: np.nan_to_num(s[-len(f) :], nan=np.inf) for n, s in stats.items()}
-        feats = [_log10(np.median(stats[n]) / self.thr[n]) for n in align.DETECTORS]
+        medians = np.median(np.stack([stats[n] for n in align.DETECTORS]), axis=1)
+        feats = [_log10(m / self.thr[n]) for m, n in zip(medians, align.DETECTORS)]
         feats.append(_log10(np.max(stats["shoe"]) / self.thr["shoe"]))
         feats.append(float(np.mean(stats["shoe"] < self.thr["shoe"])))
         feats.append(_log10(np.std(np.linalg.norm(w, axis=1)) / self.sig_w))
