@@ -13,7 +13,9 @@ step, so settling after a reset is not counted):
   N = 8 on 2 cores >= 1.7).
 
 Each figure is the best of ``--repeat`` trials; the bare loop is measured between them, so a busy machine
-affects all alike.
+affects all alike.  Beside the wall figures, the bare loop, the single env and the in-process vector envs
+(``vector``, ``sync``) give simulated s per CPU s of this process (all its threads): on a loaded machine
+that ratio is the work the env adds, whatever the load (``async`` runs in other processes: no CPU figure).
 
     python benchmarks/bench_env.py [--steps 96] [--repeat 2] [--num-envs 1 2 8 32] [--modes vector sync async]
                                    [--async-max 8] [--nthread N]
@@ -38,46 +40,58 @@ ENV = "InsTestbed/AlignTiming-v1"
 VEC = "InsTestbed/AlignTimingVec-v1"
 
 
-def bare_rate(timestep: float, seconds: float = 20.0) -> float:
-    """Simulated s per wall s of a bare mj_step loop on the environment's model, in the run loop's chunks."""
+def _clock() -> tuple[float, float]:
+    return time.perf_counter(), time.process_time()
+
+
+def _rates(count: float, start: tuple[float, float]) -> tuple[float, float]:
+    """``count`` per wall s and per CPU s of this process since ``start``."""
+    wall, cpu = _clock()
+    return count / (wall - start[0]), count / max(cpu - start[1], 1e-9)
+
+
+def bare_rate(timestep: float, seconds: float = 20.0) -> tuple[float, float]:
+    """Simulated s per wall s and per CPU s of a bare mj_step loop on the environment's model, in the run
+    loop's chunks."""
     v = Simulation.of(Experiment(timestep=timestep)).vehicle
     d = mujoco.MjData(v.model)
     v.scene.initial_state(d)
     k = v.steps_per_chunk
-    t = time.perf_counter()
+    t = _clock()
     for _ in range(int(round(seconds / timestep)) // k):
         mujoco.mj_step(v.model, d, nstep=k)
-    return seconds / (time.perf_counter() - t)
+    return _rates(seconds, t)
 
 
-def single_rate(steps: int, seed: int) -> float:
-    """Steps per wall s of one environment over ``steps`` steps from a reset (resets included)."""
+def single_rate(steps: int, seed: int) -> tuple[float, float]:
+    """Steps per wall s and per CPU s of one environment over ``steps`` steps from a reset (resets included)."""
     env = gym.make(ENV)
-    t = time.perf_counter()
+    t = _clock()
     env.reset(seed=seed)
     for _ in range(steps):
         _, _, term, trunc, _ = env.step(COLLECT)
         if term or trunc:
             env.reset()
-    rate = steps / (time.perf_counter() - t)
+    rates = _rates(steps, t)
     env.close()
-    return rate
+    return rates
 
 
-def vector_rate(mode: str, n: int, steps: int, seed: int, nthread: int) -> float:
-    """Total steps per wall s of a vector env of ``n`` environments over ``steps`` vector steps."""
+def vector_rate(mode: str, n: int, steps: int, seed: int, nthread: int) -> tuple[float, float]:
+    """Total steps per wall s and per CPU s of this process of a vector env of ``n`` environments over
+    ``steps`` vector steps."""
     if mode == "vector":
         envs = gym.make_vec(VEC, num_envs=n, vectorization_mode="vector_entry_point", nthread=nthread)
     else:
         envs = gym.make_vec(ENV, num_envs=n, vectorization_mode=mode)
     actions = np.full(n, COLLECT)
-    t = time.perf_counter()
+    t = _clock()
     envs.reset(seed=seed)
     for _ in range(steps):
         envs.step(actions)
-    rate = n * steps / (time.perf_counter() - t)
+    rates = _rates(n * steps, t)
     envs.close()
-    return rate
+    return rates
 
 
 def main(argv=None) -> int:
@@ -99,19 +113,25 @@ def main(argv=None) -> int:
         bare.append(bare_rate(ts))
         single.append(single_rate(a.steps, 100 + r))
     b, s = max(bare), max(single)
+    b_cpu, s_cpu = max(c for _, c in bare), max(c for _, c in single)
+    b, s = b[0], s[0]
     print(f"machine: {default_threads()} cores; vector env rollouts on {nthread} threads; timestep {ts:g} s")
-    print(f"bare mj_step loop        : {b:8.1f} simulated s / wall s")
+    print(f"bare mj_step loop        : {b:8.1f} simulated s / wall s, {b_cpu:8.1f} simulated s / CPU s")
     print(f"one env ({ENV}): {s:7.1f} steps/s, {s * dec:7.1f} simulated s / wall s, ratio to bare {s * dec / b:.3f}")
+    print(f"  per CPU s: {s_cpu * dec:7.1f} simulated s / CPU s, ratio to bare {s_cpu * dec / b_cpu:.3f}")
     print("  (target >= 0.7)")
-    print(f"{'mode':8s} {'N':>4s} {'steps/s':>9s} {'sim s/s':>9s} {'x one env':>10s}")
+    head = ("mode", "N", "steps/s", "sim s/s", "x one env", "sim s/CPU s", "x one env")
+    print("{:8s} {:>4s} {:>9s} {:>9s} {:>10s} {:>12s} {:>10s}".format(*head))
     for n in a.num_envs:
         for mode in a.modes:
             if mode == "async" and n > a.async_max:
                 continue
             steps = max(4, a.steps // max(1, n // 2)) if n > 8 else a.steps
-            rate = max(vector_rate(mode, n, steps, 200 + r, nthread) for r in range(a.repeat))
-            print(f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f}")
-    print("(target: vector N = 8 on 2 cores >= 1.7 x one env)")
+            trials = [vector_rate(mode, n, steps, 200 + r, nthread) for r in range(a.repeat)]
+            rate, cpu = max(w for w, _ in trials), max(c for _, c in trials)
+            per_cpu = f"{cpu * dec:12.1f} {cpu / s_cpu:10.2f}" if mode != "async" else f"{'-':>12s} {'-':>10s}"
+            print(f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}")
+    print("(target: vector N = 8 on 2 cores >= 1.7 x one env, wall)")
     return 0
 
 
