@@ -29,8 +29,14 @@ ANGLES = ("latitude", "azimuth", "pitch", "roll")
 
 
 def _axes3(value, name: str, *, nonneg: bool) -> tuple[float, float, float]:
-    if isinstance(value, (tuple, list)) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value):
-        t = tuple(float(v) for v in value)  # three numbers (the common case, without an array)
+    # a number, or three (the common cases), checked without an array
+    if isinstance(value, (int, float)):
+        t = (float(value),) * 3
+    elif isinstance(value, (tuple, list)) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value):
+        t = tuple(float(v) for v in value)
+    else:
+        t = None
+    if t is not None:
         if all(math.isfinite(v) and (not nonneg or v >= 0) for v in t):
             return t
     a = np.asarray(value, dtype=float)
