@@ -14,6 +14,7 @@ Conventions (all checked against a direct perturbation of :func:`align.coarse_al
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, fields
 
 import numpy as np
@@ -28,6 +29,16 @@ ANGLES = ("latitude", "azimuth", "pitch", "roll")
 
 
 def _axes3(value, name: str, *, nonneg: bool) -> tuple[float, float, float]:
+    # a number, or three (the common cases), checked without an array
+    if isinstance(value, (int, float)):
+        t = (float(value),) * 3
+    elif isinstance(value, (tuple, list)) and len(value) == 3 and all(isinstance(v, (int, float)) for v in value):
+        t = tuple(float(v) for v in value)
+    else:
+        t = None
+    if t is not None:
+        if all(math.isfinite(v) and (not nonneg or v >= 0) for v in t):
+            return t
     a = np.asarray(value, dtype=float)
     if a.ndim == 0:
         a = np.full(3, a)
@@ -278,7 +289,9 @@ def euler_error(dcm_nb, lat, eps_b, nabla_b, *, g=None, omega: float = OMEGA_IE)
     return {name: d[..., i] for i, name in enumerate(ANGLES)}
 
 
-def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=None, omega: float = OMEGA_IE) -> dict:
+def predicted_sigma(
+    dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=None, omega: float = OMEGA_IE, jacobian=None
+) -> dict:
     """Predicted 1-sigma of the coarse-alignment estimate by linear propagation.
 
     ``cov = J S J^T`` with ``J`` from :func:`error_jacobian` and ``S`` the body-frame covariance of
@@ -301,6 +314,9 @@ def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=No
         Length of the averaged record, s; required when ``errors`` has white noise.
     g, omega
         As in :func:`latitude_error`.
+    jacobian : ndarray, shape (..., 4, 6), optional
+        ``error_jacobian(dcm_nb, lat, g=g, omega=omega)`` computed before (a caller asking for many
+        averaging times at one attitude); then ``dcm_nb``, ``lat``, ``g`` and ``omega`` are not used.
 
     Returns
     -------
@@ -309,7 +325,7 @@ def predicted_sigma(dcm_nb, lat, errors: ImuErrors, averaging_time=None, *, g=No
     """
     if not isinstance(errors, ImuErrors):
         raise ValueError(f"errors must be an ImuErrors, got {type(errors).__name__}")
-    jac = error_jacobian(dcm_nb, lat, g=g, omega=omega)
+    jac = error_jacobian(dcm_nb, lat, g=g, omega=omega) if jacobian is None else jacobian
     var = np.einsum("...ij,jk,...ik->...i", jac, errors.mean_error_cov_b(averaging_time), jac)
     sigma = dict(zip(ANGLES, np.moveaxis(np.sqrt(var), -1, 0)))
     return {k: sigma[k] for k in ("latitude", "azimuth", "roll", "pitch")}
