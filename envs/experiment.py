@@ -371,17 +371,19 @@ class Simulation:
     vehicle: ParkedVehicle
 
     @classmethod
-    def of(cls, exp: Experiment, scenario: Scenario | None = None) -> Simulation:
+    def of(cls, exp: Experiment, scenario: Scenario | None = None, imu=None) -> Simulation:
         """Load the scenario and build the vehicle of ``exp`` (refusing a bad IMU, scenario, rate).
 
-        ``scenario``, if given, is used instead of loading ``exp.scenario`` (e.g. a day drawn by the gym env).
+        ``scenario``, if given, is used instead of loading ``exp.scenario`` (e.g. a day drawn by the gym env);
+        ``imu`` (an :class:`~ins_testbed.models.imu.ImuSpec`, or ``"ideal"``) instead of loading ``exp.imu``
+        (e.g. a spec read once by a Monte Carlo's driver and sent to its workers).
         """
         if scenario is None:
             scenario = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)
         vehicle = ParkedVehicle(
             exp.site,
             exp.mount,
-            exp.imu,
+            exp.imu if imu is None else imu,
             exp.timestep,
             exp.imu_rate_hz,
             seed=exp.seed,

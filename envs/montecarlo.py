@@ -2,18 +2,16 @@
 
 Each run ``i`` draws its latitude, azimuth and ground slope, and the seed of its IMU errors, from
 ``numpy.random.default_rng([seed, i])`` alone, so a run's result does not depend on which worker ran
-it or how many there were: results are bit-identical for any ``--jobs``.  An interruption (Ctrl-C,
-SIGTERM, an error) ends the worker processes at once, without waiting for the runs in flight.
+it or how many there were: results are bit-identical for any ``--jobs`` and on Ray (``--ray``).  The
+runs execute where an executor of :mod:`ins_testbed.envs.executors` puts them; an interruption (Ctrl-C,
+SIGTERM) ends the workers at once, without waiting for the runs in flight, and the runs already finished
+are kept (``outcomes`` of :func:`run_monte_carlo`).
 """
 
 from __future__ import annotations
 
 import math
-import os
-from concurrent.futures import ProcessPoolExecutor
-from contextlib import contextmanager
 from dataclasses import dataclass
-from multiprocessing import get_context
 
 import numpy as np
 
@@ -23,8 +21,9 @@ from ins_testbed.models.imu import resolve_imu
 from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .experiment import QUANTITIES, Experiment, Simulation, imu_errors, run_experiment, truth_attitude
-from .signals import worker_signals
+from .executors import LocalProcesses, in_order
+from .experiment import QUANTITIES, Experiment, Simulation, align_simulation, imu_errors, truth_attitude
+from .scenarios import ScenarioFile, read_scenario
 
 #: Averaging times of the grade comparison, s.
 GRADE_TIMES_S = (10.0, 30.0, 60.0, 120.0, 300.0, 600.0)
@@ -106,87 +105,69 @@ class MonteCarlo:
         )
 
 
-def _mp_context():
-    # fork: workers inherit the imported modules (no re-import per worker, and scripts need no
-    # __main__ guard); nothing MuJoCo-owned exists in the parent when the pool starts.
-    import multiprocessing
+@dataclass(frozen=True)
+class _Study:
+    """What every run of a Monte Carlo needs, sent to the workers once: the study, its IMU spec (or
+    ``"ideal"``) and its scenario file, read here (a file given by path need not exist on a cluster's nodes);
+    for the grade comparison, its averaging times (s)."""
 
-    return get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else get_context("spawn")
+    mc: MonteCarlo
+    imu: object
+    scenario: ScenarioFile
+    times: tuple | None = None
 
+    @classmethod
+    def of(cls, mc: MonteCarlo, times: tuple | None = None) -> _Study:
+        """The study's shared data, its IMU and scenario checked here (a scenario whose events fall outside
+        the run is refused once, before any run, not reported by every run)."""
+        study = cls(mc, resolve_imu(mc.imu) or "ideal", read_scenario(mc.scenario), times)
+        exp = mc.experiment(0)
+        study.scenario.draw(exp.settle + exp.duration, exp.seed)
+        return study
 
-def _worker_count(jobs: int) -> int:
-    """Worker processes for ``jobs`` (0: one per core), refusing a negative count."""
-    jobs = (os.cpu_count() or 1) if jobs == 0 else int(jobs)
-    if jobs < 1:
-        raise ValueError(f"jobs {jobs!r} must be >= 1 (or 0 for one per core)")
-    return jobs
-
-
-@contextmanager
-def _map_runs(fn, tasks: list, jobs: int, chunksize: int = 1):
-    """A context giving ``fn`` over ``tasks``, results in task order: in this process for one job, else on a
-    pool of ``min(jobs, len(tasks))`` worker processes.
-
-    Leaving the context by an exception (Ctrl-C, SIGTERM, an error in a run) ends the workers at once;
-    a pool's own ``shutdown`` would wait for the runs in flight, minutes or hours.
-    """
-    if jobs == 1:
-        yield map(fn, tasks)
-        return
-    pool = ProcessPoolExecutor(max_workers=min(jobs, len(tasks)), mp_context=_mp_context(), initializer=worker_signals)
-    try:
-        yield pool.map(fn, tasks, chunksize=chunksize)
-    except BaseException:
-        _end_workers(pool)
-        raise
-    finally:
-        pool.shutdown(wait=True, cancel_futures=True)
+    def simulation(self, exp: Experiment) -> Simulation:
+        """The simulation of one run's experiment, from the shared spec and scenario file (as ``Simulation.of``)."""
+        return Simulation.of(exp, self.scenario.draw(exp.settle + exp.duration, exp.seed), self.imu)
 
 
-def _end_workers(pool: ProcessPoolExecutor) -> None:
-    """Cancel the pool's pending runs and terminate its worker processes, waiting until they have ended.
-
-    ``ProcessPoolExecutor.terminate_workers`` does this from Python 3.14; before, the same steps on the
-    pool's process table.
-    """
-    terminate = getattr(pool, "terminate_workers", None)
-    procs = list((getattr(pool, "_processes", None) or {}).values())
-    if terminate is not None:
-        terminate()
-    else:
-        pool.shutdown(wait=False, cancel_futures=True)
-        for proc in procs:
-            if proc.is_alive():
-                proc.terminate()
-    for proc in procs:
-        proc.join()
+def _run_one(study: _Study, i: int) -> dict:
+    result, _ = align_simulation(study.simulation(study.mc.experiment(i)), keep_record=False)
+    return result
 
 
-def _run_one(args):
-    mc, i = args
-    result, _ = run_experiment(mc.experiment(i), keep_record=False)
-    return i, result
+def _collect(executor, fn, shared, indices, outcomes: dict, progress=None) -> None:
+    """Fill ``outcomes`` ``{index: result or RunFailure}`` as the executor's chunks finish."""
+    with executor.map(fn, shared, indices) as done:
+        for i, r in done:
+            outcomes[i] = r
+            if progress:
+                progress(1)
 
 
-def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None) -> list[dict]:
+def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None, executor=None, outcomes=None) -> list[dict]:
     """All runs' ``ins-testbed align --json`` objects, in run order.
 
     Parameters
     ----------
     jobs : int
-        Worker processes (0: one per core).
+        Worker processes (0: one per core), when no ``executor`` is given.
     progress : callable, optional
         Called with 1 after each finished run.
+    executor : LocalProcesses or RayCluster, optional
+        Where the runs execute (:mod:`ins_testbed.envs.executors`); default ``LocalProcesses(jobs)``.
+    outcomes : dict, optional
+        Filled with ``{run: result or RunFailure}`` as runs finish, so that a caller interrupted
+        (Ctrl-C, SIGTERM) keeps what was computed.
+
+    Raises
+    ------
+    RunsFailed
+        If a run failed (after its retries); the others finished, and the exception holds them.
     """
-    jobs = _worker_count(jobs)
-    tasks = [(mc, i) for i in range(mc.runs)]
-    results: list = [None] * mc.runs
-    with _map_runs(_run_one, tasks, jobs, chunksize=max(1, mc.runs // (8 * jobs))) as done:
-        for i, r in done:
-            results[i] = r
-            if progress:
-                progress(1)
-    return results
+    executor = executor if executor is not None else LocalProcesses(jobs)
+    outcomes = {} if outcomes is None else outcomes
+    _collect(executor, _run_one, _Study.of(mc), range(mc.runs), outcomes, progress)
+    return in_order(outcomes, mc.runs, lambda i: mc.experiment(i).seed)
 
 
 def statistics(results: list[dict]) -> dict:
@@ -224,11 +205,11 @@ def statistics(results: list[dict]) -> dict:
 # --------------------------------------------------------------------------------------------------
 # Grade comparison: accuracy against averaging time for every preset
 # --------------------------------------------------------------------------------------------------
-def _grade_one(args):
+def _grade_one(study: _Study, i: int):
     """Errors of latitude and azimuth for growing averaging windows of one long run."""
-    mc, i, times = args
+    mc, times = study.mc, GRADE_TIMES_S if study.times is None else study.times
     exp = mc.experiment(i)  # its duration is the longest of the times
-    rec = Simulation.of(exp).run()
+    rec = study.simulation(exp).run()
     az_t = truth_attitude(rec)[0]
     out = []
     for t in times:
@@ -242,19 +223,16 @@ def _grade_one(args):
         except ValueError:  # a bias larger than the Earth rate can put the estimate past the pole
             d_az = math.nan
         out.append((lat - exp.site.lat_rad, d_az))
-    return i, out
+    return out
 
 
-def _grade_errors(mc: MonteCarlo, times, jobs: int, progress=None) -> np.ndarray:
+def _grade_errors(mc: MonteCarlo, times, executor, progress=None) -> np.ndarray:
     """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, shape
     (runs, len(times), 2); NaN where the azimuth is undefined."""
-    errs = np.full((mc.runs, len(times), 2), np.nan)
-    with _map_runs(_grade_one, [(mc, i, tuple(times)) for i in range(mc.runs)], jobs) as done:
-        for i, e in done:
-            errs[i] = e
-            if progress:
-                progress(1)
-    return errs
+    study = _Study.of(mc, tuple(times))
+    outcomes: dict = {}
+    _collect(executor, _grade_one, study, range(mc.runs), outcomes, progress)
+    return np.array(in_order(outcomes, mc.runs, lambda i: mc.experiment(i).seed), dtype=float)
 
 
 def _grade_sigmas(imu: str, lat_deg: float, times) -> tuple[list[float], list[float]]:
@@ -292,6 +270,7 @@ def grade_comparison(
     timestep: float = 5e-3,
     seed: int = 0,
     progress=None,
+    executor=None,
 ) -> dict:
     """RMS latitude and azimuth errors (arcsec) against averaging time for each IMU preset, from
     ``runs`` simulated runs at ``lat_deg`` (random azimuth), beside the error model's prediction.
@@ -299,9 +278,10 @@ def grade_comparison(
     Returns ``{preset: {"times_s", "lat_rms", "az_rms", "lat_sigma", "az_sigma", "verdict"}}`` where
     the verdict reads the latitude RMS at the longest time: ``"better than 1 arcmin"``, ``"better
     than 1 deg"``, ``"worse than 1 deg"`` or ``"not at all"`` (RMS beyond 20 deg, where the
-    estimate carries no information about the place).
+    estimate carries no information about the place).  ``executor`` is where the runs execute
+    (default ``LocalProcesses(jobs)``, see :func:`run_monte_carlo`).
     """
-    jobs = _worker_count(jobs)
+    executor = executor if executor is not None else LocalProcesses(jobs)
     out = {}
     for name in presets:
         mc = MonteCarlo(
@@ -313,7 +293,7 @@ def grade_comparison(
             lat_range_deg=(lat_deg, lat_deg),
             max_slope_deg=0.0,
         )
-        errs = _grade_errors(mc, times, jobs, progress)
+        errs = _grade_errors(mc, times, executor, progress)
         lat_rms = np.sqrt(np.nanmean(errs[..., 0] ** 2, axis=0)) * ARCSEC_PER_RAD
         az_rms = np.sqrt(np.nanmean(errs[..., 1] ** 2, axis=0)) * ARCSEC_PER_RAD
         lat_sig, az_sig = _grade_sigmas(name, lat_deg, times)

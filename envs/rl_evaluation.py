@@ -20,6 +20,8 @@ reference policy the mean paired difference of returns with its standard error
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -101,6 +103,100 @@ def evaluate(env, policies: dict, seeds, progress=None) -> dict:
         if progress is not None:
             progress(seed)
     return rows
+
+
+@dataclass(frozen=True)
+class Evaluation:
+    """An evaluation to fan out over an executor (:mod:`ins_testbed.envs.executors`): each seed is one run,
+    its episodes (every policy in turn) played by a worker on its own environment.
+
+    Attributes
+    ----------
+    env_id : str
+        Registered environment id; ``env_kwargs`` its arguments.
+    policies : tuple of (str, str)
+        ``(name in the table, baseline name or model file)`` per policy.
+    seeds : tuple of int
+        The seeds; run ``i`` plays ``seeds[i]``.
+    """
+
+    env_id: str
+    env_kwargs: tuple
+    policies: tuple
+    seeds: tuple
+
+    @classmethod
+    def of(cls, env_id: str, env_kwargs: dict, policies: dict, seeds) -> Evaluation:
+        return cls(env_id, tuple(sorted(env_kwargs.items())), tuple(policies.items()), tuple(int(s) for s in seeds))
+
+
+def is_model_file(name: str) -> bool:
+    """Whether a ``--policy`` names a saved model (a ``.zip`` or an existing file) rather than a baseline."""
+    return name.endswith(".zip") or Path(name).is_file()
+
+
+def make_named_policy(name: str, env_id: str):
+    """The policy a ``--policy`` names: a saved model file, or a baseline with its tuned parameters for ``env_id``."""
+    if is_model_file(name):
+        from .rl_training import ModelPolicy
+
+        return ModelPolicy(name)
+    from .baselines import make_policy
+
+    return make_policy(name, env_id)
+
+
+#: A worker's environment and policies of the last evaluation it ran: ``{Evaluation: (env, policies)}``.
+_WORKER_SETUP: dict = {}
+
+
+def _setup(ev: Evaluation):
+    if ev not in _WORKER_SETUP:
+        import gymnasium as gym
+
+        import ins_testbed
+
+        for env, _ in _WORKER_SETUP.values():
+            env.close()
+        _WORKER_SETUP.clear()
+        ins_testbed.register_envs()
+        policies = {key: make_named_policy(name, ev.env_id) for key, name in ev.policies}
+        _WORKER_SETUP[ev] = (gym.make(ev.env_id, **dict(ev.env_kwargs)), policies)
+    return _WORKER_SETUP[ev]
+
+
+def _evaluate_seed(ev: Evaluation, i: int) -> dict:
+    """Every policy of ``ev`` on its seed ``i`` (as :func:`evaluate` does seed by seed): ``{name: row}``."""
+    env, policies = _setup(ev)
+    rows = evaluate(env, policies, [ev.seeds[i]])
+    return {name: r[0] for name, r in rows.items()}
+
+
+def evaluate_on(executor, ev: Evaluation, outcomes: dict | None = None) -> dict:
+    """:func:`evaluate` of ``ev``'s policies on its seeds, the seeds fanned out over ``executor``: rows by
+    policy name, in seed order, the same as :func:`evaluate` in one process to the last bit.
+
+    ``outcomes``, if given, is filled ``{run: {name: row} or RunFailure}`` as seeds finish (kept by a caller
+    that is interrupted).  Raises :class:`~ins_testbed.envs.executors.RunsFailed` (naming each failed seed)
+    if a seed failed; the exception holds the seeds that finished.
+    """
+    from .executors import in_order
+
+    outcomes = {} if outcomes is None else outcomes
+    try:
+        with executor.map(_evaluate_seed, ev, range(len(ev.seeds))) as done:
+            for i, r in done:
+                outcomes[i] = r
+    finally:
+        for env, _ in _WORKER_SETUP.values():  # this process's own, when it ran seeds itself
+            env.close()
+        _WORKER_SETUP.clear()
+    return rows_by_policy(ev, in_order(outcomes, len(ev.seeds), lambda i: ev.seeds[i]))
+
+
+def rows_by_policy(ev: Evaluation, per_seed: list) -> dict:
+    """``{name: [row per seed]}`` from the per-seed ``{name: row}`` of :func:`_evaluate_seed`."""
+    return {key: [r[key] for r in per_seed] for key, _ in ev.policies}
 
 
 def _se(x: np.ndarray) -> float:

@@ -292,6 +292,34 @@ def _free_seats(events: list) -> list:
     return kept
 
 
+@dataclass(frozen=True)
+class ScenarioFile:
+    """A scenario file read and parsed, not yet drawn for a run: what a cluster's workers get instead of a
+    path that may not exist on their machine (:meth:`draw` checks and builds it exactly as
+    :func:`load_scenario` does)."""
+
+    path: Path
+    data: dict
+
+    def draw(self, duration: float, seed: int = 0) -> Scenario:
+        """The scenario for a run of ``duration`` s (settling included) with the seed ``seed``."""
+        return _draw(self.path, self.data, duration, seed)
+
+
+def read_scenario(name_or_path: str) -> ScenarioFile:
+    """Read and parse a preset (``calm``, ``engine-idle``, ``windy``, ``busy``, ``mixed``) or a TOML file."""
+    path = presets.resolve(name_or_path, PRESET_DIR, "scenario")
+    try:
+        data = tomllib.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        raise ValueError(f"scenario file {path} does not exist") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise ValueError(f"cannot read scenario file {path}: {exc}") from None
+    except tomllib.TOMLDecodeError as exc:
+        raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+    return ScenarioFile(path, data)
+
+
 def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario:
     """Load a preset (``calm``, ``engine-idle``, ``windy``, ``busy``, ``mixed``) or a TOML file.
 
@@ -305,15 +333,11 @@ def load_scenario(name_or_path: str, duration: float, seed: int = 0) -> Scenario
         Seed for the random arrivals (deterministic for a given seed).
     """
     duration = check_run_length("run length", duration)
-    path = presets.resolve(name_or_path, PRESET_DIR, "scenario")
-    try:
-        data = tomllib.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
-        raise ValueError(f"scenario file {path} does not exist") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise ValueError(f"cannot read scenario file {path}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
-        raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+    return read_scenario(name_or_path).draw(duration, seed)
+
+
+def _draw(path: Path, data: dict, duration: float, seed: int) -> Scenario:
+    duration = check_run_length("run length", duration)
     known = set(_FIXED) | {"description", "random"}
     unknown = set(data) - known
     if unknown:

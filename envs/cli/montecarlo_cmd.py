@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from pathlib import Path
 
 from ..windows import WINDOWS
@@ -17,6 +18,7 @@ from ._args import (
     settle_s,
     timestep_s,
 )
+from ._cluster import add_ray_option, executor
 from ._json import dumps
 from ._paths import out_file, out_folder
 
@@ -62,6 +64,7 @@ def add_parser(sub) -> None:
         help="alignment window (default all)",
     )
     p.add_argument("--jobs", type=job_count, default=0, help="worker processes (default 0: one per core)")
+    add_ray_option(p)
     p.add_argument("--seed", type=seed, default=0, help="base seed (default 0)")
     p.add_argument("--out", default="out/montecarlo", help="folder for the CSV and PNG files (default out/montecarlo)")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
@@ -80,33 +83,75 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     out = _check(args)
+    where = executor(args)
     if args.imu == "all":
-        return _grades(args, out)
+        return _grades(args, out, where)
+    from ..executors import RunsFailed
     from ..montecarlo import run_monte_carlo, statistics
     from ..progress import progress_bar
     from ..report.tables import monte_carlo_table
 
     mc = _monte_carlo(args)
-    with progress_bar(mc.runs, "runs", disable=args.json, unit="run") as bar:
-        results = run_monte_carlo(mc, jobs=args.jobs, progress=bar)
+    outcomes: dict = {}
+    failures: list = []
+    try:
+        with progress_bar(mc.runs, "runs", disable=args.json, unit="run") as bar:
+            results = run_monte_carlo(mc, progress=bar, executor=where, outcomes=outcomes)
+        runs = list(range(mc.runs))
+    except RunsFailed as exc:  # the other runs finished: their results are written, the failures named
+        failures, runs, results = exc.failures, list(exc.finished), list(exc.finished.values())
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep what was computed, then end as interrupted
+        _write_partial(out, mc, outcomes)
+        raise
+    for failure, run_seed in failures:
+        print(f"ins-testbed montecarlo: {failure.describe(run_seed)}", file=sys.stderr)
+    if not results:
+        raise ValueError(f"all {mc.runs} runs failed")
     stats = statistics(results)
-    written = _write_files(out, mc, results, stats)
+    written = _write_files(out, mc, results, stats, runs)
     if args.rrd is not None:
         _record_run(args, mc)
     if args.json:
-        print(dumps({"imu": mc.imu, "runs": mc.runs, "stats": stats}))
-        return 0
+        obj = {"imu": mc.imu, "runs": mc.runs, "stats": stats}
+        if failures:
+            obj["finished"] = len(results)
+            obj["failed"] = [{"run": f.index, "seed": s, "error": f.error} for f, s in failures]
+        print(dumps(obj))
+        return 1 if failures else 0
     print(monte_carlo_table(mc, stats))
     print("\n".join(f"wrote {path}" for path in written))
     if args.rrd is not None:
         print(f"wrote {args.rrd} (run {_rrd_run(args)})")
-    return 0
+    if failures:
+        print(f"ins-testbed montecarlo: {len(failures)} of {mc.runs} runs failed", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def _write_partial(out: Path, mc, outcomes: dict) -> None:
+    """After an interruption: the files of the runs that finished, and a line saying how many did."""
+    from ..executors import RunFailure
+    from ..montecarlo import statistics
+
+    finished = {i: r for i, r in sorted(outcomes.items()) if not isinstance(r, RunFailure)}
+    if not finished:
+        print(f"ins-testbed montecarlo: 0 of {mc.runs} runs finished: nothing written", file=sys.stderr)
+        return
+    results = list(finished.values())
+    written = _write_files(out, mc, results, statistics(results), list(finished))
+    print(
+        f"ins-testbed montecarlo: {len(results)} of {mc.runs} runs finished: wrote {', '.join(map(str, written))}",
+        file=sys.stderr,
+    )
 
 
 def _check(args) -> Path:
     """Refuse bad options before any run starts, naming them; the output folder (checked, not yet created)."""
     if args.jobs < 0:
         raise ValueError(f"--jobs {args.jobs} must be >= 0 (0: one per core)")
+    if args.ray is not None:
+        from ..executors import require_ray
+
+        require_ray()
     check_run(args.settle, args.duration, args.timestep)
     out = out_folder("--out", args.out)
     if args.rrd_run is not None and args.rrd is None:
@@ -154,15 +199,15 @@ def _monte_carlo(args):
     return mc
 
 
-def _write_files(out: Path, mc, results: list[dict], stats: dict) -> tuple[Path, Path, Path]:
-    """runs.csv, stats.csv and errors.png in ``out`` (created)."""
+def _write_files(out: Path, mc, results: list[dict], stats: dict, runs: list) -> tuple[Path, Path, Path]:
+    """runs.csv, stats.csv and errors.png in ``out`` (created), for the runs ``runs`` (indices), their ``results``."""
     from ..report import files, plots
 
     out.mkdir(parents=True, exist_ok=True)
     runs_csv, stats_csv, errors_png = out / "runs.csv", out / "stats.csv", out / "errors.png"
-    files.write_runs_csv(results, runs_csv)
+    files.write_runs_csv(results, runs_csv, runs)
     files.write_stats_csv(stats, stats_csv)
-    title = f"Monte Carlo: {mc.runs} runs, IMU {mc.imu}, {mc.duration:g} s averaging"
+    title = f"Monte Carlo: {len(results)} runs, IMU {mc.imu}, {mc.duration:g} s averaging"
     plots.save(plots.errors_figure(results, stats, title), errors_png)
     return runs_csv, stats_csv, errors_png
 
@@ -179,7 +224,7 @@ def _record_run(args, mc) -> None:
         record_experiment(exp, args.rrd, progress=bar, kind="montecarlo")
 
 
-def _grades(args, out: Path) -> int:
+def _grades(args, out: Path, where) -> int:
     from ins_testbed.models.imu import list_presets
 
     from ..montecarlo import grade_comparison
@@ -189,8 +234,22 @@ def _grades(args, out: Path) -> int:
     presets = list_presets()
     runs = args.runs if args.runs != 100 else 20
     lat = args.lat_range[0] if args.lat_range else 50.0
-    with progress_bar(runs * len(presets), "runs", disable=args.json, unit="run") as bar:
-        grades = grade_comparison(presets, runs, lat_deg=lat, jobs=args.jobs, seed=args.seed, progress=bar)
+    finished = [0]
+    try:
+        with progress_bar(runs * len(presets), "runs", disable=args.json, unit="run") as bar:
+
+            def advance(n):
+                finished[0] += n
+                bar(n)
+
+            grades = grade_comparison(presets, runs, lat_deg=lat, seed=args.seed, progress=advance, executor=where)
+    except KeyboardInterrupt:
+        print(
+            f"ins-testbed montecarlo: {finished[0]} of {runs * len(presets)} runs finished: nothing written "
+            "(the grade table needs every run)",
+            file=sys.stderr,
+        )
+        raise
     out.mkdir(parents=True, exist_ok=True)
     plots.save(plots.grades_figure(grades, lat), out / "grades.png")
     files.write_grades_csv(grades, out / "grades.csv")

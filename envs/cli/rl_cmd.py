@@ -10,9 +10,11 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
-from ._args import positive_int, seed
+from ._args import job_count, positive_int, seed
+from ._cluster import add_ray_option, executor
 
 #: ``--policy all``: every baseline, in the order the table lists them.
 ALL = "all"
@@ -49,6 +51,10 @@ def add_parser(sub) -> None:
     e.add_argument("--seed-start", type=seed, default=1_000_000, help="first seed, >= 1000000 (default 1000000)")
     e.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     e.add_argument("--out", default=None, metavar="DIR", help="write episodes.csv and summary.json there")
+    e.add_argument(
+        "--jobs", type=job_count, default=1, help="worker processes playing whole seeds (default 1; 0: one per core)"
+    )
+    add_ray_option(e)
     e.set_defaults(func=run_evaluate)
 
     t = rl.add_parser(
@@ -129,28 +135,17 @@ def _make_env(args):
         raise ValueError(f"--env-arg: {exc}") from None
 
 
-def _is_file(name: str) -> bool:
-    return name.endswith(".zip") or Path(name).is_file()
-
-
 def _key(name: str) -> str:
     """The name a policy goes by in the table: a baseline's name, a model file's stem."""
-    return Path(name).stem if _is_file(name) else name
+    from ..rl_evaluation import is_model_file
 
-
-def _policy(name: str, env_id: str):
-    from ..baselines import make_policy
-
-    if _is_file(name):
-        from ..rl_training import ModelPolicy
-
-        return ModelPolicy(name)
-    return make_policy(name, env_id)
+    return Path(name).stem if is_model_file(name) else name
 
 
 def run_evaluate(args) -> int:
     from ..baselines import BASELINES
-    from ..rl_evaluation import EPISODE_COLUMNS, check_seeds, evaluate, summarize
+    from ..executors import RunsFailed
+    from ..rl_evaluation import Evaluation, check_seeds, evaluate_on, make_named_policy, rows_by_policy
 
     seeds = check_seeds(args.seed_start, args.episodes, "eval")
     names = []
@@ -158,15 +153,54 @@ def run_evaluate(args) -> int:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
     if _key(args.reference) not in map(_key, names):
         names.append(args.reference)
-    policies = {_key(n): _policy(n, args.env) for n in names}
+    policies = {_key(n): make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
     ref_name = _key(args.reference)
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
-    env, kwargs = _make_env(args)
-    rows = evaluate(env, policies, seeds)
+    if args.ray is not None:
+        from ..executors import require_ray
+
+        require_ray()
+    where = executor(args)
+    env, kwargs = _make_env(args)  # refuses a bad id or argument before any episode
     env.close()
-    summary = {
+    ev = Evaluation.of(args.env, kwargs, {_key(n): n for n in names}, seeds)
+    outcomes: dict = {}
+    failures: list = []
+    try:
+        rows = evaluate_on(where, ev, outcomes)
+    except RunsFailed as exc:  # the other seeds finished: summarised and written, the failures named
+        failures, rows = exc.failures, rows_by_policy(ev, list(exc.finished.values()))
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the seeds that finished, then end as interrupted
+        finished = [r for _, r in sorted(outcomes.items()) if isinstance(r, dict)]
+        said = f"ins-testbed rl evaluate: {len(finished)} of {len(seeds)} seeds finished"
+        if finished and out is not None:
+            rows = rows_by_policy(ev, finished)
+            _write_evaluation(out, rows, _summary(args, kwargs, seeds, ref_name, policies, rows))
+            said += f": wrote {out / 'episodes.csv'}, {out / 'summary.json'}"
+        print(said, file=sys.stderr)
+        raise
+    for failure, seed_of_run in failures:
+        print(f"ins-testbed rl evaluate: {failure.describe(seed_of_run)}", file=sys.stderr)
+    if not rows[ref_name]:
+        raise ValueError(f"all {len(seeds)} seeds failed")
+    summary = _summary(args, kwargs, seeds, ref_name, policies, rows)
+    if out is not None:
+        _write_evaluation(out, rows, summary)
+    if args.json:
+        print(json.dumps(summary, indent=2))
+    else:
+        print(format_table(summary))
+    if failures:
+        print(f"ins-testbed rl evaluate: {len(failures)} of {len(seeds)} seeds failed", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def _summary(args, kwargs, seeds, ref_name, policies, rows) -> dict:
+    from ..rl_evaluation import summarize
+
+    return {
         "env": args.env,
         "env_kwargs": kwargs,
         "seeds": [seeds.start, seeds.stop - 1],
@@ -176,19 +210,19 @@ def run_evaluate(args) -> int:
             for n, r in rows.items()
         },
     }
-    if out is not None:
-        out.mkdir(parents=True, exist_ok=True)
-        with open(out / "episodes.csv", "w", newline="", encoding="utf-8") as fh:
-            w = csv.DictWriter(fh, fieldnames=EPISODE_COLUMNS)
-            w.writeheader()
-            for r in rows.values():
-                w.writerows(r)
-        (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
-    if args.json:
-        print(json.dumps(summary, indent=2))
-    else:
-        print(format_table(summary))
-    return 0
+
+
+def _write_evaluation(out: Path, rows: dict, summary: dict) -> None:
+    """episodes.csv and summary.json in ``out`` (created)."""
+    from ..rl_evaluation import EPISODE_COLUMNS
+
+    out.mkdir(parents=True, exist_ok=True)
+    with open(out / "episodes.csv", "w", newline="", encoding="utf-8") as fh:
+        w = csv.DictWriter(fh, fieldnames=EPISODE_COLUMNS)
+        w.writeheader()
+        for r in rows.values():
+            w.writerows(r)
+    (out / "summary.json").write_text(json.dumps(summary, indent=2) + "\n", encoding="utf-8")
 
 
 def format_table(summary: dict) -> str:

@@ -16,15 +16,16 @@ from ins_testbed.align import paper
 from . import plots
 
 
-def write_runs_csv(results: list[dict], path: Path) -> None:
-    """Monte Carlo: one row per run, its place and seed, its errors and predicted 1-sigmas (arcsec)."""
+def write_runs_csv(results: list[dict], path: Path, runs=None) -> None:
+    """Monte Carlo: one row per run, its place and seed, its errors and predicted 1-sigmas (arcsec); ``runs``:
+    the run index of each result (default 0, 1, ...; some are missing after an interruption)."""
     quantities = [key.removesuffix("_arcsec") for key in results[0]["error"]]
     fields = ["run", "lat_deg", "azimuth_deg", "slope_pitch_deg", "slope_roll_deg", "seed"]
     fields += [f"error_{q}_arcsec" for q in quantities] + [f"sigma_{q}_arcsec" for q in quantities]
     with open(path, "w", newline="") as fh:
         w = csv.writer(fh)
         w.writerow(fields)
-        for i, r in enumerate(results):
+        for i, r in zip(range(len(results)) if runs is None else runs, results):
             s = r["scenario"]
             w.writerow(
                 [

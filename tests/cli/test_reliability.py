@@ -34,7 +34,7 @@ def _simulated(*args, **kwargs):
 def no_simulation(monkeypatch):
     """Any simulation (one run, a Monte Carlo's pool, allan's record) fails the test."""
     monkeypatch.setattr(experiment.Simulation, "run", _simulated)
-    monkeypatch.setattr(montecarlo, "_map_runs", _simulated)
+    monkeypatch.setattr(montecarlo, "_collect", _simulated)
 
 
 def refused(capsys, argv) -> str:
@@ -237,7 +237,8 @@ def test_sigterm_finishes_the_recording_and_ends_the_workers(tmp_path, verify_rr
         if p.poll() is None:
             p.kill()
     assert p.returncode == 143, err
-    assert err == f"ins-testbed {argv[0]}: terminated\n"
+    said = f"ins-testbed {argv[0]}: 0 of 4 runs finished: nothing written\n" if argv[0] == "montecarlo" else ""
+    assert err == f"{said}ins-testbed {argv[0]}: terminated\n"
     assert not _alive(children), [c.pid for c in _alive(children)]
     if "--rrd" in argv:
         verify_rrd(rrd)
@@ -262,11 +263,10 @@ def test_workers_are_ended_when_the_parent_is_interrupted(monkeypatch):
     assert len(seen[0]) >= 2 and not _alive(seen[0])
 
 
-def _short_first_run(args):
-    mc, i = args
+def _short_first_run(study, i):
     if i == 0:
-        return i, {}
-    return i, montecarlo.run_experiment(mc.experiment(i))[0]  # long: ended with the pool
+        return {}
+    return montecarlo.align_simulation(study.simulation(study.mc.experiment(i)))[0]  # long: ended with the pool
 
 
 # ---- 5. input that was silently ignored ------------------------------------------------------------------
