@@ -256,6 +256,25 @@ def _remote_chunk(ray):
     return _REMOTE["chunk"]
 
 
+@contextmanager
+def _signals_held():
+    """Within the block, SIGINT and SIGTERM are only noted (the list yielded), the previous handlers restored
+    after it: an interrupt raised inside Ray's wait could be lost there, leaving the driver waiting for ever."""
+    held: list = []
+    if threading.current_thread() is not threading.main_thread():
+        yield held
+        return
+    previous = {s: signal.signal(s, lambda signum, frame: held.append(signum)) for s in _HELD}
+    try:
+        yield held
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler if handler is not None else signal.SIG_DFL)
+
+
+_HELD = (signal.SIGINT, signal.SIGTERM)
+
+
 class RayCluster:
     """Runs on Ray: ``address`` ``"local"`` (or None) starts a local instance with ``cpus`` CPUs (default: this
     machine's cores) for the map and shuts it down after; ``"auto"``, ``host:port`` or ``ray://host:port``
@@ -322,8 +341,10 @@ class RayCluster:
     def _stream(ray, tasks: dict, tries: int):
         pending = list(tasks)
         while pending:
-            # a short timeout: Ctrl-C and SIGTERM are handled between waits
-            done, pending = ray.wait(pending, num_returns=1, timeout=0.5)
+            with _signals_held() as held:  # a short wait: Ctrl-C and SIGTERM are acted on between waits
+                done, pending = ray.wait(pending, num_returns=1, timeout=0.5)
+            for signum in held:
+                signal.raise_signal(signum)  # now, in this frame, by the handler the command set
             for ref in done:
                 try:
                     pairs = ray.get(ref)

@@ -146,12 +146,14 @@ def make_named_policy(name: str, env_id: str):
     return make_policy(name, env_id)
 
 
-#: A worker's environment and policies of the last evaluation it ran: ``{Evaluation: (env, policies)}``.
+#: A worker's environment and policies of the last evaluation it ran: ``{repr(Evaluation): (env, policies)}``.
 _WORKER_SETUP: dict = {}
 
 
 def _setup(ev: Evaluation):
-    if ev not in _WORKER_SETUP:
+    """This process's environment and policies for ``ev``, made once (keyed by its text: an argument may be a dict)."""
+    key = repr(ev)
+    if key not in _WORKER_SETUP:
         import gymnasium as gym
 
         import ins_testbed
@@ -161,8 +163,8 @@ def _setup(ev: Evaluation):
         _WORKER_SETUP.clear()
         ins_testbed.register_envs()
         policies = {key: make_named_policy(name, ev.env_id) for key, name in ev.policies}
-        _WORKER_SETUP[ev] = (gym.make(ev.env_id, **dict(ev.env_kwargs)), policies)
-    return _WORKER_SETUP[ev]
+        _WORKER_SETUP[key] = (gym.make(ev.env_id, **dict(ev.env_kwargs)), policies)
+    return _WORKER_SETUP[key]
 
 
 def _evaluate_seed(ev: Evaluation, i: int) -> dict:

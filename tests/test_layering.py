@@ -156,3 +156,30 @@ def test_computation_modules_load_no_matplotlib():
         if target.split(".")[0] == "matplotlib" and path.parts[:2] not in (("envs", "report"), ("envs", "cli"))
     ]
     assert not bad, bad
+
+
+def test_ray_is_loaded_only_by_the_ray_executor(tmp_path):
+    """Ray (the optional cluster extra) is imported in one place, inside :class:`RayCluster`'s methods: the
+    library, its command line and a Monte Carlo on local processes never load it."""
+    bad = [
+        f"{path}: {target}"
+        for _, path, target, _ in _all_imports()
+        if target.split(".")[0] == "ray" and path.as_posix() != "envs/executors.py"
+    ]
+    assert not bad, bad
+    top_level = [
+        node
+        for node in ast.parse((ROOT / "envs" / "executors.py").read_text(encoding="utf-8")).body
+        if isinstance(node, ast.Import | ast.ImportFrom) and any(a.name.split(".")[0] == "ray" for a in node.names)
+    ]
+    assert not top_level
+    out = _fresh(
+        "import sys\n"
+        f"OUT = {str(tmp_path)!r}\n"
+        "import ins_testbed, ins_testbed.envs.executors, ins_testbed.envs.montecarlo, ins_testbed.envs.rl_evaluation\n"
+        "from ins_testbed.envs.cli import build_parser, main\n"
+        "build_parser()\n"
+        "main(['montecarlo', '--runs', '2', '--jobs', '2', '--duration', '1', '--settle', '0', '--out', OUT])\n"
+        "print('ray' in sys.modules)"
+    )
+    assert out.strip().splitlines()[-1] == "False", out

@@ -1,0 +1,177 @@
+"""Issue 14: ``--ray`` gives results identical, byte for byte, to local processes; a run that raises is
+reported by its index and seed while the others finish; Ctrl-C keeps the finished runs and leaves no process.
+
+One local Ray instance with 2 CPUs serves the in-process tests of this module (started once: it takes
+10-20 s on a loaded machine); the Ctrl-C test starts its own, through the command, as a user would.  The
+references are computed by the command in fresh processes, with ``--jobs 1`` and ``--jobs 2``.
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import json
+import os
+import pty
+import re
+import signal
+import struct
+import subprocess
+import sys
+import termios
+import threading
+import time
+from pathlib import Path
+
+import pytest
+
+from ins_testbed.envs.cli import main
+from ins_testbed.envs.executors import FAIL_RUNS_ENV, HANG_RUNS_ENV
+from ins_testbed.envs.montecarlo import MonteCarlo
+
+ray = pytest.importorskip("ray", reason='the cluster extra is not installed (pip install -e ".[cluster]")')
+pytestmark = pytest.mark.xdist_group("ray")
+
+EXE = str(Path(sys.executable).with_name("ins-testbed"))
+RUNS = 16
+MC = ["montecarlo", "--imu", "tactical-mems", "--runs", str(RUNS), "--duration", "5", "--settle", "1", "--seed", "4"]
+RL = [
+    "rl",
+    "evaluate",
+    "--env",
+    "InsTestbed/AlignTiming-calm-v1",
+    "--env-arg",
+    "max_time_s=2",
+    "--env-arg",
+    "settle_s=1",
+    "--policy",
+    "shoe",
+    "--policy",
+    "random",
+    "--episodes",
+    "6",
+]
+
+
+@pytest.fixture(scope="module")
+def local_ray():
+    """A local Ray instance with 2 CPUs for this module's in-process tests (the commands use it as it is)."""
+    ray.init(num_cpus=2, include_dashboard=False, log_to_driver=False)
+    yield
+    ray.shutdown()
+
+
+def _files(folder: Path) -> dict:
+    return {p.name: p.read_bytes() for p in sorted(folder.iterdir()) if p.suffix in (".csv", ".json")}
+
+
+def _command(argv, out: Path) -> tuple[str, dict]:
+    """``ins-testbed argv --json --out out`` in a fresh process: (stdout, {csv/json file: bytes})."""
+    p = subprocess.run([EXE, *argv, "--json", "--out", str(out)], capture_output=True, text=True, timeout=600)
+    assert p.returncode == 0, p.stderr
+    return p.stdout, _files(out)
+
+
+@pytest.fixture(scope="module")
+def montecarlo_reference(tmp_path_factory):
+    """The Monte Carlo's JSON and files with ``--jobs 1``, checked equal to ``--jobs 2``."""
+    root = tmp_path_factory.mktemp("mc")
+    one = _command([*MC, "--jobs", "1"], root / "jobs1")
+    assert _command([*MC, "--jobs", "2"], root / "jobs2") == one
+    return one
+
+
+def test_montecarlo_on_ray_is_byte_identical_to_local_processes(local_ray, montecarlo_reference, tmp_path, capsys):
+    assert main([*MC, "--ray", "--json", "--out", str(tmp_path)]) == 0
+    text, files = montecarlo_reference
+    assert capsys.readouterr().out == text
+    assert _files(tmp_path) == files and set(files) == {"runs.csv", "stats.csv"}
+
+
+def test_rl_evaluate_on_ray_is_byte_identical_to_one_and_two_processes(local_ray, tmp_path, capsys):
+    one = _command([*RL, "--jobs", "1"], tmp_path / "jobs1")
+    assert _command([*RL, "--jobs", "2"], tmp_path / "jobs2") == one
+    assert main([*RL, "--ray", "--json", "--out", str(tmp_path / "ray")]) == 0
+    assert (capsys.readouterr().out, _files(tmp_path / "ray")) == one
+
+
+def test_a_failing_run_is_reported_by_seed_and_the_others_finish(
+    local_ray, montecarlo_reference, tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setenv(FAIL_RUNS_ENV, "3,12")
+    assert main([*MC, "--ray", "--json", "--out", str(tmp_path)]) == 1
+    out, err = capsys.readouterr()
+    mc = MonteCarlo(imu="tactical-mems", runs=RUNS, duration=5.0, settle=1.0, seed=4)
+    for i in (3, 12):
+        line = f"ins-testbed montecarlo: run {i} (seed {mc.experiment(i).seed}) failed after 2 tries: RuntimeError:"
+        assert line in err, err
+    result = json.loads(out)
+    assert result["finished"] == RUNS - 2 and [f["run"] for f in result["failed"]] == [3, 12]
+    # the runs that finished are those of the full Monte Carlo, row for row
+    rows = (tmp_path / "runs.csv").read_text().splitlines()
+    full = montecarlo_reference[1]["runs.csv"].decode().splitlines()
+    assert rows == [full[0]] + [full[1 + i] for i in range(RUNS) if i not in (3, 12)]
+
+
+def _descendants(pid: int) -> list:
+    import psutil
+
+    return psutil.Process(pid).children(recursive=True)
+
+
+@pytest.mark.parametrize(
+    "signum, status, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
+)
+def test_ctrl_c_keeps_the_finished_runs_and_leaves_no_process(montecarlo_reference, tmp_path, signum, status, word):
+    """In a terminal (a pty, so the progress bar is drawn): runs 8 and up hang (a test hook); once the bar
+    stops short of the end, Ctrl-C (or SIGTERM, which ``ray.init`` would make exit at once).  The command
+    writes the finished runs, says how many, and shuts Ray down."""
+    psutil = pytest.importorskip("psutil")
+    env = {**os.environ, HANG_RUNS_ENV: ",".join(str(i) for i in range(8, RUNS))}
+    master, slave = pty.openpty()
+    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a terminal's size: tqdm draws
+    argv = [EXE, *MC, "--ray", "--jobs", "2", "--out", str(tmp_path)]
+    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=slave, env=env, text=True)
+    os.close(slave)
+    seen: list[str] = []
+
+    def read():
+        try:
+            while chunk := os.read(master, 4096):
+                seen.append(chunk.decode(errors="replace"))
+        except OSError:  # the command ended: its side of the pty is closed
+            pass
+
+    reader = threading.Thread(target=read, daemon=True)
+    reader.start()
+    try:
+        finished, steady_since, deadline = 0, time.monotonic(), time.monotonic() + 300
+        while time.monotonic() - steady_since < 3.0 or finished == 0:  # the bar stands still
+            assert p.poll() is None and time.monotonic() < deadline, "".join(seen)
+            counts = re.findall(rf"(\d+)/{RUNS} run", "".join(seen))
+            if counts and int(counts[-1]) != finished:
+                finished, steady_since = int(counts[-1]), time.monotonic()
+            time.sleep(0.2)
+        procs = _descendants(p.pid)
+        assert any("raylet" in " ".join(q.cmdline()) for q in procs)
+        p.send_signal(signum)
+        try:
+            p.wait(timeout=120)
+        except subprocess.TimeoutExpired:
+            pytest.fail(f"still running 120 s after signal {signum}: " + "".join(seen)[-2000:])
+    finally:
+        if p.poll() is None:
+            p.kill()
+    reader.join(timeout=10)
+    err = "".join(seen)
+    assert p.returncode == status, err
+    said = re.search(rf"(\d+) of {RUNS} runs finished: wrote", err)
+    assert said and int(said.group(1)) >= finished >= 1, err  # the bar is redrawn at most every 0.1 s
+    finished = int(said.group(1))
+    assert f"ins-testbed montecarlo: {word}" in err
+    with open(tmp_path / "runs.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    full = list(csv.reader(montecarlo_reference[1]["runs.csv"].decode().splitlines()))
+    assert len(rows) == 1 + finished and all(row == full[1 + int(row[0])] for row in rows[1:])
+    gone, alive = psutil.wait_procs(procs, timeout=30)
+    assert not alive, [(q.pid, q.cmdline()) for q in alive]
