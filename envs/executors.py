@@ -20,7 +20,7 @@ in run order whatever finished first (:func:`in_order`).  A run that raises is t
 worker or node is lost is resubmitted by Ray (``max_retries``, ``retry_exceptions``) and, that failing too,
 its runs are reported as failed.  Leaving the context by an exception (Ctrl-C, SIGTERM, an error) ends the
 work at once: the pool's workers are terminated, the Ray tasks cancelled, and a Ray instance the executor
-started is shut down (so is it after a normal end).
+started is shut down (after a normal end, by ``close()`` or leaving ``with executor:``).
 
 Test hooks, for the test suite only: the environment variables :data:`FAIL_RUNS_ENV` and
 :data:`HANG_RUNS_ENV`, comma-separated run indices read by the driver when a map starts, make those runs
@@ -200,6 +200,15 @@ class LocalProcesses:
         self.jobs = worker_count(jobs)
         self.retries = int(retries)
 
+    def __enter__(self) -> LocalProcesses:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Nothing to end: a pool lives only within its map."""
+
     @property
     def workers(self) -> int:
         return self.jobs
@@ -277,15 +286,17 @@ _HELD = (signal.SIGINT, signal.SIGTERM)
 
 class RayCluster:
     """Runs on Ray: ``address`` ``"local"`` (or None) starts a local instance with ``cpus`` CPUs (default: this
-    machine's cores) for the map and shuts it down after; ``"auto"``, ``host:port`` or ``ray://host:port``
-    connect to a running cluster.  If Ray is already initialised in this process, the map uses it as it is
-    and leaves it running.
+    machine's cores); ``"auto"``, ``host:port`` or ``ray://host:port`` connect to a running cluster.  Ray is
+    started (or connected) at the first map and kept for the next ones (the grade comparison maps once per
+    IMU); :meth:`close`, or leaving ``with RayCluster(...)``, shuts it down, as does an interruption.  If Ray
+    is already initialised in this process, the maps use it as it is and leave it running.
     """
 
     def __init__(self, address: str | None = "local", cpus: int | None = None, retries: int = 1):
         self.address = address or "local"
         self.cpus = cpus
         self.retries = int(retries)
+        self._started = False
         if cpus is not None and self.address != "local":
             raise ValueError(f"--jobs {cpus} sets the CPUs of a local Ray instance: not with --ray {self.address}")
 
@@ -297,10 +308,22 @@ class RayCluster:
             return max(1, int(ray.cluster_resources().get("CPU", 1)))
         return self.cpus or os.cpu_count() or 1
 
-    def _start(self, ray) -> bool:
-        """Start or connect Ray unless it is up; True if this call did (so the map shuts it down)."""
+    def __enter__(self) -> RayCluster:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Shut Ray down if this executor started or connected it (a local instance's processes end)."""
+        if self._started:
+            self._started = False
+            require_ray().shutdown()
+
+    def _start(self, ray) -> None:
+        """Start or connect Ray unless it is up (then :meth:`close` shuts it down)."""
         if ray.is_initialized():
-            return False
+            return
         main = threading.current_thread() is threading.main_thread()
         previous = signal.getsignal(signal.SIGTERM) if main else None
         kwargs = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING}
@@ -314,14 +337,14 @@ class RayCluster:
         finally:
             if main:  # ray.init makes SIGTERM exit the process: give it back to sigterm_as_interrupt
                 signal.signal(signal.SIGTERM, previous if previous is not None else signal.SIG_DFL)
-        return True
+        self._started = True
 
     @contextmanager
     def map(self, fn, shared, indices: Iterable[int]) -> Iterator[Iterator[tuple[int, object]]]:
         """A context giving ``(index, outcome)`` as chunks finish (see the module docstring)."""
         ray = require_ray()
         indices, tries, faults = list(indices), 1 + self.retries, _Faults.from_env()
-        started = self._start(ray)
+        self._start(ray)
         tasks: dict = {}
         try:
             shared_ref = ray.put((fn, shared))  # once, whatever the number of tasks
@@ -332,10 +355,8 @@ class RayCluster:
         except BaseException:
             for ref in tasks:
                 ray.cancel(ref, force=True)
+            self.close()
             raise
-        finally:
-            if started:
-                ray.shutdown()
 
     @staticmethod
     def _stream(ray, tasks: dict, tries: int):

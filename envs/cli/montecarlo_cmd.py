@@ -83,9 +83,13 @@ def add_parser(sub) -> None:
 
 def run(args) -> int:
     out = _check(args)
-    where = executor(args)
-    if args.imu == "all":
-        return _grades(args, out, where)
+    with executor(args) as where:  # a Ray instance it starts is shut down after the runs, or at an interruption
+        if args.imu == "all":
+            return _grades(args, out, where)
+        return _monte_carlo_runs(args, out, where)
+
+
+def _monte_carlo_runs(args, out: Path, where) -> int:
     from ..executors import RunsFailed
     from ..montecarlo import run_monte_carlo, statistics
     from ..progress import progress_bar

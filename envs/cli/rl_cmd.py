@@ -162,14 +162,14 @@ def run_evaluate(args) -> int:
         from ..executors import require_ray
 
         require_ray()
-    where = executor(args)
     env, kwargs = _make_env(args)  # refuses a bad id or argument before any episode
     env.close()
     ev = Evaluation.of(args.env, kwargs, {_key(n): n for n in names}, seeds)
     outcomes: dict = {}
     failures: list = []
     try:
-        rows = evaluate_on(where, ev, outcomes)
+        with executor(args) as where:
+            rows = evaluate_on(where, ev, outcomes)
     except RunsFailed as exc:  # the other seeds finished: summarised and written, the failures named
         failures, rows = exc.failures, rows_by_policy(ev, list(exc.finished.values()))
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the seeds that finished, then end as interrupted

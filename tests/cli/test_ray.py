@@ -1,32 +1,22 @@
 """Issue 14: ``--ray`` gives results identical, byte for byte, to local processes; a run that raises is
-reported by its index and seed while the others finish; Ctrl-C keeps the finished runs and leaves no process.
+reported by its index and seed while the others finish (Ctrl-C and SIGTERM: ``test_ray_interrupt.py``).
 
-One local Ray instance with 2 CPUs serves the in-process tests of this module (started once: it takes
-10-20 s on a loaded machine); the Ctrl-C test starts its own, through the command, as a user would.  The
-references are computed by the command in fresh processes, with ``--jobs 1`` and ``--jobs 2``.
+One local Ray instance with 2 CPUs serves the tests of this module (started once: it takes 10-20 s on a
+loaded machine).  The references are computed by the command in fresh processes, with ``--jobs 1`` and
+``--jobs 2``.
 """
 
 from __future__ import annotations
 
-import csv
-import fcntl
 import json
-import os
-import pty
-import re
-import signal
-import struct
 import subprocess
 import sys
-import termios
-import threading
-import time
 from pathlib import Path
 
 import pytest
 
 from ins_testbed.envs.cli import main
-from ins_testbed.envs.executors import FAIL_RUNS_ENV, HANG_RUNS_ENV
+from ins_testbed.envs.executors import FAIL_RUNS_ENV
 from ins_testbed.envs.montecarlo import MonteCarlo
 
 ray = pytest.importorskip("ray", reason='the cluster extra is not installed (pip install -e ".[cluster]")')
@@ -111,67 +101,3 @@ def test_a_failing_run_is_reported_by_seed_and_the_others_finish(
     rows = (tmp_path / "runs.csv").read_text().splitlines()
     full = montecarlo_reference[1]["runs.csv"].decode().splitlines()
     assert rows == [full[0]] + [full[1 + i] for i in range(RUNS) if i not in (3, 12)]
-
-
-def _descendants(pid: int) -> list:
-    import psutil
-
-    return psutil.Process(pid).children(recursive=True)
-
-
-@pytest.mark.parametrize(
-    "signum, status, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
-)
-def test_ctrl_c_keeps_the_finished_runs_and_leaves_no_process(montecarlo_reference, tmp_path, signum, status, word):
-    """In a terminal (a pty, so the progress bar is drawn): runs 8 and up hang (a test hook); once the bar
-    stops short of the end, Ctrl-C (or SIGTERM, which ``ray.init`` would make exit at once).  The command
-    writes the finished runs, says how many, and shuts Ray down."""
-    psutil = pytest.importorskip("psutil")
-    env = {**os.environ, HANG_RUNS_ENV: ",".join(str(i) for i in range(8, RUNS))}
-    master, slave = pty.openpty()
-    fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a terminal's size: tqdm draws
-    argv = [EXE, *MC, "--ray", "--jobs", "2", "--out", str(tmp_path)]
-    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=slave, env=env, text=True)
-    os.close(slave)
-    seen: list[str] = []
-
-    def read():
-        try:
-            while chunk := os.read(master, 4096):
-                seen.append(chunk.decode(errors="replace"))
-        except OSError:  # the command ended: its side of the pty is closed
-            pass
-
-    reader = threading.Thread(target=read, daemon=True)
-    reader.start()
-    try:
-        finished, steady_since, deadline = 0, time.monotonic(), time.monotonic() + 300
-        while time.monotonic() - steady_since < 3.0 or finished == 0:  # the bar stands still
-            assert p.poll() is None and time.monotonic() < deadline, "".join(seen)
-            counts = re.findall(rf"(\d+)/{RUNS} run", "".join(seen))
-            if counts and int(counts[-1]) != finished:
-                finished, steady_since = int(counts[-1]), time.monotonic()
-            time.sleep(0.2)
-        procs = _descendants(p.pid)
-        assert any("raylet" in " ".join(q.cmdline()) for q in procs)
-        p.send_signal(signum)
-        try:
-            p.wait(timeout=120)
-        except subprocess.TimeoutExpired:
-            pytest.fail(f"still running 120 s after signal {signum}: " + "".join(seen)[-2000:])
-    finally:
-        if p.poll() is None:
-            p.kill()
-    reader.join(timeout=10)
-    err = "".join(seen)
-    assert p.returncode == status, err
-    said = re.search(rf"(\d+) of {RUNS} runs finished: wrote", err)
-    assert said and int(said.group(1)) >= finished >= 1, err  # the bar is redrawn at most every 0.1 s
-    finished = int(said.group(1))
-    assert f"ins-testbed montecarlo: {word}" in err
-    with open(tmp_path / "runs.csv", newline="") as fh:
-        rows = list(csv.reader(fh))
-    full = list(csv.reader(montecarlo_reference[1]["runs.csv"].decode().splitlines()))
-    assert len(rows) == 1 + finished and all(row == full[1 + int(row[0])] for row in rows[1:])
-    gone, alive = psutil.wait_procs(procs, timeout=30)
-    assert not alive, [(q.pid, q.cmdline()) for q in alive]
