@@ -3,7 +3,8 @@
 64 runs of 60 s averaging after 10 s settling (70 s simulated each, the ``montecarlo`` defaults) on 1 and 2
 workers: local processes (``--jobs``) and a local Ray instance with as many CPUs (``--ray --jobs``).  Ray's
 start (``ray.init``) is timed apart: it is paid once per command, not per run.  The results of every
-configuration are checked equal to the first, bit for bit.  Prints the wall times and the ratios:
+configuration are checked equal to the first, bit for bit.  Ray's start includes a short warm-up map (its worker
+processes import the package and MuJoCo at their first task).  Prints the wall times and the ratios:
 
 * overhead: Ray's map / the local pool's, same number of workers (target: within 1.15 on 2 workers);
 * scaling: 1 worker / 2 workers, for each.
@@ -56,6 +57,8 @@ def main() -> None:
         same(results)
         t0 = time.perf_counter()
         ray.init(num_cpus=workers, include_dashboard=False, log_to_driver=False, logging_level=logging.WARNING)
+        # the workers' first task imports the package and MuJoCo: a short map warms them (counted in the start)
+        run_monte_carlo(MonteCarlo(runs=4 * workers, duration=1.0, settle=0.0), executor=RayCluster())
         start[workers] = time.perf_counter() - t0
         try:
             on_ray[workers], results = _best_of(args.repeat, lambda: run_monte_carlo(mc, executor=RayCluster()))
@@ -65,10 +68,10 @@ def main() -> None:
 
     sim_s = mc.runs * (mc.settle + mc.duration)
     print(f"{mc.runs} runs of {mc.settle + mc.duration:g} s simulated ({sim_s:g} s in all), timestep {mc.timestep:g} s")
-    print("workers  local [s]  ray map [s]  ray start [s]  ray map / local  ray (start + map) / local")
+    print("workers  local [s]  ray map [s]  ray start+warm-up [s]  ray map / local  ray (start + map) / local")
     for w in (1, 2):
         print(
-            f"{w:7d}  {local[w]:9.2f}  {on_ray[w]:11.2f}  {start[w]:13.2f}  {on_ray[w] / local[w]:15.3f}  "
+            f"{w:7d}  {local[w]:9.2f}  {on_ray[w]:11.2f}  {start[w]:21.2f}  {on_ray[w] / local[w]:15.3f}  "
             f"{(start[w] + on_ray[w]) / local[w]:25.3f}"
         )
     scaling = f"local {local[1] / local[2]:.3f}, ray {on_ray[1] / on_ray[2]:.3f}"
