@@ -55,8 +55,8 @@ def _descendants(pid: int) -> list:
 @pytest.mark.parametrize("signum, status, word", [(signal.SIGTERM, 143, "terminated")])
 def test_sigterm_keeps_the_finished_runs_and_leaves_no_process(reference_rows, tmp_path, signum, status, word):
     """In a terminal (a pty, so the progress bar is drawn): runs 8 and up hang (a test hook); once the bar
-    stops short of the end, Ctrl-C to the command's process group (or SIGTERM, which ``ray.init`` would make
-    exit at once).  The command writes the finished runs, says how many, and shuts Ray down."""
+    stops short of the end, the signal to the command's process group (SIGTERM: ``ray.init`` would make it exit
+    at once, without a word).  The command writes the finished runs, says how many, and shuts Ray down."""
     psutil = pytest.importorskip("psutil")
     env = {**os.environ, HANG_RUNS_ENV: ",".join(str(i) for i in range(8, RUNS)), "PYTHONFAULTHANDLER": "1"}
     master, slave = pty.openpty()
