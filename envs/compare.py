@@ -24,8 +24,9 @@ import numpy as np
 from ins_testbed.models.units import ARCSEC_PER_RAD
 
 from .compare_run import COMPARE_QUANTITIES, DEFAULT_ZUPT_SIGMA, LATITUDE_GIVEN, METHODS, compare_record, curve_times
+from .executors import LocalProcesses, in_order
 from .experiment import Simulation
-from .montecarlo import MonteCarlo, _map_runs, _worker_count
+from .montecarlo import MonteCarlo
 
 
 @dataclass(frozen=True)
@@ -106,9 +107,8 @@ def _arcsec(values: dict) -> dict:
     return out
 
 
-def _compare_one(args) -> tuple[int, dict]:
+def _compare_one(study: Comparison, i: int) -> dict:
     """Simulate run ``i`` of a study and compare the methods on it: its JSON-ready result (arcsec)."""
-    study, i = args
     exp = study.monte_carlo().experiment(i)
     sim = Simulation.of(exp)
     rec = sim.run()
@@ -125,24 +125,30 @@ def _compare_one(args) -> tuple[int, dict]:
             if key in r:
                 m[key] = r[key]
         out["methods"][name] = m
-    return i, out
+    return out
 
 
-def run_comparison(study: Comparison, jobs: int = 1, progress=None) -> list[dict]:
-    """Every run's result, in run order (bit-identical for any ``jobs``; 0: one worker per core).
+def run_comparison(
+    study: Comparison, jobs: int = 1, progress=None, executor=None, outcomes: dict | None = None
+) -> list[dict]:
+    """Every run's result, in run order (bit-identical for any ``jobs`` or executor; 0: one worker per core).
 
-    ``progress``, if given, is called with 1 after each finished run.
+    ``progress``, if given, is called with 1 after each finished run.  ``executor`` is where the runs execute
+    (:mod:`ins_testbed.envs.executors`: local processes or Ray; default ``LocalProcesses(jobs)``);
+    ``outcomes``, if given, is filled ``{position: result or RunFailure}`` as runs finish (kept by a caller that
+    is interrupted).  Raises :class:`~ins_testbed.envs.executors.RunsFailed` if a run failed.
     """
-    jobs = _worker_count(jobs)
+    executor = executor if executor is not None else LocalProcesses(jobs)
     study.monte_carlo().experiment(study.seed_start)  # refuses a bad IMU, scenario before any worker starts
-    tasks = [(study, i) for i in study.run_indices]
-    results: dict = {}
-    with _map_runs(_compare_one, tasks, jobs, chunksize=max(1, study.runs // (8 * jobs))) as done:
+    runs = list(study.run_indices)
+    outcomes = {} if outcomes is None else outcomes
+    with executor.map(_compare_one, study, runs) as done:
         for i, r in done:
-            results[i] = r
+            outcomes[i - study.seed_start] = r
             if progress:
                 progress(1)
-    return [results[i] for i in study.run_indices]
+    mc = study.monte_carlo()
+    return in_order(outcomes, len(runs), lambda i: mc.experiment(i).seed)
 
 
 def _stats(e: np.ndarray, s: np.ndarray) -> dict:

@@ -18,6 +18,7 @@ from ._args import (
     settle_s,
     timestep_s,
 )
+from ._cluster import add_ray_option, executor
 from ._json import dumps
 from ._paths import out_folder
 
@@ -66,6 +67,7 @@ def add_parser(sub) -> None:
         help="kf: 1-sigma of the IMU's velocity about zero, m/s (default 0.001; at least the sway's lever-arm speed)",
     )
     p.add_argument("--jobs", type=job_count, default=0, help="worker processes (default 0: one per core)")
+    add_ray_option(p)
     p.add_argument(
         "--seed-start",
         type=seed,
@@ -84,8 +86,12 @@ def run(args) -> int:
     from ..progress import progress_bar
     from ..report.tables import compare_table
 
-    with progress_bar(study.runs, "runs", disable=args.json, unit="run") as bar:
-        results = run_comparison(study, jobs=args.jobs, progress=bar)
+    if args.ray is not None:
+        from ..executors import require_ray
+
+        require_ray()
+    with executor(args) as where, progress_bar(study.runs, "runs", disable=args.json, unit="run") as bar:
+        results = run_comparison(study, progress=bar, executor=where)
     stats = compare_statistics(results)
     written = _write_files(out, study, results, stats)
     if args.json:

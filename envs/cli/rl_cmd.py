@@ -10,10 +10,12 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 from ..report.leaderboard import merged_leaderboard, read_leaderboard
-from ._args import nonnegative_int, positive_float, positive_int, seed
+from ._args import job_count, nonnegative_int, positive_float, positive_int, seed
+from ._cluster import add_ray_option, executor
 from ._json import dumps as strict_json
 
 #: ``--policy all``: every baseline, in the order the table lists them.
@@ -67,6 +69,10 @@ def add_parser(sub) -> None:
     e.add_argument(
         "--rrd-episode", type=nonnegative_int, default=0, help="which episode --rrd records, from 0 (default 0)"
     )
+    e.add_argument(
+        "--jobs", type=job_count, default=1, help="worker processes playing whole seeds (default 1; 0: one per core)"
+    )
+    add_ray_option(e)
     e.set_defaults(func=run_evaluate)
 
     t = rl.add_parser(
@@ -154,29 +160,18 @@ def _make_env(args):
         raise ValueError(f"--env-arg: {exc}") from None
 
 
-def _is_file(name: str) -> bool:
-    return name.endswith(".zip") or Path(name).is_file()
-
-
 def _key(name: str) -> str:
     """The name a policy goes by in the table: a baseline's name, a model file's stem."""
-    return Path(name).stem if _is_file(name) else name
+    from ..rl_evaluation import is_model_file
 
-
-def _policy(name: str, env_id: str):
-    from ..baselines import make_policy
-
-    if _is_file(name):
-        from ..rl_training import ModelPolicy
-
-        return ModelPolicy(name)
-    return make_policy(name, env_id)
+    return Path(name).stem if is_model_file(name) else name
 
 
 def run_evaluate(args) -> int:
     from ..baselines import BASELINES
+    from ..executors import RunsFailed
     from ..progress import progress_bar
-    from ..rl_evaluation import check_seeds, evaluate, summarize
+    from ..rl_evaluation import Evaluation, check_seeds, evaluate_on, make_named_policy, rows_by_policy
 
     seeds = check_seeds(args.seed_start, args.episodes, "eval")
     if args.rrd is not None and args.rrd_episode >= args.episodes:
@@ -186,18 +181,62 @@ def run_evaluate(args) -> int:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
     if _key(args.reference) not in map(_key, names):
         names.append(args.reference)
-    policies = {_key(n): _policy(n, args.env) for n in names}
+    policies = {_key(n): make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
     ref_name = _key(args.reference)
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
     board = Path(args.leaderboard) if args.leaderboard else None
     entries = read_leaderboard(board) if board is not None else []
-    env, kwargs = _make_env(args)
-    with progress_bar(len(seeds), "rl evaluate", unit="episodes") as advance:
-        rows = evaluate(env, policies, seeds, progress=lambda _seed: advance(1))
+    if args.ray is not None:
+        from ..executors import require_ray
+
+        require_ray()
+    env, kwargs = _make_env(args)  # refuses a bad id or argument before any episode
     env.close()
-    summary = {
+    ev = Evaluation.of(args.env, kwargs, {_key(n): n for n in names}, seeds)
+    outcomes: dict = {}
+    failures: list = []
+    try:
+        with executor(args) as where, progress_bar(len(seeds), "rl evaluate", unit="seeds") as advance:
+            rows = evaluate_on(where, ev, outcomes, progress=advance)
+    except RunsFailed as exc:  # the other seeds finished: summarised and written, the failures named
+        failures, rows = exc.failures, rows_by_policy(ev, list(exc.finished.values()))
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the seeds that finished, then end as interrupted
+        finished = [r for _, r in sorted(outcomes.items()) if isinstance(r, dict)]
+        said = f"ins-testbed rl evaluate: {len(finished)} of {len(seeds)} seeds finished"
+        if finished and out is not None:
+            rows = rows_by_policy(ev, finished)
+            _write_evaluation(out, rows, _summary(args, kwargs, seeds, ref_name, policies, rows))
+            said += f": wrote {out / 'episodes.csv'}, {out / 'summary.json'}"
+        print(said, file=sys.stderr)
+        raise
+    for failure, seed_of_run in failures:
+        print(f"ins-testbed rl evaluate: {failure.describe(seed_of_run)}", file=sys.stderr)
+    if not rows[ref_name]:
+        raise ValueError(f"all {len(seeds)} seeds failed")
+    summary = _summary(args, kwargs, seeds, ref_name, policies, rows)
+    if out is not None:
+        _write_evaluation(out, rows, summary)
+    if board is not None:
+        import ins_testbed
+
+        _write_atomically(board, strict_json(merged_leaderboard(entries, summary, ins_testbed.version())) + "\n")
+    if args.rrd is not None and not failures:
+        _record_episodes(args, policies, rows, seeds.start + args.rrd_episode)
+    if args.json:
+        print(strict_json(summary))
+    else:
+        print(format_table(summary))
+    if failures:
+        print(f"ins-testbed rl evaluate: {len(failures)} of {len(seeds)} seeds failed", file=sys.stderr)
+    return 1 if failures else 0
+
+
+def _summary(args, kwargs, seeds, ref_name, policies, rows) -> dict:
+    from ..rl_evaluation import summarize
+
+    return {
         "env": args.env,
         "env_kwargs": kwargs,
         "seeds": [seeds.start, seeds.stop - 1],
@@ -207,22 +246,10 @@ def run_evaluate(args) -> int:
             for n, r in rows.items()
         },
     }
-    if out is not None:
-        _write_evaluation(out, rows, summary)
-    if board is not None:
-        import ins_testbed
-
-        _write_atomically(board, strict_json(merged_leaderboard(entries, summary, ins_testbed.version())) + "\n")
-    if args.rrd is not None:
-        _record_episodes(args, policies, rows, seeds.start + args.rrd_episode)
-    if args.json:
-        print(strict_json(summary))
-    else:
-        print(format_table(summary))
-    return 0
 
 
 def _write_evaluation(out: Path, rows: dict, summary: dict) -> None:
+    """episodes.csv, summary.json and returns.png in ``out`` (created)."""
     from ..report.plots import evaluation_figure, save
     from ..rl_evaluation import EPISODE_COLUMNS
 
@@ -245,15 +272,14 @@ def _write_atomically(path: Path, text: str) -> None:
 
 def _record_episodes(args, policies: dict, rows: dict, seed: int) -> None:
     """Replay the episode of ``seed`` for each policy with ``render_mode="rerun"``; it must score as evaluated."""
+    import gymnasium as gym
+
     from ..rl_evaluation import run_episode
 
     base = Path(args.rrd)
     for name, policy in policies.items():
         path = base if len(policies) == 1 else base.with_name(f"{base.stem}-{name}{base.suffix or '.rrd'}")
-        args_env = dict(_env_kwargs(args.env_arg), render_mode="rerun", rrd_path=str(path))
-        import gymnasium as gym
-
-        env = gym.make(args.env, **args_env)
+        env = gym.make(args.env, **_env_kwargs(args.env_arg), render_mode="rerun", rrd_path=str(path))
         row = run_episode(env, policy, seed)
         env.close()
         evaluated = next(r for r in rows[name] if r["seed"] == seed)
@@ -297,9 +323,9 @@ def run_tune(args) -> int:
     for n in names:
         if parameter_grid(n) == [{}]:
             raise ValueError(f"--policy {n!r} has no parameters to tune (tunable: clock, shoe, mv, mag, are, oracle)")
+    env, kwargs = _make_env(args)
     from ..progress import progress_bar
 
-    env, kwargs = _make_env(args)
     with progress_bar(len(seeds), "rl tune", unit="seeds") as advance:
         best = tune(env, names, seeds, progress=lambda _seed: advance(1))
     env.close()
