@@ -96,7 +96,10 @@ def log_sway_methods(recorder: RunRecorder, rec: ImuRecord, exp, spec, n_points:
     each, the error spec of each growing window as ``align`` uses it); kf is one run over the window, started
     as ``--method kf`` starts it (from the whole window's i0-nolat), and its history gives every update (not
     past :data:`ins_testbed.align.methods.MAX_KF_SAMPLES`).
-    Each against the truth at its epoch (the chassis attitude at the window end so far).
+    Each against the truth at its epoch (the chassis attitude at the window end so far).  A window end whose
+    data i0-nolat refuses (a short disturbed window whose cone fit runs to the pole, where no azimuth is
+    defined) is left out, and kf is left out when its start is refused: the recording shows what the methods
+    give, as ``compare`` leaves such a time NaN.
     """
     dt, n, bs = rec.dt_out, len(rec), exp.mount.dcm_bs
     ends = np.unique(np.linspace(0, n, n_points + 1).round().astype(int)[1:])
@@ -104,16 +107,22 @@ def log_sway_methods(recorder: RunRecorder, rec: ImuRecord, exp, spec, n_points:
     if ends.size == 0:
         return
     f_cum, w_cum = np.cumsum(rec.dvel, axis=0), np.cumsum(rec.dtheta, axis=0)
-    aligner, prev, dcms, lats, sigmas = align.I0Aligner(dt, None), 0, [], [], []
+    aligner, prev, kept, dcms, lats, sigmas = align.I0Aligner(dt, None), 0, [], [], [], []
     for e in ends:  # one fit per plotted point, not per sample
         aligner.update(rec.dtheta[prev:e], rec.dvel[prev:e])
         prev, t_avg = e, e * dt
         aligner.errors = imu_errors(spec, t_avg, f_cum[e - 1] / t_avg, w_cum[e - 1] / t_avg)
-        r = aligner.estimate()
+        try:
+            r = aligner.estimate()
+        except ValueError:  # refused at this window end (see the docstring)
+            continue
+        kept.append(e)
         dcms.append(r.dcm)
         lats.append(r.latitude)
         sigmas.append(r.sigma)
-    _log_method(recorder, "i0-nolat", rec, ends, np.array(dcms), np.array(lats), sigmas, bs, exp.site.lat_rad)
+    if kept:
+        kept = np.array(kept)
+        _log_method(recorder, "i0-nolat", rec, kept, np.array(dcms), np.array(lats), sigmas, bs, exp.site.lat_rad)
     if n > align.methods.MAX_KF_SAMPLES:  # kf keeps the increments: not past its limit (1 h at 200 Hz)
         return
     t_avg = n * dt
@@ -121,7 +130,10 @@ def log_sway_methods(recorder: RunRecorder, rec: ImuRecord, exp, spec, n_points:
     coarse = align.coarse_align(f_cum[-1] / t_avg, w_cum[-1] / t_avg)
     kf = align.WindowAligner("kf", dt, errors, samples=n)
     kf.update(rec.dtheta, rec.dvel)
-    ran = kf.estimate(coarse).estimate
+    try:
+        ran = kf.estimate(coarse).estimate
+    except ValueError:  # its start (the whole window's i0-nolat) refused
+        return
     h = ran.history
     idx = np.round(h.time / dt).astype(int)
     dcm = frames.dcm_from_euler(h.azimuth, h.pitch, h.roll)

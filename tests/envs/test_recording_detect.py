@@ -305,8 +305,11 @@ def test_align_rrd_logs_the_named_events(verify_rrd, tmp_path, scenario):
         ["align", "--scenario", str(scenario), "--duration", "4", "--settle", str(SETTLE), "--json", "--rrd", str(path)]
     )
     verify_rrd(path)
-    ref, _ = run_experiment(Experiment(duration=4.0, settle=SETTLE, scenario=str(scenario)))
+    ref, _ = run_experiment(Experiment(duration=4.0, settle=SETTLE, scenario=str(scenario), method="auto"))
     assert result == json.loads(json.dumps(ref))
+    # 4 s of slams: i0-nolat's cone fit runs to the pole (no azimuth there), so auto keeps coarse, and the
+    # recording's growing windows leave out the window ends that i0-nolat refuses instead of failing the run
+    assert result["method"]["ran"] == "coarse" and "too short for i0-nolat" in result["method"]["reason"]
     t, text = load_recording(path, ["/events"]).temporal("events", "TextLog:text")
     events = dict(zip(text, t))
     assert events["door fl slam, 37.5 N s: starts"] == pytest.approx(2.0)
