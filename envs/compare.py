@@ -139,7 +139,8 @@ def run_comparison(
     is interrupted).  Raises :class:`~ins_testbed.envs.executors.RunsFailed` if a run failed.
     """
     executor = executor if executor is not None else LocalProcesses(jobs)
-    study.monte_carlo().experiment(study.seed_start)  # refuses a bad IMU, scenario before any worker starts
+    mc = study.monte_carlo()
+    mc.experiment(study.seed_start)  # refuses a bad IMU, scenario before any worker starts
     runs = list(study.run_indices)
     outcomes = {} if outcomes is None else outcomes
     with executor.map(_compare_one, study, runs) as done:
@@ -147,7 +148,6 @@ def run_comparison(
             outcomes[i - study.seed_start] = r
             if progress:
                 progress(1)
-    mc = study.monte_carlo()
     return in_order(outcomes, len(runs), lambda i: mc.experiment(i).seed)
 
 
