@@ -2,7 +2,10 @@
 
 Seeds: episodes ``reset(seed=s)`` with ``s`` in ``[0, TRAIN_SEED_END)`` are for training and tuning
 (``ins-testbed rl train`` and ``rl tune`` use them, and nothing else); evaluation uses seeds from
-:data:`EVAL_SEED_START` on, which no training or tuning ever sees.
+:data:`EVAL_SEED_START` on, which no training or tuning ever sees.  Within the training split,
+``rl train`` draws its training episodes from ``[0, VALIDATION_SEED_START)`` and checks the policy it
+is learning on the validation seeds from :data:`VALIDATION_SEED_START` on (the best checkpoint is kept
+by them), so that choosing a checkpoint never looks at an evaluation seed.
 
 Episodes run seed by seed, every policy on the same seed in turn: the simulation does not depend on
 the actions, so the environment replays the stretches it already simulated for the seed
@@ -28,6 +31,8 @@ import numpy as np
 #: Training and tuning seeds are ``[0, TRAIN_SEED_END)``; evaluation seeds start at EVAL_SEED_START.
 TRAIN_SEED_END = 1_000_000
 EVAL_SEED_START = TRAIN_SEED_END
+#: ``rl train``'s validation seeds start here (training episodes use ``[0, VALIDATION_SEED_START)``).
+VALIDATION_SEED_START = 900_000
 #: ``z2`` past which an episode counts as failed (an error beyond 10 reference sigmas).
 FAILURE_Z2 = 100.0
 #: Columns of the per-episode table.

@@ -2,9 +2,12 @@
 
 ``pip install -e ".[rl]"`` installs stable-baselines3 and a CPU torch.  :func:`train` runs PPO on
 training seeds only (episode ``i`` of a run with seed ``K`` resets with seed
-``(K * 100003 + i) mod TRAIN_SEED_END``, see :mod:`ins_testbed.envs.rl_evaluation`), saves
-checkpoints and the final model, and writes a learning curve; :class:`ModelPolicy` plays a saved model
-with the baselines' interface, for ``ins-testbed rl evaluate --policy FILE``.
+``(K * 100003 + i) mod VALIDATION_SEED_START``, see :mod:`ins_testbed.envs.rl_evaluation`), checks the
+deterministic policy every ``eval_every`` steps on the validation seeds (``VALIDATION_SEED_START`` on,
+training split, never an evaluation seed) and keeps the best as ``model_best.zip``, saves checkpoints and
+the final model, and writes a learning curve.  :func:`train_seeds` trains several seeds, each a run of an
+executor (local processes or Ray, :mod:`ins_testbed.envs.executors`).  :class:`ModelPolicy` plays a saved
+model with the baselines' interface, for ``ins-testbed rl evaluate --policy FILE``.
 """
 
 from __future__ import annotations
@@ -13,6 +16,7 @@ import csv
 import json
 import math
 import time
+from dataclasses import dataclass
 from pathlib import Path
 
 import gymnasium as gym
@@ -20,12 +24,22 @@ import numpy as np
 
 import ins_testbed
 
-from .rl_evaluation import TRAIN_SEED_END
+from .report.files import write_text_atomic
+from .rl_evaluation import VALIDATION_SEED_START
 
 #: Algorithms :func:`train` knows.
 ALGOS = ("ppo",)
 #: Columns of ``learning_curve.csv``.
-CURVE_COLUMNS = ("timesteps", "episodes", "mean_return", "mean_reward_accuracy", "mean_collected_s", "wall_s")
+CURVE_COLUMNS = (
+    "timesteps",
+    "episodes",
+    "mean_return",
+    "mean_reward_accuracy",
+    "mean_collected_s",
+    "validation_return",
+    "validation_se",
+    "wall_s",
+)
 
 
 def require_sb3():
@@ -47,7 +61,7 @@ class TrainingSeeds(gym.Wrapper):
         self.base, self.episode = int(seed) * 100003, 0
 
     def reset(self, *, seed=None, options=None):
-        s = (self.base + self.episode) % TRAIN_SEED_END
+        s = (self.base + self.episode) % VALIDATION_SEED_START
         self.episode += 1
         return self.env.reset(seed=s, options=options)
 
@@ -69,6 +83,13 @@ class ModelPolicy:
             raise ValueError(f"policy file {path} is not a saved {algo.upper()} model: {exc}") from None
         self.name = path.stem
 
+    @classmethod
+    def of(cls, model, name: str) -> ModelPolicy:
+        """A model in memory (one being trained) with this interface."""
+        policy = cls.__new__(cls)
+        policy.model, policy.name = model, name
+        return policy
+
     def reset(self, env, seed=None):
         shape = env.observation_space.shape
         if self.model.observation_space.shape != shape:
@@ -84,6 +105,15 @@ class ModelPolicy:
         return {"file": self.name}
 
 
+def validate(model, env, seeds) -> tuple[float, float]:
+    """Mean return of ``model``'s deterministic policy over ``seeds`` on ``env``, and its standard error."""
+    from .rl_evaluation import run_episode
+
+    policy = ModelPolicy.of(model, "validation")
+    r = np.array([run_episode(env, policy, s)["return"] for s in seeds])
+    return float(r.mean()), float(r.std(ddof=1) / math.sqrt(len(r))) if len(r) > 1 else math.nan
+
+
 def train(
     env_id: str,
     steps: int,
@@ -95,15 +125,21 @@ def train(
     n_steps: int = 480,
     progress=None,
     max_wall_s: float | None = None,
+    eval_every: int = 9_600,
+    eval_episodes: int = 24,
 ) -> dict:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps; write into ``out``:
 
-    ``model.zip`` (the final model), ``checkpoints/model_<steps>_steps.zip``, ``learning_curve.csv``
-    (per rollout of ``n_steps``: the mean return of the episodes finished in it) and ``train.json``
-    (``steps_done``: the steps reached, fewer than ``steps`` when ``max_wall_s`` stopped it).
+    ``model.zip`` (the final model), ``model_best.zip`` (the one with the best validation return),
+    ``checkpoints/model_<steps>_steps.zip``, ``learning_curve.csv`` (per rollout of ``n_steps``: the mean
+    return of the training episodes finished in it, and at each validation the deterministic policy's mean
+    return on the validation seeds with its SE) and ``train.json`` (``steps_done``: the steps reached, fewer
+    than ``steps`` when ``max_wall_s`` stopped it; ``best_steps`` and ``best_validation_return``).
 
     ``max_wall_s``: stop at the end of the first rollout after this wall-clock time, s (a training
-    budget such as "30 minutes on 2 cores"); None: no limit.
+    budget such as "30 minutes on 2 cores"); None: no limit.  ``eval_every``: steps between validations
+    (rounded up to whole rollouts; the final model is validated too); ``eval_episodes``: validation seeds
+    ``VALIDATION_SEED_START, ...`` (0: no validation, ``model_best.zip`` is the final model).
     """
     sb3 = require_sb3()
     import torch
@@ -116,10 +152,14 @@ def train(
         raise ValueError(f"steps {steps!r} must be >= 1")
     if max_wall_s is not None and not (math.isfinite(max_wall_s) and max_wall_s > 0):
         raise ValueError(f"max_wall_s {max_wall_s!r} must be finite and > 0")
+    if eval_every < 1 or eval_episodes < 0:
+        raise ValueError(f"eval_every {eval_every!r} must be >= 1 and eval_episodes {eval_episodes!r} >= 0")
     ins_testbed.register_envs()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = TrainingSeeds(gym.make(env_id, **(env_kwargs or {})), seed)
+    val_env = gym.make(env_id, **(env_kwargs or {})) if eval_episodes else None
+    val_seeds = range(VALIDATION_SEED_START, VALIDATION_SEED_START + int(eval_episodes))
     n_steps = max(2, min(int(n_steps), int(steps)))
     model = sb3.PPO(
         "MlpPolicy",
@@ -135,7 +175,19 @@ def train(
         verbose=0,
     )
     curve_path = out / "learning_curve.csv"
+    best_path = out / "model_best.zip"
     t0 = time.time()
+    best = {"steps": None, "return": -math.inf, "se": math.nan}
+
+    def check(num_timesteps) -> tuple[float, float]:
+        """Validate the current policy; keep it as ``model_best.zip`` if it is the best so far."""
+        if val_env is None:
+            return math.nan, math.nan
+        mean, se = validate(model, val_env, val_seeds)
+        if mean > best["return"]:
+            best.update(steps=int(num_timesteps), **{"return": mean, "se": se})
+            model.save(str(best_path))
+        return mean, se
 
     class Curve(BaseCallback):
         def _on_training_start(self):
@@ -144,6 +196,8 @@ def train(
             self.writer = csv.writer(self.file)
             self.writer.writerow(CURVE_COLUMNS)
             self.ret = 0.0
+            self.next_eval = eval_every
+            self.stopping = False
 
         def _on_step(self):
             self.ret += float(self.locals["rewards"][0])
@@ -153,11 +207,18 @@ def train(
                 self.episodes += 1
                 self.ret = 0.0
             # The budget is checked on a rollout's last step: past it, the rollout is not learnt from.
-            return self.num_timesteps % n_steps != 0 or max_wall_s is None or time.time() - t0 < max_wall_s
+            over = max_wall_s is not None and time.time() - t0 >= max_wall_s
+            self.stopping = self.num_timesteps % n_steps == 0 and over
+            return not self.stopping
 
         def _on_rollout_end(self):
             d = np.array(self.done) if self.done else np.full((1, 3), math.nan)
-            row = [self.num_timesteps, self.episodes, *(float(x) for x in d.mean(axis=0)), time.time() - t0]
+            # The rollout's policy, validated before it is updated on the rollout (the final one after).
+            val = (math.nan, math.nan)
+            if not self.stopping and self.num_timesteps >= self.next_eval and self.num_timesteps < steps:
+                val = check(self.num_timesteps)
+                self.next_eval += eval_every
+            row = [self.num_timesteps, self.episodes, *(float(x) for x in d.mean(axis=0)), *val, time.time() - t0]
             self.writer.writerow([f"{x:.6g}" if isinstance(x, float) else x for x in row])
             self.file.flush()
             self.done = []
@@ -172,6 +233,15 @@ def train(
     )
     model.learn(total_timesteps=int(steps), callback=CallbackList([Curve(), ckpt]), progress_bar=False)
     model.save(str(out / "model.zip"))
+    final = check(model.num_timesteps)
+    if val_env is None:
+        model.save(str(best_path))
+        best["steps"] = int(model.num_timesteps)
+    else:
+        with open(curve_path, "a", newline="", encoding="utf-8") as fh:  # the final model's validation
+            row = [model.num_timesteps, "", "", "", "", *final, time.time() - t0]
+            csv.writer(fh).writerow([f"{x:.6g}" if isinstance(x, float) else x for x in row])
+        val_env.close()
     meta = {
         "env": env_id,
         "env_kwargs": env_kwargs or {},
@@ -181,10 +251,69 @@ def train(
         "max_wall_s": max_wall_s,
         "seed": int(seed),
         "n_steps": n_steps,
-        "training_seeds": f"(seed * 100003 + episode) mod {TRAIN_SEED_END}",
+        "training_seeds": f"(seed * 100003 + episode) mod {VALIDATION_SEED_START}",
+        "validation_seeds": f"{val_seeds.start}..{val_seeds.stop - 1}" if eval_episodes else None,
+        "final_validation_return": None if math.isnan(final[0]) else final[0],
+        "best_steps": best["steps"],
+        "best_validation_return": None if not math.isfinite(best["return"]) else best["return"],
+        "best_validation_se": None if not math.isfinite(best["se"]) else best["se"],
         "wall_s": time.time() - t0,
         "model": str(out / "model.zip"),
+        "model_best": str(best_path),
     }
-    (out / "train.json").write_text(json.dumps(meta, indent=2) + "\n", encoding="utf-8")
+    write_text_atomic(out / "train.json", json.dumps(meta, indent=2, allow_nan=False) + "\n")
     env.close()
     return meta
+
+
+@dataclass(frozen=True)
+class TrainingJob:
+    """Several training seeds of one configuration, to fan out over an executor: run ``i`` trains
+    ``seeds[i]`` into ``out/seed<K>`` (what every run needs goes to the workers once)."""
+
+    env_id: str
+    steps: int
+    seeds: tuple
+    out: str
+    algo: str = "ppo"
+    env_kwargs: tuple = ()
+    checkpoint_every: int = 10_000
+    n_steps: int = 480
+    max_wall_s: float | None = None
+    eval_every: int = 9_600
+    eval_episodes: int = 24
+
+    def folder(self, i: int) -> Path:
+        return Path(self.out) / f"seed{self.seeds[i]}"
+
+
+def _train_one(job: TrainingJob, i: int) -> dict:
+    return train(
+        job.env_id,
+        job.steps,
+        job.seeds[i],
+        job.folder(i),
+        job.algo,
+        dict(job.env_kwargs),
+        job.checkpoint_every,
+        job.n_steps,
+        max_wall_s=job.max_wall_s,
+        eval_every=job.eval_every,
+        eval_episodes=job.eval_episodes,
+    )
+
+
+def train_seeds(executor, job: TrainingJob, progress=None) -> list[dict]:
+    """Every seed of ``job`` trained on ``executor`` (one run per seed); the ``train.json`` of each, in seed
+    order.  A seed whose training raised is reported by :class:`~ins_testbed.envs.executors.RunsFailed`
+    (by run index and seed) after the others have finished; each seed writes its own folder as it goes, so an
+    interrupted run keeps every checkpoint and learning curve written so far.  ``progress(1)`` per seed done."""
+    from .executors import in_order
+
+    outcomes = {}
+    with executor.map(_train_one, job, range(len(job.seeds))) as done:
+        for i, r in done:
+            outcomes[i] = r
+            if progress is not None:
+                progress(1)
+    return in_order(outcomes, len(job.seeds), lambda i: job.seeds[i])

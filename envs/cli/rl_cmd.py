@@ -13,6 +13,7 @@ import math
 import sys
 from pathlib import Path
 
+from ..report.files import write_text_atomic
 from ..report.leaderboard import merged_leaderboard, read_leaderboard
 from ._args import job_count, nonnegative_int, positive_float, positive_int, seed
 from ._cluster import add_ray_option, executor
@@ -97,7 +98,14 @@ def add_parser(sub) -> None:
     _common(r)
     r.add_argument("--algo", default="ppo", choices=("ppo",), help="algorithm (default ppo)")
     r.add_argument("--steps", type=positive_int, default=50_000, help="environment steps (default 50000)")
-    r.add_argument("--seed", type=seed, default=0, help="seed of the run and of its training episodes (default 0)")
+    r.add_argument(
+        "--seed",
+        type=seed,
+        nargs="+",
+        default=[0],
+        metavar="K",
+        help="training seeds (default 0); several (--seed 0 1 2) train one model each, into --out/seedK",
+    )
     r.add_argument("--checkpoint-every", type=positive_int, default=10_000, help="steps between checkpoints")
     r.add_argument("--n-steps", type=positive_int, default=480, help="PPO rollout length (default 480)")
     r.add_argument(
@@ -107,6 +115,17 @@ def add_parser(sub) -> None:
         metavar="S",
         help="stop after the rollout that passes this wall-clock time, s (default: no limit)",
     )
+    r.add_argument("--eval-every", type=positive_int, default=9_600, help="steps between validations (default 9600)")
+    r.add_argument(
+        "--eval-episodes",
+        type=nonnegative_int,
+        default=24,
+        help="validation seeds 900000.. (training split) per validation; the best is model_best.zip (default 24)",
+    )
+    r.add_argument(
+        "--jobs", type=job_count, default=1, help="worker processes, a training seed each (default 1; 0: one per core)"
+    )
+    add_ray_option(r)
     r.add_argument("--out", default="out/rl", metavar="DIR", help="output folder (default out/rl)")
     r.set_defaults(func=run_train)
 
@@ -221,7 +240,7 @@ def run_evaluate(args) -> int:
     if board is not None:
         import ins_testbed
 
-        _write_atomically(board, strict_json(merged_leaderboard(entries, summary, ins_testbed.version())) + "\n")
+        write_text_atomic(board, strict_json(merged_leaderboard(entries, summary, ins_testbed.version())) + "\n")
     if args.rrd is not None and not failures:
         _record_episodes(args, policies, rows, seeds.start + args.rrd_episode)
     if args.json:
@@ -261,13 +280,6 @@ def _write_evaluation(out: Path, rows: dict, summary: dict) -> None:
             w.writerows(r)
     (out / "summary.json").write_text(strict_json(summary) + "\n", encoding="utf-8")
     save(evaluation_figure(summary), out / "returns.png")
-
-
-def _write_atomically(path: Path, text: str) -> None:
-    """``text`` to ``path`` through a temporary file beside it, so an interruption leaves the old file whole."""
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text, encoding="utf-8")
-    tmp.replace(path)
 
 
 def _record_episodes(args, policies: dict, rows: dict, seed: int) -> None:
@@ -338,21 +350,43 @@ def run_tune(args) -> int:
 
 
 def run_train(args) -> int:
-    from ..rl_training import require_sb3, train
+    from ..progress import progress_bar
+    from ..rl_training import TrainingJob, require_sb3, train, train_seeds
 
     require_sb3()
-    env, _ = _make_env(args)  # refuse a bad id or argument before training starts
+    env, kwargs = _make_env(args)  # refuse a bad id or argument before training starts
     env.close()
-    meta = train(
-        args.env,
-        args.steps,
-        args.seed,
-        args.out,
-        args.algo,
-        _env_kwargs(args.env_arg),
-        args.checkpoint_every,
-        args.n_steps,
+    seeds = tuple(dict.fromkeys(args.seed))
+    if len(seeds) != len(args.seed):
+        raise ValueError(f"--seed {' '.join(map(str, args.seed))}: a seed is given twice")
+    common = dict(
+        algo=args.algo,
+        env_kwargs=kwargs,
+        checkpoint_every=args.checkpoint_every,
+        n_steps=args.n_steps,
         max_wall_s=args.max_wall_s,
+        eval_every=args.eval_every,
+        eval_episodes=args.eval_episodes,
     )
-    print(strict_json(meta))
+    if len(seeds) == 1 and args.ray is None:
+        with progress_bar(args.steps, f"training seed {seeds[0]}", unit="steps") as advance:
+            done = [0]
+
+            def step(n):
+                advance(n - done[0])
+                done[0] = n
+
+            meta = train(args.env, args.steps, seeds[0], args.out, progress=step, **common)
+        print(strict_json(meta))
+        return 0
+    if args.ray is not None:
+        from ..executors import require_ray
+
+        require_ray()
+    common["env_kwargs"] = tuple(sorted(kwargs.items()))
+    job = TrainingJob(args.env, args.steps, seeds, str(args.out), **common)
+    # retries=0: a training that raised would raise again, and a retry would cost the whole budget
+    with executor(args, retries=0) as ex, progress_bar(len(seeds), "training seeds", unit="seeds") as advance:
+        metas = train_seeds(ex, job, progress=advance)
+    print(strict_json({"seeds": list(seeds), "runs": metas}))
     return 0

@@ -160,3 +160,11 @@ def write_compare_curves_csv(stats: dict, times_s, path: Path) -> None:
 def _csv_number(v):
     """A number for a CSV cell: empty for None or NaN (not a number here: e.g. a latitude given)."""
     return "" if v is None or (isinstance(v, float) and not np.isfinite(v)) else v
+
+
+def write_text_atomic(path: Path, text: str) -> None:
+    """``text`` to ``path`` through a temporary file beside it, so an interruption leaves the old file whole."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text, encoding="utf-8")
+    tmp.replace(path)
