@@ -32,6 +32,7 @@ from __future__ import annotations
 import logging
 import os
 import signal
+import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -163,11 +164,17 @@ def _pool_chunk(indices, tries, faults):
 
 
 def _mp_context():
-    # fork: workers inherit the imported modules (no re-import per worker, and scripts need no
-    # __main__ guard); nothing MuJoCo-owned exists in the parent when the pool starts.
+    """fork: workers inherit the imported modules (no re-import per worker, and scripts need no
+    __main__ guard); nothing MuJoCo-owned exists in the parent when the pool starts.  Once torch has run
+    in the parent (a saved policy loaded), its thread pools do not survive a fork (a forked worker hangs
+    on their lock the first time it runs the network): then forkserver, whose workers start from a fresh
+    interpreter (``fn`` and ``shared`` travel pickled, as they do to Ray)."""
     import multiprocessing
 
-    return get_context("fork") if "fork" in multiprocessing.get_all_start_methods() else get_context("spawn")
+    methods = multiprocessing.get_all_start_methods()
+    if "torch" in sys.modules and "forkserver" in methods:
+        return get_context("forkserver")
+    return get_context("fork") if "fork" in methods else get_context("spawn")
 
 
 def _end_workers(pool: ProcessPoolExecutor) -> None:

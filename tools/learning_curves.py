@@ -1,8 +1,10 @@
 """Learning curves of ``ins-testbed rl train`` runs as one PNG, beside the baselines' held-out returns.
 
 Each ``learning_curve.csv`` row is one PPO rollout: the mean return of the training episodes that
-ended in it (stochastic policy, training seeds).  Drawn smoothed over ``--smooth`` rollouts, against
-the environment steps; ``--baseline NAME=RETURN`` adds a horizontal line (e.g. a baseline's mean
+ended in it (stochastic policy, training seeds), and at each validation the deterministic policy's mean
+return on the validation seeds with its SE (the last row: the final model's).  The training returns are
+drawn smoothed over ``--smooth`` rollouts, the validations as points with 1-SE bars, against the
+environment steps; ``--baseline NAME=RETURN`` adds a horizontal line (e.g. a baseline's mean
 return on the held-out seeds, from ``rl evaluate``).  The x axis is steps; the legend gives each run's
 steps and wall time.
 
@@ -25,7 +27,7 @@ def read_curve(path: Path) -> dict:
     """The columns of a learning_curve.csv as float arrays."""
     with open(path, encoding="utf-8") as fh:
         rows = list(csv.DictReader(fh))
-    return {k: np.array([float(r[k]) for r in rows]) for k in rows[0]}
+    return {k: np.array([float(r[k]) if r[k] != "" else np.nan for r in rows]) for k in rows[0]}
 
 
 def smooth(x: np.ndarray, k: int) -> np.ndarray:
@@ -52,13 +54,26 @@ def main(argv=None) -> int:
     for path in a.curves:
         c = read_curve(path)
         label = f"{path.parent.name}: {int(c['timesteps'][-1])} steps, {c['wall_s'][-1] / 60:.0f} min"
-        ax.plot(c["timesteps"], smooth(c["mean_return"], a.smooth), label=label)
+        train = np.isfinite(c["mean_return"])
+        (line,) = ax.plot(c["timesteps"][train], smooth(c["mean_return"][train], a.smooth), label=label)
+        if "validation_return" in c:
+            v = np.isfinite(c["validation_return"])
+            ax.errorbar(
+                c["timesteps"][v],
+                c["validation_return"][v],
+                yerr=c["validation_se"][v],
+                fmt="o",
+                color=line.get_color(),
+                markersize=4,
+                capsize=2,
+                label=f"{path.parent.name}: validation (deterministic, 1 SE)",
+            )
     styles = iter(["--", ":", "-.", (0, (5, 1))])
     for item in a.baseline:
         name, _, value = item.partition("=")
         ax.axhline(float(value), color="k", linestyle=next(styles, "--"), linewidth=1, label=name)
     ax.set_xlabel("environment steps")
-    ax.set_ylabel(f"training return (mean per rollout, smoothed over {a.smooth})")
+    ax.set_ylabel(f"return (training: mean per rollout, smoothed over {a.smooth})")
     title = "PPO on AlignTiming-v1 (rl train, default hyperparameters; training seeds, stochastic policy)"
     ax.set_title(title, fontsize=10)
     ax.grid(alpha=0.3)

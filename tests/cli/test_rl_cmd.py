@@ -3,6 +3,7 @@
 import csv
 import importlib.util
 import json
+import math
 
 import pytest
 
@@ -100,16 +101,30 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     out = tmp_path / "ppo"
     env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
     argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
+    argv += ["--eval-every", "100", "--eval-episodes", "2"]
     assert main([*argv, "--max-wall-s", "3600"]) == 0
     meta = strict_json.loads(capsys.readouterr().out)
     assert meta["steps"] == meta["steps_done"] == 200 and (out / "model.zip").is_file()
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_100_steps.zip", "model_200_steps.zip"]
     with open(out / "learning_curve.csv", encoding="utf-8") as fh:
         curve = list(csv.DictReader(fh))
-    assert [int(r["timesteps"]) for r in curve] == [100, 200] and int(curve[-1]["episodes"]) >= 9
-    assert main(["rl", "evaluate", *SHORT, "--policy", str(out / "model.zip"), "--episodes", "2", "--json"]) == 0
+    training, final = curve[:-1], curve[-1]
+    assert [int(r["timesteps"]) for r in training] == [100, 200] and int(training[-1]["episodes"]) >= 9
+    # validated at 100 steps (before that rollout's update) and the final model after training; the best kept
+    assert math.isfinite(float(training[0]["validation_return"])) and training[1]["validation_return"] == "nan"
+    assert int(final["timesteps"]) == 200 and final["episodes"] == ""
+    assert float(final["validation_return"]) == pytest.approx(meta["final_validation_return"], rel=1e-5)
+    best = max(float(training[0]["validation_return"]), meta["final_validation_return"])
+    assert meta["best_validation_return"] == pytest.approx(best, rel=1e-5)
+    assert meta["best_steps"] in (100, 200) and (out / "model_best.zip").is_file()
+    evaluate = ["rl", "evaluate", *SHORT, "--policy", str(out / "model.zip"), "--episodes", "2", "--json"]
+    assert main(evaluate) == 0
     summary = strict_json.loads(capsys.readouterr().out)
     assert summary["policies"]["model"]["episodes"] == 2
+    # torch has run in this process now: worker processes must still play the model (a forked worker
+    # hung on torch's thread-pool lock), and give the same rows as this process
+    assert main([*evaluate, "--jobs", "2"]) == 0
+    assert strict_json.loads(capsys.readouterr().out)["policies"] == summary["policies"]
 
 
 def test_train_without_stable_baselines3_says_how_to_install(monkeypatch, capsys):
