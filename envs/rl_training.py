@@ -82,12 +82,20 @@ class ModelPolicy:
         except Exception as exc:  # a zip that is not a model of this algorithm
             raise ValueError(f"policy file {path} is not a saved {algo.upper()} model: {exc}") from None
         self.name = path.stem
+        # a model trained with normalised observations: the running statistics saved beside it
+        stats = normalizer_path(path)
+        self.normalizer = None
+        if stats.is_file():
+            import pickle
+
+            with open(stats, "rb") as fh:
+                self.normalizer = pickle.load(fh)
 
     @classmethod
-    def of(cls, model, name: str) -> ModelPolicy:
-        """A model in memory (one being trained) with this interface."""
+    def of(cls, model, name: str, normalizer=None) -> ModelPolicy:
+        """A model in memory (one being trained) with this interface; ``normalizer``: its VecNormalize."""
         policy = cls.__new__(cls)
-        policy.model, policy.name = model, name
+        policy.model, policy.name, policy.normalizer = model, name, normalizer
         return policy
 
     def reset(self, env, seed=None):
@@ -99,17 +107,26 @@ class ModelPolicy:
             )
 
     def act(self, obs, info):
+        if self.normalizer is not None:
+            obs = self.normalizer.normalize_obs(np.asarray(obs, dtype=np.float32))
         return int(self.model.predict(obs, deterministic=True)[0])
 
     def params(self):
         return {"file": self.name}
 
 
-def validate(model, env, seeds) -> tuple[float, float]:
+def normalizer_path(model_path) -> Path:
+    """Where the observation statistics of a model trained with ``normalize_obs`` lie: ``<stem>_vecnormalize.pkl``
+    beside the ``.zip`` (copy both to move a model)."""
+    model_path = Path(model_path)
+    return model_path.with_name(model_path.stem + "_vecnormalize.pkl")
+
+
+def validate(model, env, seeds, normalizer=None) -> tuple[float, float]:
     """Mean return of ``model``'s deterministic policy over ``seeds`` on ``env``, and its standard error."""
     from .rl_evaluation import run_episode
 
-    policy = ModelPolicy.of(model, "validation")
+    policy = ModelPolicy.of(model, "validation", normalizer)
     r = np.array([run_episode(env, policy, s)["return"] for s in seeds])
     return float(r.mean()), float(r.std(ddof=1) / math.sqrt(len(r))) if len(r) > 1 else math.nan
 
@@ -127,6 +144,7 @@ def train(
     max_wall_s: float | None = None,
     eval_every: int = 9_600,
     eval_episodes: int = 24,
+    normalize_obs: bool = False,
 ) -> dict:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps; write into ``out``:
 
@@ -140,6 +158,9 @@ def train(
     budget such as "30 minutes on 2 cores"); None: no limit.  ``eval_every``: steps between validations
     (rounded up to whole rollouts; the final model is validated too); ``eval_episodes``: validation seeds
     ``VALIDATION_SEED_START, ...`` (0: no validation, ``model_best.zip`` is the final model).
+    ``normalize_obs``: the policy sees observations normalised by their running mean and variance
+    (stable-baselines3's ``VecNormalize``, rewards left as they are); the statistics are saved beside every
+    model (:func:`normalizer_path`), and :class:`ModelPolicy` applies them.
     """
     sb3 = require_sb3()
     import torch
@@ -158,6 +179,11 @@ def train(
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     env = TrainingSeeds(gym.make(env_id, **(env_kwargs or {})), seed)
+    normalizer = None
+    if normalize_obs:
+        from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+        env = normalizer = VecNormalize(DummyVecEnv([lambda: env]), norm_obs=True, norm_reward=False, gamma=0.999)
     val_env = gym.make(env_id, **(env_kwargs or {})) if eval_episodes else None
     val_seeds = range(VALIDATION_SEED_START, VALIDATION_SEED_START + int(eval_episodes))
     n_steps = max(2, min(int(n_steps), int(steps)))
@@ -179,14 +205,19 @@ def train(
     t0 = time.time()
     best = {"steps": None, "return": -math.inf, "se": math.nan}
 
+    def save(path: Path) -> None:
+        model.save(str(path))
+        if normalizer is not None:
+            normalizer.save(str(normalizer_path(path)))
+
     def check(num_timesteps) -> tuple[float, float]:
         """Validate the current policy; keep it as ``model_best.zip`` if it is the best so far."""
         if val_env is None:
             return math.nan, math.nan
-        mean, se = validate(model, val_env, val_seeds)
+        mean, se = validate(model, val_env, val_seeds, normalizer)
         if mean > best["return"]:
             best.update(steps=int(num_timesteps), **{"return": mean, "se": se})
-            model.save(str(best_path))
+            save(best_path)
         return mean, se
 
     class Curve(BaseCallback):
@@ -229,13 +260,16 @@ def train(
             self.file.close()
 
     ckpt = CheckpointCallback(
-        save_freq=max(1, int(checkpoint_every)), save_path=str(out / "checkpoints"), name_prefix="model"
+        save_freq=max(1, int(checkpoint_every)),
+        save_path=str(out / "checkpoints"),
+        name_prefix="model",
+        save_vecnormalize=normalizer is not None,
     )
     model.learn(total_timesteps=int(steps), callback=CallbackList([Curve(), ckpt]), progress_bar=False)
-    model.save(str(out / "model.zip"))
+    save(out / "model.zip")
     final = check(model.num_timesteps)
     if val_env is None:
-        model.save(str(best_path))
+        save(best_path)
         best["steps"] = int(model.num_timesteps)
     else:
         with open(curve_path, "a", newline="", encoding="utf-8") as fh:  # the final model's validation
@@ -251,6 +285,7 @@ def train(
         "max_wall_s": max_wall_s,
         "seed": int(seed),
         "n_steps": n_steps,
+        "normalize_obs": bool(normalize_obs),
         "training_seeds": f"(seed * 100003 + episode) mod {VALIDATION_SEED_START}",
         "validation_seeds": f"{val_seeds.start}..{val_seeds.stop - 1}" if eval_episodes else None,
         "final_validation_return": None if math.isnan(final[0]) else final[0],
@@ -282,6 +317,7 @@ class TrainingJob:
     max_wall_s: float | None = None
     eval_every: int = 9_600
     eval_episodes: int = 24
+    normalize_obs: bool = False
 
     def folder(self, i: int) -> Path:
         return Path(self.out) / f"seed{self.seeds[i]}"
@@ -300,6 +336,7 @@ def _train_one(job: TrainingJob, i: int) -> dict:
         max_wall_s=job.max_wall_s,
         eval_every=job.eval_every,
         eval_episodes=job.eval_episodes,
+        normalize_obs=job.normalize_obs,
     )
 
 

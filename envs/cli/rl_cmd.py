@@ -123,6 +123,11 @@ def add_parser(sub) -> None:
         help="validation seeds 900000.. (training split) per validation; the best is model_best.zip (default 24)",
     )
     r.add_argument(
+        "--normalize-obs",
+        action="store_true",
+        help="normalise observations by their running statistics (VecNormalize; saved beside each model)",
+    )
+    r.add_argument(
         "--jobs", type=job_count, default=1, help="worker processes, a training seed each (default 1; 0: one per core)"
     )
     add_ray_option(r)
@@ -367,6 +372,7 @@ def run_train(args) -> int:
         max_wall_s=args.max_wall_s,
         eval_every=args.eval_every,
         eval_episodes=args.eval_episodes,
+        normalize_obs=args.normalize_obs,
     )
     if len(seeds) == 1 and args.ray is None:
         with progress_bar(args.steps, f"training seed {seeds[0]}", unit="steps") as advance:
