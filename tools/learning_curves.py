@@ -44,6 +44,11 @@ def main(argv=None) -> int:
     ap.add_argument("--out", type=Path, required=True, help="PNG to write")
     ap.add_argument("--baseline", action="append", default=[], metavar="NAME=RETURN")
     ap.add_argument("--smooth", type=int, default=5, help="rollouts averaged (default 5)")
+    ap.add_argument(
+        "--title",
+        default="PPO on AlignTiming-v1 (rl train, default hyperparameters; training seeds, stochastic policy)",
+        help="the figure's title",
+    )
     a = ap.parse_args(argv)
     import matplotlib
 
@@ -74,8 +79,7 @@ def main(argv=None) -> int:
         ax.axhline(float(value), color="k", linestyle=next(styles, "--"), linewidth=1, label=name)
     ax.set_xlabel("environment steps")
     ax.set_ylabel(f"return (training: mean per rollout, smoothed over {a.smooth})")
-    title = "PPO on AlignTiming-v1 (rl train, default hyperparameters; training seeds, stochastic policy)"
-    ax.set_title(title, fontsize=10)
+    ax.set_title(a.title, fontsize=10)
     ax.grid(alpha=0.3)
     ax.legend(loc="lower right", fontsize=8)
     fig.tight_layout()
