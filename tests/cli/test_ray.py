@@ -1,5 +1,7 @@
 """Issue 14: ``--ray`` gives results identical, byte for byte, to local processes; a run that raises is
 reported by its index and seed while the others finish (Ctrl-C and SIGTERM: ``test_ray_interrupt.py``).
+``rl train`` over several seeds trains the same models (parameter for parameter) in one process, in two and on
+Ray.
 
 One local Ray instance with 2 CPUs serves the tests of this module (started once: it takes 10-20 s on a
 loaded machine).  The references are computed by the command in fresh processes, with ``--jobs 1`` and
@@ -8,6 +10,8 @@ loaded machine).  The references are computed by the command in fresh processes,
 
 from __future__ import annotations
 
+import csv
+import importlib.util
 import json
 import subprocess
 import sys
@@ -112,3 +116,96 @@ def test_compare_on_ray_is_byte_identical_to_local_processes(local_ray, tmp_path
     assert main([*argv, "--ray", "--out", str(tmp_path / "ray")]) == 0
     assert capsys.readouterr().out == local
     assert _files(tmp_path / "ray") == _files(tmp_path / "local") and "runs.csv" in _files(tmp_path / "local")
+
+
+TRAIN = [
+    "rl",
+    "train",
+    "--env",
+    "InsTestbed/AlignTiming-calm-v1",
+    "--env-arg",
+    "max_time_s=10",
+    "--env-arg",
+    "settle_s=1",
+    "--steps",
+    "200",
+    "--n-steps",
+    "100",
+    "--eval-every",
+    "100",
+    "--eval-episodes",
+    "2",
+    "--seed",
+    "0",
+    "1",
+]
+needs_sb3 = pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None,
+    reason='stable-baselines3 is not installed (pip install -e ".[rl]")',
+)
+
+
+def _trained(folder: Path) -> dict:
+    """What a training seed's folder holds, but for its clocks: the policy parameters of model.zip and
+    model_best.zip (tensors), and learning_curve.csv without its wall_s column."""
+    from stable_baselines3 import PPO
+
+    with open(folder / "learning_curve.csv", newline="") as fh:
+        rows = list(csv.reader(fh))
+    wall = rows[0].index("wall_s")
+    out = {"curve": [r[:wall] + r[wall + 1 :] for r in rows]}
+    for name in ("model", "model_best"):
+        out[name] = PPO.load(str(folder / f"{name}.zip"), device="cpu").policy.state_dict()
+    return out
+
+
+def _same_training(a: dict, b: dict) -> bool:
+    """Equal learning curves and, tensor by tensor, bit-identical parameters."""
+    import torch
+
+    if a["curve"] != b["curve"]:
+        return False
+    for name in ("model", "model_best"):
+        if a[name].keys() != b[name].keys() or not all(torch.equal(a[name][k], b[name][k]) for k in a[name]):
+            return False
+    return True
+
+
+@pytest.fixture(scope="module")
+def training_reference(tmp_path_factory) -> dict:
+    """``rl train --seed 0 1 --jobs 1`` in a fresh process: {seed: _trained(folder)}, checked equal to
+    ``--jobs 2`` (a forked worker per seed) and the two seeds checked different (the comparison can fail)."""
+    root = tmp_path_factory.mktemp("train")
+    runs = {}
+    for jobs in ("1", "2"):
+        p = subprocess.run(
+            [EXE, *TRAIN, "--jobs", jobs, "--out", str(root / jobs)], capture_output=True, text=True, timeout=600
+        )
+        assert p.returncode == 0, p.stderr
+        runs[jobs] = {k: _trained(root / jobs / f"seed{k}") for k in (0, 1)}
+    for k in (0, 1):
+        assert _same_training(runs["1"][k], runs["2"][k]), f"seed {k}: --jobs 2 trained another model than --jobs 1"
+    assert not _same_training(runs["1"][0], runs["1"][1])
+    return runs["1"]
+
+
+@needs_sb3
+def test_rl_train_on_ray_trains_the_models_of_one_and_two_processes(local_ray, training_reference, tmp_path, capsys):
+    assert main([*TRAIN, "--ray", "--out", str(tmp_path)]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    assert summary["seeds"] == [0, 1] and [r["seed"] for r in summary["runs"]] == [0, 1]
+    for k in (0, 1):
+        assert _same_training(_trained(tmp_path / f"seed{k}"), training_reference[k]), f"seed {k} differs on Ray"
+
+
+@needs_sb3
+def test_rl_train_a_failing_seed_is_reported_by_seed_and_the_other_finishes(
+    local_ray, training_reference, tmp_path, capsys, monkeypatch
+):
+    monkeypatch.setenv(FAIL_RUNS_ENV, "1")  # run 1: seed 1
+    assert main([*TRAIN, "--ray", "--out", str(tmp_path)]) != 0
+    out, err = capsys.readouterr()
+    assert "run 1 (seed 1) failed after 1 try: RuntimeError: failure injected" in err, err
+    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert _same_training(_trained(tmp_path / "seed0"), training_reference[0])
+    assert not (tmp_path / "seed1").exists()
