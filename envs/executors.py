@@ -40,6 +40,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass
 from multiprocessing import get_context
 
+from .ray_address import check_reachable, host_port
 from .signals import worker_signals
 
 #: Test hook (test suite only): run indices that raise, comma-separated.
@@ -299,6 +300,7 @@ class RayCluster:
         self._started = False
         if cpus is not None and self.address != "local":
             raise ValueError(f"--jobs {cpus} sets the CPUs of a local Ray instance: not with --ray {self.address}")
+        host_port(self.address)  # refuses a malformed address before any work
 
     @property
     def workers(self) -> int:
@@ -324,6 +326,7 @@ class RayCluster:
         """Start or connect Ray unless it is up (then :meth:`close` shuts it down)."""
         if ray.is_initialized():
             return
+        check_reachable(self.address)  # in seconds, not after Ray's own timeouts
         main = threading.current_thread() is threading.main_thread()
         previous = signal.getsignal(signal.SIGTERM) if main else None
         kwargs = {"include_dashboard": False, "log_to_driver": False, "logging_level": logging.WARNING}
