@@ -122,7 +122,7 @@ def _monte_carlo_runs(args, out: Path, where) -> int:
             obj["failed"] = [{"run": f.index, "seed": s, "error": f.error} for f, s in failures]
         print(dumps(obj))
         return 1 if failures else 0
-    print(monte_carlo_table(mc, stats))
+    print(monte_carlo_table(mc, stats, failed=tuple(f.index for f, _ in failures)))
     print("\n".join(f"wrote {path}" for path in written))
     if args.rrd is not None:
         print(f"wrote {args.rrd} (run {_rrd_run(args)})")

@@ -56,14 +56,20 @@ def alignment_table(result: dict) -> str:
     return "\n".join(lines)
 
 
-def monte_carlo_table(mc, stats: dict) -> str:
+def monte_carlo_table(mc, stats: dict, failed: tuple = ()) -> str:
     """``ins-testbed montecarlo``: the study, then per quantity the error statistics (arcsec) beside the model.
 
     ``mc`` is the :class:`ins_testbed.envs.montecarlo.MonteCarlo`, ``stats`` its
-    :func:`ins_testbed.envs.montecarlo.statistics`.
+    :func:`ins_testbed.envs.montecarlo.statistics` over the runs that finished; ``failed``: the indices of the
+    runs that failed (the header then counts the finished ones: ``14 of 16 runs (2 failed: runs 3, 12)``).
     """
+    failed = sorted(failed)
+    runs = f"{mc.runs} runs"
+    if failed:
+        which = f"run{'s' if len(failed) > 1 else ''} {', '.join(map(str, failed))}"
+        runs = f"{mc.runs - len(failed)} of {runs} ({len(failed)} failed: {which})"
     lines = [
-        f"IMU {mc.imu}: {mc.runs} runs, {mc.duration:g} s averaging after {mc.settle:g} s settling, latitude "
+        f"IMU {mc.imu}: {runs}, {mc.duration:g} s averaging after {mc.settle:g} s settling, latitude "
         f"{mc.lat_range_deg[0]:g}..{mc.lat_range_deg[1]:g} deg, slopes within +-{mc.max_slope_deg:g} deg",
         f"{'error [arcsec]':16s} {'mean':>12s} {'std':>12s} {'model 1-sigma':>14s} {'std/model':>10s} "
         f"{'std(err/sigma)':>15s}",

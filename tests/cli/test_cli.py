@@ -124,3 +124,24 @@ def test_saturation_is_flagged_in_the_report(capsys):
     assert out["window"]["saturated_samples"] > 0
     assert main(["align", "--duration", "5", "--settle", "1", "--json"]) == 0
     assert json.loads(capsys.readouterr().out)["window"]["saturated_samples"] == 0
+
+
+def test_montecarlo_table_counts_the_runs_that_finished_when_some_failed(tmp_path, capsys, monkeypatch):
+    """Runs 1 and 3 of 5 raise (the executors' test hook): the header says 3 of 5 and names them, and the
+    statistics are those of the three runs that finished, computed here from the full Monte Carlo."""
+    from ins_testbed.envs.executors import FAIL_RUNS_ENV
+    from ins_testbed.envs.montecarlo import MonteCarlo, run_monte_carlo, statistics
+    from ins_testbed.envs.report.tables import monte_carlo_table
+
+    mc = MonteCarlo(imu="tactical-mems", runs=5, duration=2.0, settle=1.0, seed=2)
+    full = run_monte_carlo(mc, jobs=1)
+    expected = monte_carlo_table(mc, statistics([r for i, r in enumerate(full) if i not in (1, 3)])).splitlines()
+    monkeypatch.setenv(FAIL_RUNS_ENV, "1,3")
+    argv = ["montecarlo", "--imu", "tactical-mems", "--runs", "5", "--duration", "2", "--settle", "1", "--seed", "2"]
+    assert main([*argv, "--jobs", "1", "--out", str(tmp_path)]) == 1
+    out, err = capsys.readouterr()
+    lines = out.splitlines()
+    assert lines[0].startswith("IMU tactical-mems: 3 of 5 runs (2 failed: runs 1, 3), 2 s averaging"), out
+    assert expected[0].startswith("IMU tactical-mems: 5 runs, 2 s averaging")
+    assert lines[1 : len(expected)] == expected[1:]
+    assert f"ins-testbed montecarlo: run 1 (seed {mc.experiment(1).seed}) failed" in err
