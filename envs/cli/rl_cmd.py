@@ -350,6 +350,7 @@ def run_tune(args) -> int:
 
 
 def run_train(args) -> int:
+    from ..executors import RunsFailed
     from ..progress import progress_bar
     from ..rl_training import TrainingJob, require_sb3, train, train_seeds
 
@@ -385,8 +386,18 @@ def run_train(args) -> int:
         require_ray()
     common["env_kwargs"] = tuple(sorted(kwargs.items()))
     job = TrainingJob(args.env, args.steps, seeds, str(args.out), **common)
-    # retries=0: a training that raised would raise again, and a retry would cost the whole budget
-    with executor(args, retries=0) as ex, progress_bar(len(seeds), "training seeds", unit="seeds") as advance:
-        metas = train_seeds(ex, job, progress=advance)
-    print(strict_json({"seeds": list(seeds), "runs": metas}))
-    return 0
+    failures: list = []
+    try:  # retries=0: a training that raised would raise again, and a retry would cost the whole budget
+        with executor(args, retries=0) as ex, progress_bar(len(seeds), "training seeds", unit="seeds") as advance:
+            metas = train_seeds(ex, job, progress=advance)
+    except RunsFailed as exc:  # the other seeds trained: summarised, the failures named by seed
+        failures, metas = exc.failures, list(exc.finished.values())
+    for failure, k in failures:
+        print(f"ins-testbed rl train: {failure.describe(k)}", file=sys.stderr)
+    summary = {"seeds": list(seeds), "runs": metas}
+    if failures:
+        summary["failed"] = [{"seed": k, "error": f.error} for f, k in failures]
+    print(strict_json(summary))
+    if failures:
+        print(f"ins-testbed rl train: {len(failures)} of {len(seeds)} seeds failed", file=sys.stderr)
+    return 1 if failures else 0

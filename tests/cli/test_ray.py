@@ -203,9 +203,14 @@ def test_rl_train_a_failing_seed_is_reported_by_seed_and_the_other_finishes(
     local_ray, training_reference, tmp_path, capsys, monkeypatch
 ):
     monkeypatch.setenv(FAIL_RUNS_ENV, "1")  # run 1: seed 1
-    assert main([*TRAIN, "--ray", "--out", str(tmp_path)]) != 0
+    assert main([*TRAIN, "--ray", "--out", str(tmp_path)]) == 1
     out, err = capsys.readouterr()
-    assert "run 1 (seed 1) failed after 1 try: RuntimeError: failure injected" in err, err
-    assert len(err.strip().splitlines()) == 1 and "Traceback" not in err, err
+    assert err.splitlines() == [
+        f"ins-testbed rl train: run 1 (seed 1) failed after 1 try: RuntimeError: failure injected by {FAIL_RUNS_ENV} "
+        "(a test hook)",
+        "ins-testbed rl train: 1 of 2 seeds failed",
+    ], err
+    summary = json.loads(out)
+    assert [r["seed"] for r in summary["runs"]] == [0] and [f["seed"] for f in summary["failed"]] == [1]
     assert _same_training(_trained(tmp_path / "seed0"), training_reference[0])
     assert not (tmp_path / "seed1").exists()

@@ -55,9 +55,12 @@ def test_an_address_where_a_server_listens_passes_and_a_closed_port_is_refused()
 
 
 @pytest.mark.skipif(importlib.util.find_spec("ray") is None, reason='the cluster extra is not installed (".[cluster]")')
-@pytest.mark.parametrize("address", [f"127.0.0.1:{_closed_port()}", "ray://nohost.invalid:10001"])
+@pytest.mark.parametrize("address", ["127.0.0.1:CLOSED", "ray://nohost.invalid:10001"])
 def test_montecarlo_with_no_cluster_at_the_address_fails_at_once_in_one_line(address, tmp_path):
-    """Ray's own timeouts would keep the command a minute or more (the subprocess' timeout fails the test)."""
+    """Ray's own timeouts would keep the command a minute or more (the subprocess' timeout fails the test).
+    ``CLOSED``: a port nothing listens on, found when the test runs (a test id must not change between the
+    xdist workers' collections)."""
+    address = address.replace("CLOSED", str(_closed_port()))
     p = subprocess.run([EXE, *MC, "--ray", address, "--out", str(tmp_path)], capture_output=True, text=True, timeout=60)
     assert p.returncode == 2, p.stderr
     lines = p.stderr.strip().splitlines()

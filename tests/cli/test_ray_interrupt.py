@@ -1,5 +1,6 @@
-"""Issue 14: SIGTERM (as ``timeout`` or a batch scheduler sends) during ``montecarlo --ray`` keeps the finished
-runs, says how many, and leaves no process of the Ray instance the command started.
+"""Issue 14: Ctrl-C (SIGINT to the process group, as a terminal sends it) or SIGTERM (as ``timeout`` or a batch
+scheduler sends) during ``montecarlo --ray`` keeps the finished runs, says how many, and leaves no process of the
+Ray instance the command started.
 
 In its own module, so that the local Ray instance of ``test_ray.py`` is shut down before the command starts its own.
 """
@@ -50,10 +51,18 @@ def _descendants(pid: int) -> list:
     return psutil.Process(pid).children(recursive=True)
 
 
-# SIGINT is left out: outside pytest, Ctrl-C ends the command the same way (exit 130, "interrupted"; checked by
-# hand), but under pytest the command's Ray driver never acted on it (3 of 3 tries, cause not found).
-@pytest.mark.parametrize("signum, status, word", [(signal.SIGTERM, 143, "terminated")])
-def test_sigterm_keeps_the_finished_runs_and_leaves_no_process(reference_rows, tmp_path, signum, status, word):
+def _as_from_a_terminal() -> None:
+    """In the command's process, before it starts: SIGINT as a terminal's foreground job has it.  A process
+    started in the background by a shell without job control (``pytest ... &`` in a script, CI runners) has
+    SIGINT ignored, its children inherit that, and Python then leaves SIGINT ignored (no KeyboardInterrupt):
+    Ctrl-C would rightly do nothing to the command."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
+@pytest.mark.parametrize(
+    "signum, status, word", [(signal.SIGINT, 130, "interrupted"), (signal.SIGTERM, 143, "terminated")]
+)
+def test_ctrl_c_and_sigterm_keep_the_finished_runs_and_leave_no_process(reference_rows, tmp_path, signum, status, word):
     """In a terminal (a pty, so the progress bar is drawn): runs 8 and up hang (a test hook); once the bar
     stops short of the end, the signal to the command's process group (SIGTERM: ``ray.init`` would make it exit
     at once, without a word).  The command writes the finished runs, says how many, and shuts Ray down."""
@@ -63,7 +72,15 @@ def test_sigterm_keeps_the_finished_runs_and_leaves_no_process(reference_rows, t
     fcntl.ioctl(slave, termios.TIOCSWINSZ, struct.pack("HHHH", 24, 120, 0, 0))  # a terminal's size: tqdm draws
     argv = [EXE, *MC, "--ray", "--jobs", "2", "--out", str(tmp_path)]
     # its own process group, which gets the signal as a terminal's Ctrl-C reaches the foreground group
-    p = subprocess.Popen(argv, stdout=subprocess.PIPE, stderr=slave, env=env, text=True, start_new_session=True)
+    p = subprocess.Popen(
+        argv,
+        stdout=subprocess.PIPE,
+        stderr=slave,
+        env=env,
+        text=True,
+        start_new_session=True,
+        preexec_fn=_as_from_a_terminal,
+    )
     os.close(slave)
     seen: list[str] = []
 
