@@ -73,23 +73,27 @@ def check_gravity(g, lat_rad):
     return None
 
 
-def _check_samples(x, what: str, unit: str, allow_empty: bool) -> np.ndarray:
-    """``x`` as a float array of shape (n, 3), every sample finite."""
+def _check_samples(x, what: str, unit: str, allow_empty: bool, batch: bool = False) -> np.ndarray:
+    """``x`` as a float array of shape (n, 3) (or (B, n, 3) with ``batch``), every sample finite."""
     a = np.asarray(x, dtype=float)
-    if a.ndim != 2 or a.shape[1] != 3 or (a.shape[0] == 0 and not allow_empty):
+    ndims = (2, 3) if batch else (2,)
+    if a.ndim not in ndims or a.shape[-1] != 3 or (a.shape[-2] == 0 and not allow_empty):
         least = 0 if allow_empty else 1
-        raise ValueError(f"{what} must have shape (n, 3) with n >= {least}, got shape {a.shape}")
-    bad = ~np.all(np.isfinite(a), axis=1)
+        shapes = "(n, 3) or (B, n, 3)" if batch else "(n, 3)"
+        raise ValueError(f"{what} must have shape {shapes} with n >= {least}, got shape {a.shape}")
+    bad = ~np.all(np.isfinite(a), axis=-1)
     if np.any(bad):
-        i = int(np.argmax(bad))
-        raise ValueError(f"{what} sample {i} = {a[i].tolist()} {unit} is not finite (NaN and infinity are not allowed)")
+        i = np.unravel_index(int(np.argmax(bad)), bad.shape)
+        at = int(i[0]) if a.ndim == 2 else tuple(int(j) for j in i)
+        raise ValueError(f"{what} sample {at} = {a[i].tolist()} {unit} is not finite (NaN and infinity are not allowed)")
     return a
 
 
-def check_pair(f_b, w_b, allow_empty: bool = False):
-    """``(f, w)``: specific force (m/s^2) and angular rate (rad/s), shapes (n, 3), paired sample by sample."""
-    f = _check_samples(f_b, "f_b", "m/s^2", allow_empty)
-    w = _check_samples(w_b, "w_b", "rad/s", allow_empty)
+def check_pair(f_b, w_b, allow_empty: bool = False, batch: bool = False):
+    """``(f, w)``: specific force (m/s^2) and angular rate (rad/s), shapes (n, 3) (or (B, n, 3), a batch of
+    B records, with ``batch``), paired sample by sample."""
+    f = _check_samples(f_b, "f_b", "m/s^2", allow_empty, batch)
+    w = _check_samples(w_b, "w_b", "rad/s", allow_empty, batch)
     if f.shape != w.shape:
         raise ValueError(f"f_b of shape {f.shape} and w_b of shape {w.shape} must pair sample by sample")
     return f, w

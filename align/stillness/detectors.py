@@ -60,9 +60,10 @@ from .moving_sums import norm, sumsq, window_moments, window_sum
 def _statistics(names, f, w, W, sigma_a, sigma_w, g_k, lead) -> dict:
     """Statistics of every full window of (f, w) for each detector of ``names``, whose first sample has
     absolute index = lead mod W; the moving sums they share (the moments of ``f`` for MV and SHOE, the
-    sum of ``|w|^2`` for ARE and SHOE) are taken once.
+    sum of ``|w|^2`` for ARE and SHOE) are taken once.  ``f``, ``w``: (m, 3), or (m, B, 3) for a batch
+    of B records (time first); the results (K,) or (K, B).
 
-    ``g_k`` is a float, or an array of the gravity estimate at each full window's last sample.
+    ``g_k`` is a float, or an array of the gravity estimate at each full window's last sample (K,) or (K, B).
     """
     if f.shape[0] < W:
         return {n: np.empty(0) for n in names}
@@ -82,8 +83,8 @@ def _statistics(names, f, w, W, sigma_a, sigma_w, g_k, lead) -> dict:
         if name == "are":
             out[name] = rate()
         elif name == "mag":
-            mean, m2 = window_moments(norm(f)[:, None], W, lead)
-            out[name] = (m2 + W * (mean[:, 0] - g_k) ** 2) / (sigma_a * sigma_a * W)
+            mean, m2 = window_moments(norm(f)[..., None], W, lead)
+            out[name] = (m2 + W * (mean[..., 0] - g_k) ** 2) / (sigma_a * sigma_a * W)
         elif name == "mv":
             out[name] = moments()[1] / (sigma_a * sigma_a * W)
         else:
@@ -139,29 +140,36 @@ def detector_statistic(name, f_b, w_b, window, sigma_a, sigma_w, g=None, *, lat_
 
 
 def detector_statistics(f_b, w_b, window, sigma_a, sigma_w, g=None, *, lat_rad=None, names=DETECTORS) -> dict:
-    """The statistics of several detectors on one record, their shared moving sums taken once.
+    """The statistics of several detectors on one record, or on a batch of records of equal length, their
+    shared moving sums taken once.
 
     Parameters are those of :func:`detector_statistic` (``window`` >= 2 when ``names`` has "mv"), and
-    ``names``, the detectors (default all of :data:`DETECTORS`).
+    ``names``, the detectors (default all of :data:`DETECTORS`); ``f_b`` and ``w_b`` may also have shape
+    (B, n, 3): B records, each on its own (its own running gravity estimate, its windows from its own
+    first sample).
 
     Returns
     -------
     dict
-        ``{name: ndarray (n,)}``, each bit-identical to ``detector_statistic(name, ...)``.
+        ``{name: ndarray (n,)}`` (or (B, n) for a batch), each record's bit-identical to
+        ``detector_statistic(name, ...)`` on it alone.
     """
     names = tuple(check_name(n) for n in names)
     W = check_window(window, "mv" if "mv" in names else "are")
     sigma_a = check_positive(sigma_a, "sigma_a", "m/s^2")
     sigma_w = check_positive(sigma_w, "sigma_w", "rad/s")
     g0 = check_gravity(g, lat_rad)
-    f, w = check_pair(f_b, w_b)
-    n = f.shape[0]
-    out = {name: np.full(n, np.nan) for name in names}
+    f, w = check_pair(f_b, w_b, batch=True)
+    n = f.shape[-2]
+    out = {name: np.full(f.shape[:-1], np.nan) for name in names}
     if n < W:
         return out
-    g_k = g0 if g0 is not None else (np.cumsum(norm(f)) / np.arange(1.0, n + 1.0))[W - 1 :]
+    # time first: the moving sums run along axis 0, the records side by side
+    f, w = np.moveaxis(f, -2, 0), np.moveaxis(w, -2, 0)
+    count = np.arange(1.0, n + 1.0).reshape((n,) + (1,) * (f.ndim - 2))
+    g_k = g0 if g0 is not None else (np.cumsum(norm(f), axis=0) / count)[W - 1 :]
     for name, s in _statistics(names, f, w, W, sigma_a, sigma_w, g_k, 0).items():
-        out[name][W - 1 :] = s
+        out[name][..., W - 1 :] = np.moveaxis(s, 0, -1)
     return out
 
 

@@ -11,6 +11,10 @@ to batch.  MV and ARE keep full float64 precision; MAG and SHOE form ``|a_j|``, 
 
 ``lead`` is the absolute index, modulo ``W``, of the first sample passed: the block boundaries stay
 where they are in the whole record, however it is chunked.
+
+Time is the first axis; axes after it (before the vector axis of :func:`window_moments`) are a batch of
+records of equal length, each summed as if alone (the sums are ``np.cumsum`` along time and elementwise
+arithmetic, so every record's numbers are bit-identical to its own call's).
 """
 
 from __future__ import annotations
@@ -47,6 +51,11 @@ def _suffix(b: np.ndarray) -> np.ndarray:
     return np.flip(np.cumsum(np.flip(b, axis=1), axis=1), axis=1).reshape((-1,) + b.shape[2:])
 
 
+def _col(v: np.ndarray, ndim: int) -> np.ndarray:
+    """The per-window ``v`` (K,) shaped to broadcast against an array of ``ndim`` axes, windows first."""
+    return v.reshape((-1,) + (1,) * (ndim - 1))
+
+
 def _window_index(m: int, W: int, lead: int):
     """Padded indices of the window ends and starts with a full window, and the split counts."""
     end = np.arange(lead + W - 1, lead + m)
@@ -56,15 +65,15 @@ def _window_index(m: int, W: int, lead: int):
 
 
 def window_sum(q: np.ndarray, W: int, lead: int) -> np.ndarray:
-    """Moving sum of a non-negative per-sample quantity q (m,) over every full trailing window."""
+    """Moving sum of a non-negative per-sample quantity q (m, ...) over every full trailing window."""
     end, start, n_b, n_a = _window_index(q.shape[0], W, lead)
     b = _blocks(q, W, lead)
     P, S = _prefix(b), _suffix(b)
-    return P[end] + np.where(n_a > 0, S[start], 0.0)
+    return P[end] + np.where(_col(n_a > 0, q.ndim), S[start], 0.0)
 
 
 def window_moments(x: np.ndarray, W: int, lead: int):
-    """Mean (K, d) and sum of squared deviations from it (K,) of x (m, d) over every full window.
+    """Mean (K, ..., d) and sum of squared deviations from it (K, ...) of x (m, ..., d) over every full window.
 
     The prefix part of a window is summed as deviations from the first sample of its block, the
     suffix part as deviations from the last sample of its block (both inside the window), and the
@@ -79,16 +88,17 @@ def window_moments(x: np.ndarray, W: int, lead: int):
     S1, S2 = _suffix(yl), _suffix(sumsq(yl))
     first = first.reshape((-1,) + x.shape[1:])
     last = last.reshape((-1,) + x.shape[1:])
+    v, s = x.ndim, x.ndim - 1  # axes of the vector and the scalar quantities
     nb_ = n_b.astype(float)
     na_ = np.maximum(n_a, 1).astype(float)
-    dev_b = P1[end] / nb_[:, None]  # part means, less their references
-    dev_a = S1[start] / na_[:, None]
-    m2_b = P2[end] - sumsq(P1[end]) / nb_
-    m2_a = S2[start] - sumsq(S1[start]) / na_
+    dev_b = P1[end] / _col(nb_, v)  # part means, less their references
+    dev_a = S1[start] / _col(na_, v)
+    m2_b = P2[end] - sumsq(P1[end]) / _col(nb_, s)
+    m2_a = S2[start] - sumsq(S1[start]) / _col(na_, s)
     # the difference of the part means without forming either: adding a mean to its reference
     # would round it to the ulp of |f| (2e-15 m/s^2), 1e-8 of a quiet window's spread
     delta = (first[end] - last[start]) + (dev_b - dev_a)
     two = n_a > 0
-    mean = np.where(two[:, None], (last[start] + dev_a) + delta * (nb_ / W)[:, None], first[end] + dev_b)
-    m2 = np.where(two, m2_a + m2_b + sumsq(delta) * (n_a * nb_ / W), m2_b)
+    mean = np.where(_col(two, v), (last[start] + dev_a) + delta * _col(nb_ / W, v), first[end] + dev_b)
+    m2 = np.where(_col(two, s), m2_a + m2_b + sumsq(delta) * _col(n_a * nb_ / W, s), m2_b)
     return mean, np.maximum(m2, 0.0)

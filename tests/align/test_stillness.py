@@ -243,6 +243,27 @@ def test_statistics_sharing_their_sums_are_bit_identical_to_each_alone(gravity):
         detector_statistics(f, w, 1, SIGMA_A, SIGMA_W, names=("are", "mv"))
 
 
+@pytest.mark.parametrize("gravity", [{"g": G}, {}, {"lat_rad": LAT}])
+def test_a_batch_of_records_is_bit_identical_to_each_record_alone(gravity):
+    # records of violent and quiet motion side by side, one NaN-free batch of B = 5
+    rng = np.random.default_rng(12)
+    recs = [mixed_record(149, rng) for _ in range(5)]
+    recs[2] = rest(149, rng)
+    f, w = np.stack([r[0] for r in recs]), np.stack([r[1] for r in recs])
+    got = detector_statistics(f, w, 50, SIGMA_A, SIGMA_W, **gravity)
+    for name in DETECTORS:
+        assert got[name].shape == (5, 149)
+        for b, (fb, wb) in enumerate(recs):
+            np.testing.assert_array_equal(got[name][b], detector_statistic(name, fb, wb, 50, SIGMA_A, SIGMA_W, **gravity))
+    short = detector_statistics(f[:, :20], w[:, :20], 50, SIGMA_A, SIGMA_W, **gravity)
+    assert all(s.shape == (5, 20) and np.all(np.isnan(s)) for s in short.values())
+    f[3, 17, 1] = np.nan
+    with pytest.raises(ValueError, match=r"f_b sample \(3, 17\)"):
+        detector_statistics(f, w, 50, SIGMA_A, SIGMA_W)
+    with pytest.raises(ValueError, match=r"\(n, 3\) with"):
+        detector_statistic("are", f, w, 50, SIGMA_A, SIGMA_W)  # one record only
+
+
 def test_gravity_options():
     f, w = mixed_record(300, np.random.default_rng(4))
     a = detector_statistic("mag", f, w, 10, SIGMA_A, SIGMA_W, lat_rad=LAT)
