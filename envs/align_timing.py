@@ -14,7 +14,6 @@ limits are listed in :mod:`ins_testbed.envs.registration`.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import gymnasium as gym
 import numpy as np
@@ -27,19 +26,16 @@ from ins_testbed.models.imu import resolve_imu
 from ins_testbed.models.scene import Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .experiment import Experiment, Simulation, detector_sigmas, imu_errors
+from .align_timing_episode import Episode, _log10
+from .experiment import Experiment, Simulation, imu_errors
 from .limits import MAX_RUN_S
 from .random_scenarios import LEVELS, ScenarioDistribution
 from .scenarios import load_scenario
-from .sim import ImuRecord
 
 SKIP, COLLECT, FINISH = 0, 1, 2
 ACTIONS = {SKIP: "skip", COLLECT: "collect", FINISH: "finish"}
 #: IMU output rate of the environment's runs, Hz.
 IMU_RATE_HZ = 200.0
-#: Detector window (s) and false-alarm probability of the thresholds the observation is scaled by.
-DETECT_WINDOW_S = 0.25
-DETECT_FALSE_ALARM_P = 1e-3
 #: Observation modes.
 OBS_MODES = ("summary", "window")
 #: Names of the summary observation's entries, in order (the table of the class docstring).
@@ -65,143 +61,6 @@ SUMMARY_FEATURES = (
 )
 #: Bound of every observation entry (values are clipped to it).
 OBS_BOUND = 50.0
-#: The simulation looks ahead in blocks of about this many seconds (whole stretches), so that the
-#: physics (chunked the same way whatever the agent does) does not depend on the actions.
-SIM_BLOCK_S = 2.0
-
-
-@dataclass
-class _Stretch:
-    """One decision's worth of IMU data, its IMU-only features and its truth (computed once)."""
-
-    f_b: np.ndarray  # (k, 3) m/s^2, IMU frame
-    w_b: np.ndarray  # (k, 3) rad/s, IMU frame
-    features: np.ndarray  # the stretch's own summary features (indices 0-7, 10, 16, 17)
-    dcm_nb: np.ndarray  # (k, 3, 3) the chassis body-to-ENU DCMs (truth)
-    rotation_b: np.ndarray  # (3,) rad: the IMU's rotation relative to the ground over the stretch (truth)
-    still_fraction: float  # the simulation's stillness label (truth)
-    disturbed_fraction: float  # some disturbance acting (truth; wind counts)
-
-
-class _Episode:
-    """The physics of one episode: the simulated vehicle and the stretches simulated so far.
-
-    The run does not depend on the agent's actions, so an episode reset again with the same seed
-    (a baseline after a policy, in :func:`ins_testbed.envs.rl_evaluation.evaluate`) replays the stretches
-    already simulated and simulates on only past them.
-    """
-
-    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None):
-        self.key, self.sim, self.vehicle = key, sim, sim.vehicle
-        self.recorder = recorder
-        v = sim.vehicle
-        self.k = int(round(env.decision_s / v.dt_out))
-        self.max_stretches = env.max_steps
-        self.block = max(1, int(round(SIM_BLOCK_S / env.decision_s)))
-        self.sig_a, self.sig_w = detector_sigmas(v.imu_spec, v.dt_out)
-        self.W = align.window_samples(DETECT_WINDOW_S, v.dt_out)
-        self.thr = {
-            n: align.threshold_for_false_alarm(
-                n, self.sig_a, self.sig_w, self.W, DETECT_FALSE_ALARM_P, rate_rad_s=earth.OMEGA_IE
-            )
-            for n in align.DETECTORS
-        }
-        e = v.imu_spec.errors_for_alignment()
-        # Noise of one stretch's mean specific force and rate (white noise; floors keep a
-        # noiseless axis finite).
-        self.sd_f = max(float(np.max(e["vrw"])), 1e-9) / math.sqrt(env.decision_s)
-        self.sd_w = max(float(np.max(e["arw"])), 1e-12) / math.sqrt(env.decision_s)
-        self.stretches: list[_Stretch] = []
-        # the settling chunks: simulated here, or given (the vector env simulates them in a batch)
-        settle = list(v.stream(env.settle_s)) if settle is None else settle
-        for c in settle:
-            self._log(c)
-        # The detectors' window reaches back into the settling data before the first stretch.
-        last = ImuRecord.concatenate(settle)
-        self._tail_f, self._tail_w = last.specific_force[-(self.W - 1) :], last.rate[-(self.W - 1) :]
-        self._dcm_prev = frames.quat_to_dcm(last.q_ns[-1])
-        #: The IMU's attitude after settling (truth): the geometry of the reward's reference sigma.
-        self.dcm_ns0 = self._dcm_prev
-        self._quiet = self._since_impact = 0.0
-        self.dcm_bs = sim.experiment.mount.dcm_bs
-        self.sigma_cache: dict[int, np.ndarray] = {}
-        # the reference sigma's geometry, set with the site: the error Jacobian (4, 6) at the IMU's
-        # attitude, and the specific force and rate (IMU frame) it sees at rest
-        self.sigma_geometry = None
-        self._w_prev = None
-
-    def _log(self, chunk):
-        if self.recorder is not None:
-            self.recorder.log_chunk(chunk)
-
-    def stretch(self, i: int) -> _Stretch:
-        while len(self.stretches) <= i:
-            self.add_block(list(self.vehicle.stream(self.block_s())))
-        return self.stretches[i]
-
-    def needs_block(self, i: int) -> bool:
-        """Whether stretch ``i`` is not simulated yet (the vector env simulates the block ahead)."""
-        return len(self.stretches) <= i < self.max_stretches
-
-    def block_s(self) -> float:
-        """Simulated seconds of the next block of stretches, s."""
-        n = min(self.block, self.max_stretches - len(self.stretches))
-        return n * self.k * self.vehicle.dt_out
-
-    def add_block(self, parts: list) -> None:
-        """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""
-        for p in parts:
-            self._log(p)
-        rec = ImuRecord.concatenate(parts)
-        n = len(rec) // self.k
-        # the DCMs of the whole block at once: the chassis's at every sample, the IMU's at each stretch's end
-        dcm_nb = frames.quat_to_dcm(rec.q_nb)
-        dcm_ns = frames.quat_to_dcm(rec.q_ns[self.k - 1 : n * self.k : self.k])
-        for j in range(n):
-            part = slice(j * self.k, (j + 1) * self.k)
-            self.stretches.append(self._make(rec.slice(part), dcm_nb[part], dcm_ns[j]))
-
-    def _make(self, rec: ImuRecord, dcm_nb: np.ndarray, dcm_ns: np.ndarray) -> _Stretch:
-        """The stretch of ``rec``, given its chassis DCMs (k, 3, 3) and the IMU's DCM at its end (3, 3)."""
-        f, w = rec.specific_force, rec.rate
-        ff, ww = np.concatenate([self._tail_f, f]), np.concatenate([self._tail_w, w])
-        self._tail_f, self._tail_w = ff[-(self.W - 1) :], ww[-(self.W - 1) :]
-        stats = align.detector_statistics(ff, ww, self.W, self.sig_a, self.sig_w)
-        stats = {n: np.nan_to_num(s[-len(f) :], nan=np.inf) for n, s in stats.items()}
-        medians = np.median(np.stack([stats[n] for n in align.DETECTORS]), axis=1)
-        feats = [_log10(m / self.thr[n]) for m, n in zip(medians, align.DETECTORS)]
-        feats.append(_log10(np.max(stats["shoe"]) / self.thr["shoe"]))
-        feats.append(float(np.mean(stats["shoe"] < self.thr["shoe"])))
-        feats.append(_log10(np.std(np.linalg.norm(w, axis=1)) / self.sig_w))
-        feats.append(_log10(np.std(np.linalg.norm(f, axis=1)) / self.sig_a))
-        w_mean = w.mean(axis=0)
-        prev = (
-            0.0 if self._w_prev is None else _log10(np.linalg.norm(w_mean - self._w_prev) / (math.sqrt(2) * self.sd_w))
-        )
-        self._w_prev = w_mean
-        feats.append(prev)
-        # Time since the stretch's median SHOE statistic last exceeded the threshold, and since its
-        # largest exceeded 100 times the threshold (an impact), s: the memory a hold-off needs.
-        dt = len(f) * rec.dt_out
-        self._quiet = 0.0 if feats[0] > 0 else self._quiet + dt
-        self._since_impact = 0.0 if feats[4] > 2 else self._since_impact + dt
-        feats += [self._quiet, self._since_impact]
-        d = self._dcm_prev.T @ dcm_ns  # the IMU's turn over the stretch, IMU frame
-        self._dcm_prev = dcm_ns
-        rot = 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]])
-        return _Stretch(
-            f_b=f,
-            w_b=w,
-            features=np.asarray(feats, dtype=float),
-            dcm_nb=dcm_nb,
-            rotation_b=rot,
-            still_fraction=float(rec.extras["still"].mean()),
-            disturbed_fraction=float(rec.extras["disturbed"].mean()),
-        )
-
-
-def _log10(x) -> float:
-    return float(np.log10(max(float(x), 1e-3))) if math.isfinite(float(x)) else 3.0
 
 
 class AlignTimingEnv(gym.Env):
@@ -432,7 +291,7 @@ class AlignTimingEnv(gym.Env):
         n = len(SUMMARY_FEATURES) + (6 * self.samples_per_step if obs_mode == "window" else 0)
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
-        self._episode: _Episode | None = None
+        self._episode: Episode | None = None
         self._recorder = None
         self._renderer = None
         self._done = True
@@ -540,10 +399,10 @@ class AlignTimingEnv(gym.Env):
         run_seed = int(rng.integers(2**31))
         return (site, run_seed), site, run_seed, sc
 
-    def _new_episode(self, key, site, run_seed, sc) -> _Episode:
+    def _new_episode(self, key, site, run_seed, sc) -> Episode:
         sim = self._new_simulation(site, run_seed, sc)
         recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
-        return _Episode(key, sim, self, recorder)
+        return Episode(key, sim, self, recorder)
 
     def _new_simulation(self, site, run_seed, sc) -> Simulation:
         exp = Experiment(

@@ -28,7 +28,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import OrderEnforcing, TimeLimit
 
-from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation, _Episode
+from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation
+from .align_timing_episode import Episode
 from .batch import VehicleBatch, default_threads
 
 
@@ -85,7 +86,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         generator).  A new episode is drawn from a copy of the generator the reset will use, with the
         draws the reset makes (``AlignTimingEnv._draw_day``), and left in the environment, whose reset
         then finds it under its key and replays it instead of simulating (the replay of
-        :class:`_Episode`)."""
+        :class:`Episode`)."""
         episodes, durations = [], []
         if actions is not None:
             for i, env in enumerate(self.envs):
@@ -112,7 +113,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         )
         for ep, parts in zip(episodes, settles[len(fresh) :]):
             ep.add_block(parts)
-        new = [_Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
+        new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
         for ep, parts in zip(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new])):
             ep.add_block(parts)
         for (base, _, _), ep in zip(fresh, new):

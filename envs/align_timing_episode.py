@@ -1,0 +1,206 @@
+"""The physics of one AlignTiming episode: the simulated vehicle, its stretches of IMU data and their features.
+
+:class:`Episode` simulates the run in blocks of whole stretches (``SIM_BLOCK_S``), independently of the
+agent's actions, and keeps every :class:`Stretch` with its IMU-only features (the stretch's own entries of
+the summary observation of :class:`ins_testbed.envs.align_timing.AlignTimingEnv`) and its truth.  The
+features of a block are computed together: one :func:`ins_testbed.align.detector_statistics` call on the
+block's stretches side by side (each with the detector window's reach into the data before it), then
+reductions along the stretch axis; every number is the one the stretch computed alone gives, to the bit
+(``tests/envs/test_align_timing_fixture.py``).
+"""
+
+from __future__ import annotations
+
+import functools
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING
+
+import numpy as np
+
+from ins_testbed import align
+from ins_testbed.models import earth, frames
+
+from .experiment import Simulation, detector_sigmas
+from .sim import ImuRecord
+
+if TYPE_CHECKING:
+    from .align_timing import AlignTimingEnv
+
+#: Detector window (s) and false-alarm probability of the thresholds the observation is scaled by.
+DETECT_WINDOW_S = 0.25
+DETECT_FALSE_ALARM_P = 1e-3
+#: The simulation looks ahead in blocks of about this many seconds (whole stretches), so that the
+#: physics (chunked the same way whatever the agent does) does not depend on the actions.
+SIM_BLOCK_S = 2.0
+
+
+@dataclass
+class Stretch:
+    """One decision's worth of IMU data, its IMU-only features and its truth (computed once)."""
+
+    f_b: np.ndarray  # (k, 3) m/s^2, IMU frame
+    w_b: np.ndarray  # (k, 3) rad/s, IMU frame
+    features: np.ndarray  # the stretch's own summary features (indices 0-7, 10, 16, 17)
+    dcm_nb: np.ndarray  # (k, 3, 3) the chassis body-to-ENU DCMs (truth)
+    rotation_b: np.ndarray  # (3,) rad: the IMU's rotation relative to the ground over the stretch (truth)
+    still_fraction: float  # the simulation's stillness label (truth)
+    disturbed_fraction: float  # some disturbance acting (truth; wind counts)
+
+
+@functools.lru_cache(maxsize=64)
+def thresholds(sig_a: float, sig_w: float, window: int) -> dict:
+    """Each detector's threshold at :data:`DETECT_FALSE_ALARM_P` for these per-sample sigmas (m/s^2, rad/s)
+    and window (samples), the Earth rate at rest (kept per IMU: scipy's quantiles cost ms)."""
+    return {
+        n: align.threshold_for_false_alarm(n, sig_a, sig_w, window, DETECT_FALSE_ALARM_P, rate_rad_s=earth.OMEGA_IE)
+        for n in align.DETECTORS
+    }
+
+
+class Episode:
+    """The physics of one episode: the simulated vehicle and the stretches simulated so far.
+
+    The run does not depend on the agent's actions, so an episode reset again with the same seed
+    (a baseline after a policy, in :func:`ins_testbed.envs.rl_evaluation.evaluate`) replays the stretches
+    already simulated and simulates on only past them.
+    """
+
+    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None):
+        self.key, self.sim, self.vehicle = key, sim, sim.vehicle
+        self.recorder = recorder
+        v = sim.vehicle
+        self.k = int(round(env.decision_s / v.dt_out))
+        self.max_stretches = env.max_steps
+        self.block = max(1, int(round(SIM_BLOCK_S / env.decision_s)))
+        self.sig_a, self.sig_w = detector_sigmas(v.imu_spec, v.dt_out)
+        self.W = align.window_samples(DETECT_WINDOW_S, v.dt_out)
+        self.thr = thresholds(self.sig_a, self.sig_w, self.W)
+        e = v.imu_spec.errors_for_alignment()
+        # Noise of one stretch's mean specific force and rate (white noise; floors keep a
+        # noiseless axis finite).
+        self.sd_f = max(float(np.max(e["vrw"])), 1e-9) / math.sqrt(env.decision_s)
+        self.sd_w = max(float(np.max(e["arw"])), 1e-12) / math.sqrt(env.decision_s)
+        self.stretches: list[Stretch] = []
+        # the settling chunks: simulated here, or given (the vector env simulates them in a batch)
+        settle = list(v.stream(env.settle_s)) if settle is None else settle
+        for c in settle:
+            self._log(c)
+        # The detectors' window reaches back into the settling data before the first stretch.
+        last = ImuRecord.concatenate(settle)
+        self._tail_f, self._tail_w = last.specific_force[-(self.W - 1) :], last.rate[-(self.W - 1) :]
+        self._dcm_prev = frames.quat_to_dcm(last.q_ns[-1])
+        #: The IMU's attitude after settling (truth): the geometry of the reward's reference sigma.
+        self.dcm_ns0 = self._dcm_prev
+        self._quiet = self._since_impact = 0.0
+        self.dcm_bs = sim.experiment.mount.dcm_bs
+        self.sigma_cache: dict[int, np.ndarray] = {}
+        # the reference sigma's geometry, set with the site: the error Jacobian (4, 6) at the IMU's
+        # attitude, and the specific force and rate (IMU frame) it sees at rest
+        self.sigma_geometry = None
+        self._w_prev = None
+
+    def _log(self, chunk):
+        if self.recorder is not None:
+            self.recorder.log_chunk(chunk)
+
+    def stretch(self, i: int) -> Stretch:
+        while len(self.stretches) <= i:
+            self.add_block(list(self.vehicle.stream(self.block_s())))
+        return self.stretches[i]
+
+    def needs_block(self, i: int) -> bool:
+        """Whether stretch ``i`` is not simulated yet (the vector env simulates the block ahead)."""
+        return len(self.stretches) <= i < self.max_stretches
+
+    def block_s(self) -> float:
+        """Simulated seconds of the next block of stretches, s."""
+        n = min(self.block, self.max_stretches - len(self.stretches))
+        return n * self.k * self.vehicle.dt_out
+
+    def add_block(self, parts: list) -> None:
+        """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""
+        for p in parts:
+            self._log(p)
+        rec = ImuRecord.concatenate(parts)
+        k = self.k
+        n = len(rec) // k
+        f, w = rec.specific_force[: n * k], rec.rate[: n * k]
+        stats = self._statistics(f, w)
+        # the DCMs of the whole block at once: the chassis's at every sample, the IMU's at each stretch's end
+        dcm_nb = frames.quat_to_dcm(rec.q_nb)
+        dcm_ns = frames.quat_to_dcm(rec.q_ns[k - 1 : n * k : k])
+        # per-stretch reductions, as rows of (n, k) arrays
+        medians = np.median(np.stack([stats[name] for name in align.DETECTORS], axis=1), axis=2)
+        shoe_max = np.max(stats["shoe"], axis=1)
+        shoe_still = np.mean(stats["shoe"] < self.thr["shoe"], axis=1)
+        w_std = np.std(np.linalg.norm(w, axis=1).reshape(n, k), axis=1)
+        f_std = np.std(np.linalg.norm(f, axis=1).reshape(n, k), axis=1)
+        w_mean = w.reshape(n, k, 3).mean(axis=1)
+        still = rec.extras["still"][: n * k].reshape(n, k).mean(axis=1)
+        disturbed = rec.extras["disturbed"][: n * k].reshape(n, k).mean(axis=1)
+        dt = k * rec.dt_out
+        for j in range(n):
+            feats = [_log10(m / self.thr[name]) for m, name in zip(medians[j], align.DETECTORS)]
+            feats.append(_log10(shoe_max[j] / self.thr["shoe"]))
+            feats.append(float(shoe_still[j]))
+            feats.append(_log10(w_std[j] / self.sig_w))
+            feats.append(_log10(f_std[j] / self.sig_a))
+            feats.append(self._rate_vs_previous(w_mean[j]))
+            # Time since the stretch's median SHOE statistic last exceeded the threshold, and since its
+            # largest exceeded 100 times the threshold (an impact), s: the memory a hold-off needs.
+            self._quiet = 0.0 if feats[0] > 0 else self._quiet + dt
+            self._since_impact = 0.0 if feats[4] > 2 else self._since_impact + dt
+            feats += [self._quiet, self._since_impact]
+            part = slice(j * k, (j + 1) * k)
+            self.stretches.append(
+                Stretch(
+                    f_b=f[part],
+                    w_b=w[part],
+                    features=np.asarray(feats, dtype=float),
+                    dcm_nb=dcm_nb[part],
+                    rotation_b=self._rotation(dcm_ns[j]),
+                    still_fraction=float(still[j]),
+                    disturbed_fraction=float(disturbed[j]),
+                )
+            )
+
+    def _statistics(self, f: np.ndarray, w: np.ndarray) -> dict:
+        """The detector statistics (n, k) of the block's n stretches of k samples (``f``, ``w`` (n k, 3)),
+        each over the trailing windows of the stretch and the ``W - 1`` samples before it (NaN: inf)."""
+        k, W = self.k, self.W
+        n = len(f) // k
+        full_f, full_w = np.concatenate([self._tail_f, f]), np.concatenate([self._tail_w, w])
+        self._tail_f, self._tail_w = full_f[-(W - 1) :], full_w[-(W - 1) :]
+        starts = len(full_f) - len(f) + k * np.arange(n) - (W - 1)
+        out = {name: np.empty((n, k)) for name in align.DETECTORS}
+        whole = starts >= 0
+        if whole.any():  # the stretches side by side, each with its W - 1 samples before
+            idx = starts[whole][:, None] + np.arange(W - 1 + k)
+            stats = align.detector_statistics(full_f[idx], full_w[idx], W, self.sig_a, self.sig_w)
+            for name, s in stats.items():
+                out[name][whole] = s[:, -k:]
+        for j in np.flatnonzero(~whole):  # less than a window of data before it: from the first sample
+            end = starts[j] + W - 1 + k
+            stats = align.detector_statistics(full_f[:end], full_w[:end], W, self.sig_a, self.sig_w)
+            for name, s in stats.items():
+                out[name][j] = s[-k:]
+        return {name: np.nan_to_num(s, nan=np.inf) for name, s in out.items()}
+
+    def _rate_vs_previous(self, w_mean: np.ndarray) -> float:
+        """log10 of the change of the mean rate from the previous stretch over its white-noise sigma (0 first)."""
+        prev = (
+            0.0 if self._w_prev is None else _log10(np.linalg.norm(w_mean - self._w_prev) / (math.sqrt(2) * self.sd_w))
+        )
+        self._w_prev = w_mean
+        return prev
+
+    def _rotation(self, dcm_ns: np.ndarray) -> np.ndarray:
+        """The IMU's turn (3,) rad over the stretch ending at the IMU attitude ``dcm_ns``, IMU frame."""
+        d = self._dcm_prev.T @ dcm_ns
+        self._dcm_prev = dcm_ns
+        return 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]])
+
+
+def _log10(x) -> float:
+    return float(np.log10(max(float(x), 1e-3))) if math.isfinite(float(x)) else 3.0
