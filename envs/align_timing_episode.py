@@ -120,13 +120,31 @@ class Episode:
 
     def add_block(self, parts: list) -> None:
         """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""
-        for p in parts:
-            self._log(p)
-        rec = ImuRecord.concatenate(parts)
+        add_blocks([self], [parts])
+
+    def _windows(self, f: np.ndarray, w: np.ndarray):
+        """The detector windows of a block of n stretches of k samples (``f``, ``w`` (n k, 3)): the samples
+        (n, W - 1 + k, 3) of each stretch with the ``W - 1`` before it, for the stretches that have them all
+        (``whole`` (n,) bool), and for the others (less than a window of data before them, at the start of
+        an episode whose settling is shorter than a window) their statistics, from the first sample on."""
+        k, W = self.k, self.W
+        n = len(f) // k
+        full_f, full_w = np.concatenate([self._tail_f, f]), np.concatenate([self._tail_w, w])
+        self._tail_f, self._tail_w = full_f[-(W - 1) :], full_w[-(W - 1) :]
+        starts = len(full_f) - len(f) + k * np.arange(n) - (W - 1)
+        whole = starts >= 0
+        idx = starts[whole][:, None] + np.arange(W - 1 + k)
+        ends = {int(j): int(starts[j]) + W - 1 + k for j in np.flatnonzero(~whole)}
+        sig = (W, self.sig_a, self.sig_w)
+        short = {j: align.detector_statistics(full_f[:e], full_w[:e], *sig) for j, e in ends.items()}
+        return full_f[idx], full_w[idx], whole, short
+
+    def _close_block(self, rec: ImuRecord, stats: dict) -> None:
+        """The block's stretches from its record and the detector statistics (n, k) of its stretches."""
         k = self.k
         n = len(rec) // k
         f, w = rec.specific_force[: n * k], rec.rate[: n * k]
-        stats = self._statistics(f, w)
+        stats = {name: np.nan_to_num(s, nan=np.inf) for name, s in stats.items()}
         # the DCMs of the whole block at once: the chassis's at every sample, the IMU's at each stretch's end
         dcm_nb = frames.quat_to_dcm(rec.q_nb)
         dcm_ns = frames.quat_to_dcm(rec.q_ns[k - 1 : n * k : k])
@@ -165,28 +183,6 @@ class Episode:
                 )
             )
 
-    def _statistics(self, f: np.ndarray, w: np.ndarray) -> dict:
-        """The detector statistics (n, k) of the block's n stretches of k samples (``f``, ``w`` (n k, 3)),
-        each over the trailing windows of the stretch and the ``W - 1`` samples before it (NaN: inf)."""
-        k, W = self.k, self.W
-        n = len(f) // k
-        full_f, full_w = np.concatenate([self._tail_f, f]), np.concatenate([self._tail_w, w])
-        self._tail_f, self._tail_w = full_f[-(W - 1) :], full_w[-(W - 1) :]
-        starts = len(full_f) - len(f) + k * np.arange(n) - (W - 1)
-        out = {name: np.empty((n, k)) for name in align.DETECTORS}
-        whole = starts >= 0
-        if whole.any():  # the stretches side by side, each with its W - 1 samples before
-            idx = starts[whole][:, None] + np.arange(W - 1 + k)
-            stats = align.detector_statistics(full_f[idx], full_w[idx], W, self.sig_a, self.sig_w)
-            for name, s in stats.items():
-                out[name][whole] = s[:, -k:]
-        for j in np.flatnonzero(~whole):  # less than a window of data before it: from the first sample
-            end = starts[j] + W - 1 + k
-            stats = align.detector_statistics(full_f[:end], full_w[:end], W, self.sig_a, self.sig_w)
-            for name, s in stats.items():
-                out[name][j] = s[-k:]
-        return {name: np.nan_to_num(s, nan=np.inf) for name, s in out.items()}
-
     def _rate_vs_previous(self, w_mean: np.ndarray) -> float:
         """log10 of the change of the mean rate from the previous stretch over its white-noise sigma (0 first)."""
         prev = (
@@ -204,3 +200,39 @@ class Episode:
 
 def _log10(x) -> float:
     return float(np.log10(max(float(x), 1e-3))) if math.isfinite(float(x)) else 3.0
+
+
+def add_blocks(episodes: list[Episode], parts: list[list]) -> None:
+    """Each episode's next block from its chunks (``parts[i]``, in time order), as
+    :meth:`Episode.add_block` adds it, the detector statistics of all of them in one
+    :func:`ins_testbed.align.detector_statistics` call per IMU and stretch length (the vector env's
+    sub-environments side by side; each stretch's numbers are those it has alone)."""
+    recs, wins = [], []
+    for ep, p in zip(episodes, parts):
+        for c in p:
+            ep._log(c)
+        rec = ImuRecord.concatenate(p)
+        n = len(rec) // ep.k
+        recs.append(rec)
+        wins.append(ep._windows(rec.specific_force[: n * ep.k], rec.rate[: n * ep.k]))
+    groups: dict[tuple, list[int]] = {}
+    for i, ep in enumerate(episodes):
+        groups.setdefault((ep.k, ep.W, ep.sig_a, ep.sig_w), []).append(i)
+    stats: list[dict] = [{} for _ in episodes]
+    for (k, W, sig_a, sig_w), members in groups.items():
+        f = np.concatenate([wins[i][0] for i in members])
+        w = np.concatenate([wins[i][1] for i in members])
+        together = align.detector_statistics(f, w, W, sig_a, sig_w) if len(f) else {}
+        at = 0
+        for i in members:
+            whole, short = wins[i][2], wins[i][3]
+            m = int(whole.sum())
+            out = {name: np.empty((len(whole), k)) for name in align.DETECTORS}
+            for name, s in together.items():
+                out[name][whole] = s[at : at + m, -k:]
+            for j, alone in short.items():
+                for name, s in alone.items():
+                    out[name][j] = s[-k:]
+            stats[i], at = out, at + m
+    for ep, rec, s in zip(episodes, recs, stats):
+        ep._close_block(rec, s)

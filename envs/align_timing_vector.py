@@ -29,7 +29,7 @@ from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import OrderEnforcing, TimeLimit
 
 from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation
-from .align_timing_episode import Episode
+from .align_timing_episode import Episode, add_blocks
 from .batch import VehicleBatch, default_threads
 
 
@@ -111,11 +111,11 @@ class AlignTimingVectorEnv(SyncVectorEnv):
             [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
             [b.settle_s for b, _, _ in fresh] + durations,
         )
-        for ep, parts in zip(episodes, settles[len(fresh) :]):
-            ep.add_block(parts)
+        if episodes:
+            add_blocks(episodes, settles[len(fresh) :])
         new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
-        for ep, parts in zip(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new])):
-            ep.add_block(parts)
+        if new:
+            add_blocks(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new]))
         for (base, _, _), ep in zip(fresh, new):
             base._episode = ep
 
