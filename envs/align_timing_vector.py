@@ -10,7 +10,9 @@ It is gymnasium's :class:`~gymnasium.vector.SyncVectorEnv` over the single envir
 ``AlignTimingEnv`` inside the ``TimeLimit`` and :class:`ScoreOnTruncation` that ``gym.make`` gives it), with
 one change: before every step, the blocks of IMU data the step will need (every ``SIM_BLOCK_S``, per
 sub-environment) are simulated for all the sub-environments at once, their MuJoCo rollouts in parallel on
-``nthread`` threads (:class:`ins_testbed.envs.batch.VehicleBatch`).  Autoreset is gymnasium's ``NEXT_STEP``
+``nthread`` threads (:class:`ins_testbed.envs.batch.VehicleBatch`), and the stretch features of all those
+blocks come from one detector-statistics call (:func:`ins_testbed.envs.align_timing_episode.add_blocks`).
+Autoreset is gymnasium's ``NEXT_STEP``
 (``metadata["autoreset_mode"]``), and since vehicle k of a batch is vehicle k alone, the trajectories are
 those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")`` for the same seeds, to the last bit.
 
