@@ -6,7 +6,8 @@ step, so settling after a reset is not counted):
 * a bare ``mj_step(model, data, nstep=k)`` loop on the environment's model at its timestep (2.5 ms), in
   simulated s per wall s;
 * one environment (``gym.make``): steps/s, simulated s per wall s and the ratio to the bare loop
-  (target >= 0.7);
+  (target >= 0.7), and the CPU ms per step of the calling thread alone (the environment's Python and
+  numpy work; MuJoCo's rollouts run on a worker thread) beside the bare loop's CPU ms per step;
 * the vector environment (``vectorization_mode="vector_entry_point"``, MuJoCo rollouts on ``--nthread``
   threads, default the cores) at each ``--num-envs``, beside gymnasium's ``sync`` and ``async`` vector envs
   of the same environment: total steps/s, simulated s per wall s, and the ratio to the single env (target:
@@ -63,18 +64,23 @@ def bare_rate(timestep: float, seconds: float = 20.0) -> tuple[float, float]:
     return _rates(seconds, t)
 
 
-def single_rate(steps: int, seed: int) -> tuple[float, float]:
-    """Steps per wall s and per CPU s of one environment over ``steps`` steps from a reset (resets included)."""
+def single_rate(steps: int, seed: int) -> tuple[float, float, float]:
+    """Steps per wall s and per CPU s of one environment over ``steps`` steps from a reset (resets included),
+    and the CPU ms per step of the calling thread alone (the work outside MuJoCo's rollouts, which run on a
+    worker thread), steps only."""
     env = gym.make(ENV)
     t = _clock()
     env.reset(seed=seed)
+    main = 0.0
     for _ in range(steps):
+        t0 = time.thread_time()
         _, _, term, trunc, _ = env.step(COLLECT)
+        main += time.thread_time() - t0
         if term or trunc:
             env.reset()
     rates = _rates(steps, t)
     env.close()
-    return rates
+    return (*rates, 1e3 * main / steps)
 
 
 def vector_rate(mode: str, n: int, steps: int, seed: int, nthread: int) -> tuple[float, float]:
@@ -113,12 +119,15 @@ def main(argv=None) -> int:
         bare.append(bare_rate(ts))
         single.append(single_rate(a.steps, 100 + r))
     b, s = max(bare), max(single)
-    b_cpu, s_cpu = max(c for _, c in bare), max(c for _, c in single)
+    b_cpu, s_cpu = max(c for _, c in bare), max(c for _, c, _ in single)
+    s_main = min(m for _, _, m in single)
     b, s = b[0], s[0]
     print(f"machine: {default_threads()} cores; vector env rollouts on {nthread} threads; timestep {ts:g} s")
     print(f"bare mj_step loop        : {b:8.1f} simulated s / wall s, {b_cpu:8.1f} simulated s / CPU s")
     print(f"one env ({ENV}): {s:7.1f} steps/s, {s * dec:7.1f} simulated s / wall s, ratio to bare {s * dec / b:.3f}")
     print(f"  per CPU s: {s_cpu * dec:7.1f} simulated s / CPU s, ratio to bare {s_cpu * dec / b_cpu:.3f}")
+    bare_ms = 1e3 * dec / b_cpu
+    print(f"  calling thread (outside MuJoCo): {s_main:.2f} CPU ms per step; bare MuJoCo {bare_ms:.2f} CPU ms per step")
     print("  (target >= 0.7)")
     head = ("mode", "N", "steps/s", "sim s/s", "x one env", "sim s/CPU s", "x one env")
     print("{:8s} {:>4s} {:>9s} {:>9s} {:>10s} {:>12s} {:>10s}".format(*head))
