@@ -85,7 +85,8 @@ def _check_samples(x, what: str, unit: str, allow_empty: bool, batch: bool = Fal
     if np.any(bad):
         i = np.unravel_index(int(np.argmax(bad)), bad.shape)
         at = int(i[0]) if a.ndim == 2 else tuple(int(j) for j in i)
-        raise ValueError(f"{what} sample {at} = {a[i].tolist()} {unit} is not finite (NaN and infinity are not allowed)")
+        bad_value = a[i].tolist()
+        raise ValueError(f"{what} sample {at} = {bad_value} {unit} is not finite (NaN and infinity are not allowed)")
     return a
 
 

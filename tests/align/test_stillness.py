@@ -254,7 +254,8 @@ def test_a_batch_of_records_is_bit_identical_to_each_record_alone(gravity):
     for name in DETECTORS:
         assert got[name].shape == (5, 149)
         for b, (fb, wb) in enumerate(recs):
-            np.testing.assert_array_equal(got[name][b], detector_statistic(name, fb, wb, 50, SIGMA_A, SIGMA_W, **gravity))
+            alone = detector_statistic(name, fb, wb, 50, SIGMA_A, SIGMA_W, **gravity)
+            np.testing.assert_array_equal(got[name][b], alone)
     short = detector_statistics(f[:, :20], w[:, :20], 50, SIGMA_A, SIGMA_W, **gravity)
     assert all(s.shape == (5, 20) and np.all(np.isnan(s)) for s in short.values())
     f[3, 17, 1] = np.nan
