@@ -10,7 +10,9 @@ It is gymnasium's :class:`~gymnasium.vector.SyncVectorEnv` over the single envir
 ``AlignTimingEnv`` inside the ``TimeLimit`` and :class:`ScoreOnTruncation` that ``gym.make`` gives it), with
 one change: before every step, the blocks of IMU data the step will need (every ``SIM_BLOCK_S``, per
 sub-environment) are simulated for all the sub-environments at once, their MuJoCo rollouts in parallel on
-``nthread`` threads (:class:`ins_testbed.envs.batch.VehicleBatch`).  Autoreset is gymnasium's ``NEXT_STEP``
+``nthread`` threads (:class:`ins_testbed.envs.batch.VehicleBatch`), and the stretch features of all those
+blocks come from one detector-statistics call (:func:`ins_testbed.envs.align_timing_episode.add_blocks`).
+Autoreset is gymnasium's ``NEXT_STEP``
 (``metadata["autoreset_mode"]``), and since vehicle k of a batch is vehicle k alone, the trajectories are
 those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")`` for the same seeds, to the last bit.
 
@@ -28,7 +30,8 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, SyncVectorEnv
 from gymnasium.wrappers import OrderEnforcing, TimeLimit
 
-from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation, _Episode
+from .align_timing import FINISH, AlignTimingEnv, ScoreOnTruncation
+from .align_timing_episode import Episode, add_blocks
 from .batch import VehicleBatch, default_threads
 
 
@@ -85,7 +88,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         generator).  A new episode is drawn from a copy of the generator the reset will use, with the
         draws the reset makes (``AlignTimingEnv._draw_day``), and left in the environment, whose reset
         then finds it under its key and replays it instead of simulating (the replay of
-        :class:`_Episode`)."""
+        :class:`Episode`)."""
         episodes, durations = [], []
         if actions is not None:
             for i, env in enumerate(self.envs):
@@ -110,11 +113,11 @@ class AlignTimingVectorEnv(SyncVectorEnv):
             [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
             [b.settle_s for b, _, _ in fresh] + durations,
         )
-        for ep, parts in zip(episodes, settles[len(fresh) :]):
-            ep.add_block(parts)
-        new = [_Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
-        for ep, parts in zip(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new])):
-            ep.add_block(parts)
+        if episodes:
+            add_blocks(episodes, settles[len(fresh) :])
+        new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
+        if new:
+            add_blocks(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new]))
         for (base, _, _), ep in zip(fresh, new):
             base._episode = ep
 
