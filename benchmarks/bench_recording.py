@@ -23,7 +23,7 @@ from pathlib import Path
 
 from ins_testbed.envs.experiment import Experiment, Simulation
 from ins_testbed.envs.recording import RunRecorder, default_blueprint, window_errors
-from ins_testbed.envs.recording.writer import compact_rrd
+from ins_testbed.envs.recording.compaction import compact_rrd
 from ins_testbed.envs.sim import ParkedVehicle
 
 

@@ -78,7 +78,7 @@ def show_tab(kind: str, rrd: Path, tab: str) -> None:
     """Rewrite ``rrd`` with its kind's default blueprint opening on another tab (to look at it)."""
     from ins_testbed.envs.align_timing import SUMMARY_FEATURES
     from ins_testbed.envs.recording import default_blueprint
-    from ins_testbed.envs.recording.writer import compact_rrd
+    from ins_testbed.envs.recording.compaction import compact_rrd
 
     options = {"detect": {"detectors": ()}, "align-timing": {"obs_names": SUMMARY_FEATURES}}.get(kind, {})
     compact_rrd(rrd, default_blueprint(kind=kind, active_tab=tab, **options))

@@ -1,12 +1,14 @@
 """Every run reviewable in Rerun: the vehicle in 3D, the IMU stream, the estimates converging, the events.
 
 One job per module: :mod:`.writer` (:class:`RunRecorder`, one ``.rrd`` file per run, compacted on
-close), :mod:`.geometry` (the MuJoCo scene as Rerun archetypes), :mod:`.blueprint` (the default
-layout of each kind of recording), :mod:`.documents` (the Markdown scenario and result),
-:mod:`.runs` (:func:`record_experiment`, ``align --rrd``), :mod:`.reader` (:func:`load_recording`, with
-Rerun's own :class:`rerun.chunk.RrdReader`), :mod:`.summary` (:func:`summarize`, the facts
-``review`` prints) and :mod:`.entities` (the names they share).  The growing-window estimates are
-:mod:`ins_testbed.align.window`'s.
+close by :mod:`.compaction`; what it writes comes from :mod:`.columns` (IMU, truth, estimates),
+:mod:`.events` (events, state lanes), :mod:`.detectors`, :mod:`.window` (the alignment window
+streamed) and :mod:`.episode` (a gym episode)), :mod:`.geometry` (the MuJoCo scene as Rerun
+archetypes), :mod:`.blueprint` (the default layout of each kind of recording), :mod:`.documents` (the
+Markdown scenario and result), :mod:`.runs` (:func:`record_experiment`, ``align --rrd``),
+:mod:`.reader` (:func:`load_recording`, with Rerun's own :class:`rerun.chunk.RrdReader`),
+:mod:`.summary` (:func:`summarize`, the facts ``review`` prints) and :mod:`.entities` (the names they
+share).  The growing-window estimates are :mod:`ins_testbed.align.window`'s.
 
 Each kind of recording has its application id (the viewer keeps one active blueprint per id) and its
 default blueprint: ``ins-testbed-align``, ``-detect``, ``-montecarlo`` (one run of a Monte Carlo),

@@ -17,8 +17,8 @@ from ins_testbed.align.stillness import DETECTORS
 from ins_testbed.envs.align_timing import SUMMARY_FEATURES
 from ins_testbed.envs.cli import main
 from ins_testbed.envs.recording import RunRecorder, default_blueprint, load_recording, summarize
+from ins_testbed.envs.recording.compaction import compact_rrd
 from ins_testbed.envs.recording.entities import APPLICATION_IDS, KINDS
-from ins_testbed.envs.recording.writer import compact_rrd
 from ins_testbed.envs.sim import ParkedVehicle
 
 from .recording_support import read_blueprint

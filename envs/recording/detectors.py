@@ -1,0 +1,96 @@
+"""Stillness detectors in a recording: the part of :class:`ins_testbed.envs.recording.writer.RunRecorder`
+that writes a detector's statistic, threshold and decisions per sample (``detect/<name>/...``), its score
+(static), and the samples a detector accepted for the alignment window (``align/window/accepted``).
+
+Sample times are sim times, s (the ``sim_time`` timeline); statistics are in the detector's own units
+(:mod:`ins_testbed.align.stillness`); decisions are 0/1.  :class:`DetectorsMixin` uses the recorder's
+``_rec``, ``_series``, ``_flag_states`` and ``log_events``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import rerun as rr
+
+from ..detect import SCORE_KEYS
+from ..report.review import format_or_na
+from .entities import THRESHOLD_COLOR, TIMELINE, TRUE_COLOR
+
+
+class DetectorsMixin:
+    """A stillness detector's columns and score, and the accepted samples, of a ``RunRecorder``."""
+
+    def log_accepted(self, t, accepted, method: str) -> None:
+        """A stillness detector's decisions per sample (sim times ``t``, s; bool) as ``align/window/accepted``
+        (0/1, and a state lane)."""
+        accepted = np.asarray(accepted, dtype=bool)
+        t = np.asarray(t, float)
+        self._series("align/window/accepted", [f"accepted by {method}"])
+        self._rec.send_columns(
+            "align/window/accepted",
+            [rr.TimeColumn(TIMELINE, duration=t)],
+            rr.Scalars.columns(scalars=accepted.astype(float)),
+        )
+        self._flag_states("align/window/accepted", t, accepted)
+        self.log_events(
+            [float(t[-1])], [f"window {method!r} accepted {int(accepted.sum())} of {accepted.size} samples"]
+        )
+
+    def log_detectors(self, t, scores: dict) -> None:
+        """Stillness detectors' statistics, thresholds and decisions per sample, and their scores.
+
+        Parameters
+        ----------
+        t : (n,) float
+            Sim times of the scored samples, s.
+        scores : dict
+            :func:`ins_testbed.envs.detect.score_detectors`'s result: per detector name ``statistic`` (n,),
+            ``threshold``, ``still`` (n,) bool and the score fields of :data:`ins_testbed.envs.detect.SCORE_KEYS`.
+
+        Logged per detector: ``detect/<name>/statistic``, ``/threshold``, ``/still`` (0/1, and a
+        state lane) and ``/log10`` as whole columns, ``/score`` static, and one event with its score
+        at the last time.
+        """
+        t = np.asarray(t, dtype=float)
+        if t.size == 0:
+            return
+        idx = [rr.TimeColumn(TIMELINE, duration=t)]
+        texts = [self._log_detector(name, s, idx, t) for name, s in scores.items()]
+        self.log_events(np.full(len(texts), t[-1]), texts)
+
+    def _log_detector(self, name: str, s: dict, idx: list, t: np.ndarray) -> str:
+        """One detector's columns and static score (see :meth:`log_detectors`); the text of its event."""
+        stat = np.asarray(s["statistic"], dtype=float)
+        gamma = float(s["threshold"])
+        if stat.shape != t.shape:
+            raise ValueError(f"detector {name!r}: statistic of shape {stat.shape} for {t.size} sample times")
+        base, send, n = f"detect/{name}", self._rec.send_columns, t.size
+        self._series(f"{base}/statistic", [f"{name} statistic"])
+        send(f"{base}/statistic", idx, rr.Scalars.columns(scalars=stat))
+        self._series(f"{base}/threshold", [f"{name} threshold"], [THRESHOLD_COLOR])
+        send(f"{base}/threshold", idx, rr.Scalars.columns(scalars=np.full(n, gamma)))
+        still = np.asarray(s["still"], dtype=bool)
+        self._series(f"{base}/still", [f"{name} declares still"])
+        send(f"{base}/still", idx, rr.Scalars.columns(scalars=still.astype(float)))
+        self._flag_states(f"{base}/still", t, still)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            # Non-positive or infinite values have no place on a log axis: gaps (NaN).
+            log_stat = np.where(np.isfinite(stat) & (stat > 0), np.log10(stat), np.nan)
+        log_gamma = math.log10(gamma) if math.isfinite(gamma) and gamma > 0 else math.nan
+        self._series(f"{base}/log10", ["log10 statistic", "log10 threshold"], [TRUE_COLOR, THRESHOLD_COLOR])
+        send(f"{base}/log10", idx, rr.Scalars.columns(scalars=np.stack([log_stat, np.full(n, log_gamma)], axis=1)))
+        values = {k: _plain(s[k]) for k in SCORE_KEYS if k in s}
+        self._rec.log(f"{base}/score", rr.AnyValues(**values), static=True)
+        return (
+            f"detector {name}: threshold {gamma:.4g}, precision {format_or_na(s.get('precision'), '.3f')}, "
+            f"recall {format_or_na(s.get('recall'), '.3f')}, "
+            f"latency {format_or_na(s.get('latency_mean_s'), '.2f')} s mean, "
+            f"missed {s.get('n_missed', '?')}/{s.get('n_transitions', '?')}"
+        )
+
+
+def _plain(v):
+    """A score value as AnyValues takes it: a Python int or float."""
+    return int(v) if isinstance(v, (bool, int, np.bool_, np.integer)) else float(v)

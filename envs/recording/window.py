@@ -1,0 +1,103 @@
+"""The alignment window in a recording: the part of :class:`ins_testbed.envs.recording.writer.RunRecorder`
+that follows the window over the stream (its start and end events) and logs the growing-window estimates
+of :mod:`ins_testbed.align.window` (latitude, azimuth, roll, pitch against the truth, rad in, deg and
+arcsec logged; see ``RunRecorder.log_estimates``).
+
+Window times are sim times, s, rounded to whole output intervals as
+:meth:`ins_testbed.envs.sim.ParkedVehicle.stream` does; the IMU data go in as the IMU frame's ``f_b``
+(m/s^2) and ``w_b`` (rad/s) with the truth chassis-to-ENU DCM.  :class:`WindowMixin` keeps its state on the
+recorder (``_window_spec``, ``_window``, ``_window_started``, set in ``RunRecorder.__init__``) and uses its
+``log_estimates`` and ``log_events``.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ins_testbed.align.window import WindowEstimates, WindowTracker, growing_window_estimates
+from ins_testbed.models import frames
+
+from ..sim import ImuRecord
+
+
+class WindowMixin:
+    """The alignment window and its growing-window estimates, streamed by a ``RunRecorder``."""
+
+    def start_window(
+        self,
+        t_start_s: float,
+        duration_s: float,
+        *,
+        errors=None,
+        dcm_bs=None,
+        lat_true_rad: float = math.nan,
+        n_points: int = 200,
+        estimates: bool = True,
+    ) -> None:
+        """Declare the alignment window: samples after ``t_start_s`` (s) for ``duration_s`` (s).
+
+        :meth:`log_chunk` then logs the window's start and end events and, with ``estimates``, the
+        growing-window estimates on all its samples (:class:`ins_testbed.align.window.WindowTracker`;
+        errors, mounting and truth latitude as there); without, :meth:`log_window_estimates` logs
+        them on the samples given after the run.  Both times are rounded to whole output intervals as
+        :meth:`ins_testbed.envs.sim.ParkedVehicle.stream` does.
+        """
+        self._window_spec = (
+            float(t_start_s),
+            float(duration_s),
+            errors,
+            dcm_bs,
+            lat_true_rad,
+            int(n_points),
+            bool(estimates),
+        )
+
+    def log_window_estimates(self, rec: ImuRecord) -> None:
+        """Growing-window estimates on a whole record (e.g. the samples a stillness detector accepted),
+        with the error spec, mounting, truth latitude and window ends of :meth:`start_window`.
+
+        The estimates are logged at the times of the record's samples (see :meth:`log_estimates`).
+        """
+        if self._window_spec is None:
+            raise RuntimeError("call start_window() before log_window_estimates()")
+        _, _, errors, dcm_bs, lat, n_points, _ = self._window_spec
+        f_b, w_b, t, dcm_nb = _window_arrays(rec, len(rec))
+        est = growing_window_estimates(
+            f_b, w_b, t, dcm_nb, dt_s=rec.dt_out, n_points=n_points, errors=errors, dcm_bs=dcm_bs, lat_true_rad=lat
+        )
+        self._log_window_estimates(est)
+
+    def _update_window(self, chunk: ImuRecord) -> None:
+        t0, dur, errors, dcm_bs, lat, n_points, estimates = self._window_spec
+        dt = chunk.dt_out
+        t_start = round(t0 / dt) * dt
+        if self._window is None:
+            self._window = WindowTracker(max(1, int(round(dur / dt))), dt, n_points, errors, dcm_bs, lat)
+        in_window = chunk.t > t_start + 0.5 * dt
+        if not in_window.any() or self._window.complete:
+            return
+        if not self._window_started:
+            self._window_started = True
+            self.log_events([t_start], [f"alignment window starts (settling ends) at {t_start:.3f} s"])
+        part = chunk if in_window.all() else chunk.slice(in_window)
+        last = min(len(part), self._window.remaining) - 1
+        self._window.accumulate(*_window_arrays(part, self._window.remaining))  # evaluated in one batch per flush
+        if self._window.complete:
+            t_end = float(part.t[last])
+            self.log_events(
+                [t_end],
+                [
+                    f"alignment window ends at {t_end:.3f} s: {self._window.n_expected} samples, "
+                    f"{self._window.n_expected * dt:g} s averaged"
+                ],
+            )
+
+    def _log_window_estimates(self, est: WindowEstimates) -> None:
+        self.log_estimates(est.t, est.estimate, est.truth, est.sigma, est.dcm_ns)
+
+
+def _window_arrays(rec: ImuRecord, k: int) -> tuple:
+    """The first ``k`` samples of a record as :mod:`ins_testbed.align.window` takes them: ``f_b`` (k, 3)
+    m/s^2 and ``w_b`` (k, 3) rad/s in the IMU frame, ``t`` (k,) s, and the truth chassis-to-ENU
+    ``dcm_nb`` (k, 3, 3)."""
+    return rec.specific_force[:k], rec.rate[:k], rec.t[:k], frames.quat_to_dcm(rec.q_nb[:k])
