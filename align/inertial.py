@@ -82,13 +82,9 @@ estimator (below), which the tests check by Monte Carlo.
 
 Predicted 1-sigma
 -----------------
-The estimator is linearised about its solution: epoch errors ``e_k`` of the loci move the parameters
-by ``-(J^T J)^-1 sum_k J_k^T e_k`` (J: Jacobian of the residuals).  The loci errors are integrals of the
-sensor errors over the epoch intervals (attitude error ``psi(t) = int C_b^i0 d_omega``, velocity error
-``int (-f^i0 x psi + C_b^i0 d_f)``, position its integral), so white noise (ARW, VRW per interval) and
-biases (constant) map linearly into the estimate and into the misalignment at T,
-``phi_n = -C_i0^n(T) (d_C + psi(T))`` (plus the latitude's share of ``C_i0^n(T)``), evaluated by
-reverse cumulative sums in O(epochs).
+The estimator is linearised about its solution and the sensor errors propagated to first order:
+:mod:`align.inertial_errors`.  The loci fits themselves (Wahba, the elimination of ``v0``, the profile
+search without a prior) are in :mod:`align.inertial_fit`.
 """
 
 from __future__ import annotations
@@ -102,7 +98,9 @@ from ins_testbed.models.earth import OMEGA_IE, normal_gravity
 from ins_testbed.models.frames import euler_from_dcm, quat_to_dcm
 
 from ._inputs import check_not_polar
-from .errors import ImuErrors, misalignment_to_euler_error
+from .errors import ImuErrors
+from .inertial_errors import hemisphere_margin, predicted_errors
+from .inertial_fit import drift_projector, fit_latitude, wahba
 from .strapdown import (
     OBSERVATIONS,
     SUBCHUNK,
@@ -114,15 +112,11 @@ from .strapdown import (
     dcm_n_i0,
     loci_basis,
     loci_i0,
-    loci_i0_dlat,
     polar_axis_n,
-    rotvec_to_dcm,
 )
 
 #: Fewest epochs an estimate needs (three non-parallel loci vectors).
 MIN_EPOCHS = 3
-#: Latitude grid of the profile search without a prior, rad (0.25 deg steps).
-_LAT_GRID = np.deg2rad(np.linspace(-89.75, 89.75, 719))
 
 
 @dataclass(frozen=True)
@@ -160,148 +154,6 @@ class InertialAlignment(SwayAlignment):
     epochs: int
     observation: str
     hemisphere_z: float | None
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    """Cross-product matrices (..., 3, 3) of vectors (..., 3): ``[v x] w = v x w``."""
-    z = np.zeros(v.shape[:-1])
-    x, y, w = v[..., 0], v[..., 1], v[..., 2]
-    return np.stack([np.stack([z, -w, y], -1), np.stack([w, z, -x], -1), np.stack([-y, x, z], -1)], -2)
-
-
-def _drift_projector(t: np.ndarray, observation: str):
-    """Remove from loci (K, 3) their least-squares component along the initial velocity's locus.
-
-    An IMU swaying at t = 0 has a velocity ``v0`` there that the increments do not hold: it adds
-    ``v0 t`` to the position loci (``v0`` to the velocity loci).  ``v0`` enters linearly, so it is
-    eliminated exactly by projecting data and model alike (variable projection).
-    """
-    b = t if observation == "position" else np.ones_like(t)
-    b = b / np.linalg.norm(b)
-
-    def project(x: np.ndarray) -> np.ndarray:
-        return x - np.multiply.outer(b, np.tensordot(b, x, axes=(0, 0)))
-
-    return project
-
-
-def _wahba(r: np.ndarray, y: np.ndarray) -> np.ndarray:
-    """The rotation C minimising ``sum_k |r_k - C y_k|^2`` (r, y: (K, 3)), by SVD."""
-    u, _, vt = np.linalg.svd(r.T @ y)
-    return u @ np.diag([1.0, 1.0, np.linalg.det(u) * np.linalg.det(vt)]) @ vt
-
-
-def _profile(lat: np.ndarray, yb: np.ndarray, gram: np.ndarray):
-    """Wahba's objective ``s^2 / N`` and the best g of each latitude (g free), for the basis-weighted loci.
-
-    ``yb`` (3, 3): rows ``sum_k alpha_k y_k``, ``sum_k beta_k y_k``, ``sum_k gamma_k y_k``;
-    ``gram`` (3, 3): the Gram matrix of (alpha, beta, gamma).
-    """
-    s, c = np.sin(lat)[..., None], np.cos(lat)[..., None]
-    b = np.stack([c * yb[1], s * c * yb[2], yb[0] + s * s * yb[2]], axis=-2)  # sum_k r_k(lat)/g y_k^T
-    u, sv, vt = np.linalg.svd(b)
-    d = np.sign(np.linalg.det(u) * np.linalg.det(vt))
-    total = sv[..., 0] + sv[..., 1] + d * sv[..., 2]
-    s, c = s[..., 0], c[..., 0]
-    # |r/g|^2 with u.e = e.e_p = 0 and u.e_p = sin(lat)
-    n = c * c * gram[1, 1] + (s * c) ** 2 * gram[2, 2] + gram[0, 0] + 2 * s * s * gram[0, 2] + s**4 * gram[2, 2]
-    return total * total / n, total / n
-
-
-def _fit_hemisphere(basis, ys, yb, gram, north: bool):
-    """The best fit (lat, g, C_b0^i0, residuals (K, 3)) with the latitude in one hemisphere (scaled loci)."""
-    grid = _LAT_GRID[_LAT_GRID > 0] if north else _LAT_GRID[_LAT_GRID < 0]
-    obj, _ = _profile(grid, yb, gram)
-    i = int(np.argmax(obj))
-    a, b = grid[max(i - 1, 0)], grid[min(i + 1, grid.size - 1)]
-    ratio = (np.sqrt(5.0) - 1.0) / 2.0
-    for _ in range(40):  # golden section: the bracket shrinks to 1e-10 of the grid step
-        x1, x2 = b - ratio * (b - a), a + ratio * (b - a)
-        f = _profile(np.array([x1, x2]), yb, gram)[0]
-        a, b = (a, x2) if f[0] >= f[1] else (x1, b)
-    lat = 0.5 * (a + b)
-    g = float(_profile(np.array([lat]), yb, gram)[1][0])
-    x = _wahba(g * loci_i0(basis, lat), ys)
-    for _ in range(10):  # Gauss-Newton on (turn of C, lat, g): the profile's optimum to full precision
-        z = ys @ x.T
-        res = z - g * loci_i0(basis, lat)
-        jac = np.concatenate(
-            [-_skew(z), -g * loci_i0_dlat(basis, lat)[..., None], -loci_i0(basis, lat)[..., None]], axis=-1
-        )
-        step = np.linalg.lstsq(jac.reshape(-1, 5), -res.reshape(-1), rcond=None)[0]
-        x = rotvec_to_dcm(step[:3]) @ x
-        lat, g = lat + step[3], g + step[4]
-        if np.max(np.abs(step[:4])) < 1e-15:
-            break
-    lat = float(np.clip(lat, -np.pi / 2, np.pi / 2))
-    return lat, g, x, ys @ x.T - g * loci_i0(basis, lat)
-
-
-def _fit_latitude(basis: np.ndarray, y: np.ndarray):
-    """Latitude, gravity and C_b0^i0 fitted to the loci y (K, 3) without a prior (see the module docstring).
-
-    ``basis`` and ``y`` come projected (:func:`_drift_projector`); the projection is linear, so the loci
-    model stays ``C y = g r(lat)`` with the projected basis.  Each hemisphere has its own optimum (the
-    sign of the latitude shows only in the ``t^3`` term); the better one is returned as
-    ``(lat, g, C_b0^i0)``, with the other's ``(C_b0^i0, residuals (K, 3), m or m/s)`` and the gap of the
-    two residual sums of squares (>= 0).
-    """
-    scale = 1.0 / np.max(np.abs(y))
-    ys = y * scale
-    yb, gram = basis.T @ ys, basis.T @ basis
-    fits = [_fit_hemisphere(basis, ys, yb, gram, north) for north in (True, False)]
-    loss = [float(np.sum(f[3] * f[3])) for f in fits]
-    best, other = (fits[0], fits[1]) if loss[0] <= loss[1] else (fits[1], fits[0])
-    gap = abs(loss[1] - loss[0]) / scale**2
-    return (best[0], best[1] / scale, best[2]), (other[2], other[3] / scale), gap
-
-
-def _sensitivities(interval, R, F, lam, observation):
-    """Linear maps of the sensor errors into the parameter errors ``theta = sum_k lam_k e_k``.
-
-    Parameters (K epochs; interval k ends at epoch k)
-    ----------
-    interval : (K,) s.  R : (K, 3, 3) ``C_b^i0`` over each interval.  F : (K, 3) mean ``f^i0``, m/s^2.
-    lam : (K, q, 3) weights of the epoch errors (i0 frame).  observation : "position" or "velocity".
-
-    Returns
-    -------
-    j_gyro, j_accel : (K, q, 3)
-        Per interval: d theta / d(integral of the gyro (rad) / accelerometer (m/s) white error over it).
-    j_eps, j_nabla : (q, 3)
-        d theta / d(constant gyro bias, rad/s / accelerometer bias, m/s^2), IMU frame.
-    psi : (K, 3, 3), (3, 3)
-        d psi(T) / d(gyro error of each interval), and / d(gyro bias): the attitude error at the end.
-    """
-    dt = interval[:, None, None]
-    if observation == "velocity":
-        mv = lam
-    else:  # e^p_k = sum_{i<=k} dt_i (e^v_{i-1} + e^v_i) / 2
-        lc = np.cumsum(lam[::-1], axis=0)[::-1]
-        mv = 0.5 * dt * lc
-        mv[:-1] += 0.5 * dt[1:] * lc[1:]
-    mu = np.cumsum(mv[::-1], axis=0)[::-1]  # d theta / d u_i, u_i the velocity-error increment of interval i
-    j_accel = mu @ R
-    m_psibar = -dt * (mu @ _skew(F))  # u_i = -dt_i f_i x psibar_i + R_i (a_i + dt_i nabla)
-    tail = np.cumsum(m_psibar[::-1], axis=0)[::-1] - m_psibar  # through psibar_m, m > i
-    j_gyro = (0.5 * m_psibar + tail) @ R  # psibar_i = psi_{i-1} + R_i g_i / 2
-    return j_gyro, j_accel, np.sum(j_gyro * dt, 0), np.sum(j_accel * dt, 0), R, np.sum(R * dt, 0)
-
-
-def _error_moments(errors, interval, out_g, out_a, out_eps, out_nab):
-    """Covariance (q, q) from the random errors, and mean (q,) from the deterministic biases, of outputs
-    whose linear maps are given per epoch interval (white noise) and for the constant biases."""
-    e = errors
-    cov = np.einsum("k,kia,a,kja->ij", interval, out_g, np.square(e.arw), out_g)
-    cov += np.einsum("k,kia,a,kja->ij", interval, out_a, np.square(e.vrw), out_a)
-    cov += (out_eps * np.square(e.gyro_bias_sigma)) @ out_eps.T
-    cov += (out_nab * np.square(e.accel_bias_sigma)) @ out_nab.T
-    return cov, out_eps @ np.asarray(e.gyro_bias) + out_nab @ np.asarray(e.accel_bias)
-
-
-def _euler_matrix(dcm: np.ndarray) -> np.ndarray:
-    """Matrix (3, 3) from the misalignment phi_n to errors of (azimuth, pitch, roll), at ``dcm``."""
-    return misalignment_to_euler_error(dcm, np.eye(3)).T
 
 
 class I0Aligner:
@@ -410,25 +262,27 @@ class I0Aligner:
             )
         index, q, v, p = data
         t = index * self.dt
-        project = _drift_projector(t, self.observation)
+        project = drift_projector(t, self.observation)
         y = project(p if self.observation == "position" else v)
         basis = project(loci_basis(t, self.observation, self.omega))
         other = None
         if self.latitude is not None:
             lat = self.latitude
             g = float(normal_gravity(lat))
-            x = _wahba(g * loci_i0(basis, lat), y)
+            x = wahba(g * loci_i0(basis, lat), y)
         else:
-            (lat, g, x), other, gap = _fit_latitude(basis, y)
+            (lat, g, x), other, gap = fit_latitude(basis, y)
             check_not_polar(lat, "azimuth")
         c_end = dcm_n_i0(t[-1], lat, self.omega).T
         dcm = c_end @ x @ quat_to_dcm(q[-1])
         azimuth, pitch, roll = (float(a) for a in euler_from_dcm(dcm))
         sigma = bias_error = phi_cov = hemisphere_z = None
         if self.errors is not None:
-            sigma, bias_error, phi_cov = self._predict(t, q, v, basis, lat, g, x, dcm, c_end)
+            sigma, bias_error, phi_cov = predicted_errors(
+                self.errors, self.observation, self.omega, self.latitude is None, t, q, v, basis, lat, g, x, dcm, c_end
+            )
             if other is not None:
-                hemisphere_z = self._hemisphere_z(t, q, v, x, other, gap)
+                hemisphere_z = hemisphere_margin(self.errors, self.observation, t, q, v, x, other, gap)
         return InertialAlignment(
             self.method,
             lat,
@@ -448,64 +302,6 @@ class I0Aligner:
             self.observation,
             hemisphere_z,
         )
-
-    def _intervals(self, t, q, v, x):
-        """Length (K,), s, ``C_b^i0`` (K, 3, 3) and mean ``f^i0`` (K, 3), m/s^2, of each epoch interval."""
-        interval = np.diff(np.concatenate([[0.0], t]))
-        f = np.diff(np.concatenate([np.zeros((1, 3)), v]), axis=0) @ x.T / interval[:, None]
-        return interval, x @ quat_to_dcm(q), f
-
-    def _hemisphere_z(self, t, q, v, x, other, gap) -> float:
-        """Margin of the hemisphere choice in units of its predicted noise (see :class:`InertialAlignment`).
-
-        The other hemisphere's residual sum exceeds the chosen one's by ``gap``; to first order the
-        errors move the gap by ``2 sum_k rho_k . e_k`` (rho: the other fit's residuals, in the chosen
-        i0 frame; the envelope theorem), whose variance follows from the same linear maps as sigma.
-        """
-        x_other, rho = other
-        lam = (rho @ x_other @ x.T)[:, None, :]  # (K, 1, 3): rho_k resolved in the chosen i0 frame
-        interval, R, F = self._intervals(t, q, v, x)
-        j_g, j_a, j_eps, j_nab, _, _ = _sensitivities(interval, R, F, lam, self.observation)
-        var, _ = _error_moments(self.errors, interval, j_g, j_a, j_eps, j_nab)
-        sd = 2.0 * float(np.sqrt(var[0, 0]))
-        return float(gap / sd) if sd > 0 else float("inf")
-
-    def _predict(self, t, q, v, basis, lat, g, x, dcm, c_end):
-        """sigma, bias_error and phi_cov by first-order propagation (module docstring)."""
-        r_tilde = loci_i0(basis, lat)
-        jac = -_skew(g * r_tilde)  # d residual / d turn of C_b0^i0, i0 frame
-        a_theta = -c_end
-        if self.latitude is None:
-            h = 1e-6
-            d = dcm_n_i0(t[-1], lat + h, self.omega).T @ c_end.T
-            mu = 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]]) / h
-            jac = np.concatenate([jac, -g * loci_i0_dlat(basis, lat)[..., None], -r_tilde[..., None]], axis=-1)
-            a_theta = np.concatenate([-c_end, -mu[:, None], np.zeros((3, 1))], axis=1)
-        normal = np.einsum("kiq,kir->qr", jac, jac)
-        lam = -np.einsum("qr,kir->kqi", np.linalg.inv(normal), jac)
-        interval, R, F = self._intervals(t, q, v, x)
-        j_g, j_a, j_eps, j_nab, psi_g, psi_eps = _sensitivities(interval, R, F, lam, self.observation)
-        out_g = np.concatenate([j_g, a_theta @ j_g - c_end @ psi_g], axis=1)
-        out_a = np.concatenate([j_a, a_theta @ j_a], axis=1)
-        out_eps = np.concatenate([j_eps, a_theta @ j_eps - c_end @ psi_eps], axis=0)
-        out_nab = np.concatenate([j_nab, a_theta @ j_nab], axis=0)
-        cov, bias = _error_moments(self.errors, interval, out_g, out_a, out_eps, out_nab)
-        nq = a_theta.shape[1]
-        phi_cov = cov[nq:, nq:]
-        m = _euler_matrix(dcm)
-        eul_cov = m @ phi_cov @ m.T
-        eul_bias = m @ bias[nq:]
-        lat_sigma = float(np.sqrt(cov[3, 3])) if self.latitude is None else 0.0
-        lat_bias = float(bias[3]) if self.latitude is None else 0.0
-        sig = np.sqrt(np.diag(eul_cov))
-        sigma = {"latitude": lat_sigma, "azimuth": float(sig[0]), "roll": float(sig[2]), "pitch": float(sig[1])}
-        bias_error = {
-            "latitude": lat_bias,
-            "azimuth": float(eul_bias[0]),
-            "roll": float(eul_bias[2]),
-            "pitch": float(eul_bias[1]),
-        }
-        return sigma, bias_error, phi_cov
 
 
 def i0_align(dtheta_b, dvel_b, dt, latitude, **options) -> InertialAlignment:

@@ -1,0 +1,135 @@
+"""Predicted errors of inertial-frame alignment (:mod:`align.inertial`): first-order propagation of the
+IMU's white noise and biases (:class:`align.errors.ImuErrors`: ARW rad/sqrt(s), VRW m/s/sqrt(s), biases
+rad/s and m/s^2, IMU frame) through the loci fit into the latitude (rad), the misalignment ``phi_n``
+(rad, ENU at the window's end) and the Euler angles, and into the margin of the hemisphere decision.
+
+Predicted 1-sigma
+-----------------
+The estimator is linearised about its solution: epoch errors ``e_k`` of the loci move the parameters
+by ``-(J^T J)^-1 sum_k J_k^T e_k`` (J: Jacobian of the residuals).  The loci errors are integrals of the
+sensor errors over the epoch intervals (attitude error ``psi(t) = int C_b^i0 d_omega``, velocity error
+``int (-f^i0 x psi + C_b^i0 d_f)``, position its integral), so white noise (ARW, VRW per interval) and
+biases (constant) map linearly into the estimate and into the misalignment at T,
+``phi_n = -C_i0^n(T) (d_C + psi(T))`` (plus the latitude's share of ``C_i0^n(T)``), evaluated by
+reverse cumulative sums in O(epochs).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ins_testbed.models.frames import quat_to_dcm
+
+from .errors import misalignment_to_euler_error
+from .linalg import skew
+from .strapdown import dcm_n_i0, loci_i0, loci_i0_dlat
+
+
+def sensitivities(interval, R, F, lam, observation):
+    """Linear maps of the sensor errors into the parameter errors ``theta = sum_k lam_k e_k``.
+
+    Parameters (K epochs; interval k ends at epoch k)
+    ----------
+    interval : (K,) s.  R : (K, 3, 3) ``C_b^i0`` over each interval.  F : (K, 3) mean ``f^i0``, m/s^2.
+    lam : (K, q, 3) weights of the epoch errors (i0 frame).  observation : "position" or "velocity".
+
+    Returns
+    -------
+    j_gyro, j_accel : (K, q, 3)
+        Per interval: d theta / d(integral of the gyro (rad) / accelerometer (m/s) white error over it).
+    j_eps, j_nabla : (q, 3)
+        d theta / d(constant gyro bias, rad/s / accelerometer bias, m/s^2), IMU frame.
+    psi : (K, 3, 3), (3, 3)
+        d psi(T) / d(gyro error of each interval), and / d(gyro bias): the attitude error at the end.
+    """
+    dt = interval[:, None, None]
+    if observation == "velocity":
+        mv = lam
+    else:  # e^p_k = sum_{i<=k} dt_i (e^v_{i-1} + e^v_i) / 2
+        lc = np.cumsum(lam[::-1], axis=0)[::-1]
+        mv = 0.5 * dt * lc
+        mv[:-1] += 0.5 * dt[1:] * lc[1:]
+    mu = np.cumsum(mv[::-1], axis=0)[::-1]  # d theta / d u_i, u_i the velocity-error increment of interval i
+    j_accel = mu @ R
+    m_psibar = -dt * (mu @ skew(F))  # u_i = -dt_i f_i x psibar_i + R_i (a_i + dt_i nabla)
+    tail = np.cumsum(m_psibar[::-1], axis=0)[::-1] - m_psibar  # through psibar_m, m > i
+    j_gyro = (0.5 * m_psibar + tail) @ R  # psibar_i = psi_{i-1} + R_i g_i / 2
+    return j_gyro, j_accel, np.sum(j_gyro * dt, 0), np.sum(j_accel * dt, 0), R, np.sum(R * dt, 0)
+
+
+def error_moments(errors, interval, out_g, out_a, out_eps, out_nab):
+    """Covariance (q, q) from the random errors, and mean (q,) from the deterministic biases, of outputs
+    whose linear maps are given per epoch interval (white noise) and for the constant biases."""
+    e = errors
+    cov = np.einsum("k,kia,a,kja->ij", interval, out_g, np.square(e.arw), out_g)
+    cov += np.einsum("k,kia,a,kja->ij", interval, out_a, np.square(e.vrw), out_a)
+    cov += (out_eps * np.square(e.gyro_bias_sigma)) @ out_eps.T
+    cov += (out_nab * np.square(e.accel_bias_sigma)) @ out_nab.T
+    return cov, out_eps @ np.asarray(e.gyro_bias) + out_nab @ np.asarray(e.accel_bias)
+
+
+def euler_matrix(dcm: np.ndarray) -> np.ndarray:
+    """Matrix (3, 3) from the misalignment phi_n to errors of (azimuth, pitch, roll), at ``dcm``."""
+    return misalignment_to_euler_error(dcm, np.eye(3)).T
+
+
+def epoch_intervals(t, q, v, x):
+    """Length (K,), s, ``C_b^i0`` (K, 3, 3) and mean ``f^i0`` (K, 3), m/s^2, of each epoch interval."""
+    interval = np.diff(np.concatenate([[0.0], t]))
+    f = np.diff(np.concatenate([np.zeros((1, 3)), v]), axis=0) @ x.T / interval[:, None]
+    return interval, x @ quat_to_dcm(q), f
+
+
+def hemisphere_margin(errors, observation, t, q, v, x, other, gap) -> float:
+    """Margin of the hemisphere choice in units of its predicted noise (see :class:`align.inertial.InertialAlignment`).
+
+    The other hemisphere's residual sum exceeds the chosen one's by ``gap``; to first order the
+    errors move the gap by ``2 sum_k rho_k . e_k`` (rho: the other fit's residuals, in the chosen
+    i0 frame; the envelope theorem), whose variance follows from the same linear maps as sigma.
+    """
+    x_other, rho = other
+    lam = (rho @ x_other @ x.T)[:, None, :]  # (K, 1, 3): rho_k resolved in the chosen i0 frame
+    interval, R, F = epoch_intervals(t, q, v, x)
+    j_g, j_a, j_eps, j_nab, _, _ = sensitivities(interval, R, F, lam, observation)
+    var, _ = error_moments(errors, interval, j_g, j_a, j_eps, j_nab)
+    sd = 2.0 * float(np.sqrt(var[0, 0]))
+    return float(gap / sd) if sd > 0 else float("inf")
+
+
+def predicted_errors(errors, observation, omega, latitude_fitted, t, q, v, basis, lat, g, x, dcm, c_end):
+    """sigma, bias_error and phi_cov by first-order propagation (module docstring); ``latitude_fitted``:
+    the latitude is a parameter of the fit (method ``"i0-nolat"``)."""
+    r_tilde = loci_i0(basis, lat)
+    jac = -skew(g * r_tilde)  # d residual / d turn of C_b0^i0, i0 frame
+    a_theta = -c_end
+    if latitude_fitted:
+        h = 1e-6
+        d = dcm_n_i0(t[-1], lat + h, omega).T @ c_end.T
+        mu = 0.5 * np.array([d[2, 1] - d[1, 2], d[0, 2] - d[2, 0], d[1, 0] - d[0, 1]]) / h
+        jac = np.concatenate([jac, -g * loci_i0_dlat(basis, lat)[..., None], -r_tilde[..., None]], axis=-1)
+        a_theta = np.concatenate([-c_end, -mu[:, None], np.zeros((3, 1))], axis=1)
+    normal = np.einsum("kiq,kir->qr", jac, jac)
+    lam = -np.einsum("qr,kir->kqi", np.linalg.inv(normal), jac)
+    interval, R, F = epoch_intervals(t, q, v, x)
+    j_g, j_a, j_eps, j_nab, psi_g, psi_eps = sensitivities(interval, R, F, lam, observation)
+    out_g = np.concatenate([j_g, a_theta @ j_g - c_end @ psi_g], axis=1)
+    out_a = np.concatenate([j_a, a_theta @ j_a], axis=1)
+    out_eps = np.concatenate([j_eps, a_theta @ j_eps - c_end @ psi_eps], axis=0)
+    out_nab = np.concatenate([j_nab, a_theta @ j_nab], axis=0)
+    cov, bias = error_moments(errors, interval, out_g, out_a, out_eps, out_nab)
+    nq = a_theta.shape[1]
+    phi_cov = cov[nq:, nq:]
+    m = euler_matrix(dcm)
+    eul_cov = m @ phi_cov @ m.T
+    eul_bias = m @ bias[nq:]
+    lat_sigma = float(np.sqrt(cov[3, 3])) if latitude_fitted else 0.0
+    lat_bias = float(bias[3]) if latitude_fitted else 0.0
+    sig = np.sqrt(np.diag(eul_cov))
+    sigma = {"latitude": lat_sigma, "azimuth": float(sig[0]), "roll": float(sig[2]), "pitch": float(sig[1])}
+    bias_error = {
+        "latitude": lat_bias,
+        "azimuth": float(eul_bias[0]),
+        "roll": float(eul_bias[2]),
+        "pitch": float(eul_bias[1]),
+    }
+    return sigma, bias_error, phi_cov
