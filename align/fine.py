@@ -63,12 +63,12 @@ Batch and streaming
     :func:`kf_align` feeds the record to a :class:`KfAligner`; the blocks are aligned on the absolute
     sample index, so any chunking gives bit-identical numbers.  The estimate is that of the last
     completed block: up to ``k - 1`` trailing samples wait for the next update.
+
+The results (:class:`KalmanAlignment`, :class:`KalmanHistory`) are defined in :mod:`align.fine_results`, the
+small matrix functions of the filter cycle in :mod:`align.linalg`.
 """
 
 from __future__ import annotations
-
-import math
-from dataclasses import dataclass
 
 import numpy as np
 
@@ -78,10 +78,11 @@ from ins_testbed.models.units import DEG_PER_H, MICRO_G
 
 from ._inputs import check_not_polar
 from .errors import ImuErrors, misalignment_to_euler_error
+from .fine_results import KalmanAlignment, KalmanHistory
+from .linalg import expm, inv3, rodrigues, skew
 from .strapdown import (
     SUBCHUNK,
     StrapdownB0,
-    SwayAlignment,
     check_dt,
     check_increments,
     check_method_latitude,
@@ -101,122 +102,6 @@ DEFAULT_ERRORS = ImuErrors(
 DEFAULT_PHI_SIGMA = np.deg2rad([0.1, 0.1, 1.0])
 #: Default 1-sigma of the IMU's velocity about zero, m/s (a still base with some residual vibration).
 DEFAULT_ZUPT_SIGMA = 1e-3
-
-
-@dataclass(frozen=True)
-class KalmanHistory:
-    """The filter after every update (m updates).
-
-    Attributes
-    ----------
-    time : ndarray (m,)
-        Epoch of each update, s from the first sample's start.
-    azimuth, pitch, roll : ndarray (m,)
-        Euler angles of the IMU frame, rad.
-    sigma_azimuth, sigma_pitch, sigma_roll : ndarray (m,)
-        Their predicted 1-sigma, rad.
-    phi_cov : ndarray (m, 3, 3)
-        Covariance of the misalignment phi_n, rad^2.
-    gyro_bias_b, accel_bias_b : ndarray (m, 3)
-        Bias estimates, IMU frame, rad/s and m/s^2.
-    state_sigma : ndarray (m, 12)
-        1-sigma of the 12 states (phi rad, dv m/s, eps rad/s, nabla m/s^2).
-    """
-
-    time: np.ndarray
-    azimuth: np.ndarray
-    pitch: np.ndarray
-    roll: np.ndarray
-    sigma_azimuth: np.ndarray
-    sigma_pitch: np.ndarray
-    sigma_roll: np.ndarray
-    phi_cov: np.ndarray
-    gyro_bias_b: np.ndarray
-    accel_bias_b: np.ndarray
-    state_sigma: np.ndarray
-
-
-@dataclass(frozen=True)
-class KalmanAlignment(SwayAlignment):
-    """Result of :func:`kf_align` and :meth:`KfAligner.estimate` (method ``"kf"``), at the last update.
-
-    Besides the fields of :class:`align.strapdown.SwayAlignment` (``latitude`` is the given one, its
-    sigma 0; ``bias_error`` is None: the filter estimates the biases):
-
-    Attributes
-    ----------
-    gyro_bias_b, accel_bias_b : ndarray (3,)
-        Estimated biases, IMU frame, rad/s and m/s^2.
-    gyro_bias_sigma_b, accel_bias_sigma_b : ndarray (3,)
-        Their 1-sigma.
-    velocity_n : ndarray (3,)
-        Computed ENU velocity after the update, m/s.
-    history : KalmanHistory
-        The filter after every update.
-    """
-
-    gyro_bias_b: np.ndarray
-    accel_bias_b: np.ndarray
-    gyro_bias_sigma_b: np.ndarray
-    accel_bias_sigma_b: np.ndarray
-    velocity_n: np.ndarray
-    history: KalmanHistory
-
-
-def _skew(v: np.ndarray) -> np.ndarray:
-    x, y, z = v.tolist()
-    return np.array([[0.0, -z, y], [z, 0.0, -x], [-y, x, 0.0]])
-
-
-def _rodrigues(phi: np.ndarray) -> np.ndarray:
-    """Rotation matrix (3, 3) of a rotation vector phi (3,), rad: ``I + sin(a)/a K + (1 - cos a)/a^2 K^2``."""
-    x, y, z = phi.tolist()
-    a2 = x * x + y * y + z * z
-    if a2 < 1e-12:  # series: error below 1e-25
-        s, c = 1.0 - a2 / 6.0, 0.5 - a2 / 24.0
-    else:
-        a = math.sqrt(a2)
-        s, c = math.sin(a) / a, 2.0 * math.sin(0.5 * a) ** 2 / a2
-    # I + s K + c K^2 with K^2 = phi phi^T - a2 I
-    return np.array(
-        [
-            [1.0 + c * (x * x - a2), c * x * y - s * z, c * x * z + s * y],
-            [c * x * y + s * z, 1.0 + c * (y * y - a2), c * y * z - s * x],
-            [c * x * z - s * y, c * y * z + s * x, 1.0 + c * (z * z - a2)],
-        ]
-    )
-
-
-def _inv3(m: np.ndarray) -> np.ndarray:
-    """Inverse of a 3x3 matrix by cofactors, in floats (no LAPACK call per filter cycle)."""
-    (a, b, c), (d, e, f), (g, h, i) = m.tolist()
-    c00, c10, c20 = e * i - f * h, f * g - d * i, d * h - e * g
-    r = 1.0 / (a * c00 + b * c10 + c * c20)
-    return np.array(
-        [
-            [c00 * r, (c * h - b * i) * r, (b * f - c * e) * r],
-            [c10 * r, (a * i - c * g) * r, (c * d - a * f) * r],
-            [c20 * r, (b * g - a * h) * r, (a * e - b * d) * r],
-        ]
-    )
-
-
-def _expm(a: np.ndarray) -> np.ndarray:
-    """Matrix exponential by scaling and squaring with a degree-12 Taylor sum (pure numpy).
-
-    The scaled matrix has norm <= 1/4, where the truncation error is below 4^-13 / 13! = 2e-18.
-    """
-    norm = np.max(np.sum(np.abs(a), axis=1))
-    s = max(0, int(np.ceil(np.log2(norm / 0.25)))) if norm > 0 else 0
-    b = a / 2.0**s
-    out = np.eye(a.shape[0])
-    term = np.eye(a.shape[0])
-    for k in range(1, 13):
-        term = term @ b / k
-        out = out + term
-    for _ in range(s):
-        out = out @ out
-    return out
 
 
 def _start_dcm(start) -> np.ndarray:
@@ -313,7 +198,7 @@ class KfAligner:
         self._phi, self._qd = self._discretise(self.start)
         self._phi_t = self._phi.T.copy()
         self._r = np.eye(3) * self.zupt_sigma**2
-        k = self.omega * _skew(earth_rate_n(self.latitude) / OMEGA_IE)
+        k = self.omega * skew(earth_rate_n(self.latitude) / OMEGA_IE)
         self._e_mix = np.concatenate([np.eye(3), -k, k @ k], axis=1)  # [I, -Omega K, Omega^2 K^2]
         self._sd = StrapdownB0(self.dt)
         self.reset()
@@ -385,16 +270,16 @@ class KfAligner:
         """
         tau = self.k * self.dt
         f6 = np.zeros((6, 6))
-        f6[:3, :3] = -_skew(self._w_ie)
-        f6[3:, :3] = _skew(self._f_n)
+        f6[:3, :3] = -skew(self._w_ie)
+        f6[3:, :3] = skew(self._f_n)
         aug = np.zeros((12, 12))
         aug[:6, :6], aug[:6, 6:] = f6 * tau, np.eye(6) * tau
-        e = _expm(aug)
+        e = expm(aug)
         self._phi6, self._psi = e[:6, :6], e[:6, 6:]
         kron = np.kron(f6, np.eye(6)) + np.kron(np.eye(6), f6)  # e^(F6 s) (x) e^(F6 s) = e^((F6 (+) F6) s)
         aug = np.zeros((72, 72))
         aug[:36, :36], aug[:36, 36:] = kron * tau, np.eye(36) * tau
-        self._lq = _expm(aug)[:36, 36:]
+        self._lq = expm(aug)[:36, 36:]
         self._psd = np.concatenate([np.square(self.errors.arw), np.square(self.errors.vrw)])
 
     def _discretise(self, c_nb: np.ndarray):
@@ -421,13 +306,13 @@ class KfAligner:
         x = self._phi @ self._x
         p = self._phi @ self._p @ self._phi_t + self._qd
         s = p[3:6, 3:6] + self._r
-        gain = p[:, 3:6] @ _inv3(s)
+        gain = p[:, 3:6] @ inv3(s)
         x = x + gain @ (v - x[3:6])
         # Joseph form (I - K H) P (I - K H)^T + K R K^T, with H = [0 I 0 0]: P - KHP - (KHP)^T + K S K^T
         khp = gain @ p[3:6]
         p = p - khp - khp.T + gain @ s @ gain.T
         p = 0.5 * (p + p.T)
-        self._x_att = _rodrigues(c_n_i0 @ x[:3]) @ self._x_att
+        self._x_att = rodrigues(c_n_i0 @ x[:3]) @ self._x_att
         self._v = v - x[3:6]
         x[:6] = 0.0
         self._x, self._p = x, p
