@@ -6,7 +6,7 @@ the four methods of :mod:`ins_testbed.align` on its increments.
 Methods, and what each is compared with
 ----------------------------------------
 ``coarse``
-    The paper's static alignment (:func:`ins_testbed.envs.experiment.align_record`, window ``all``): its
+    The paper's static alignment (:func:`ins_testbed.envs.align_result.align_record`, window ``all``): its
     latitude by formula (4), its attitude against the chassis attitude *averaged over the window*, the
     attitude a static method estimates (a vehicle that settles into a new tilt has no single attitude).
 ``i0``, ``i0-nolat``
@@ -50,7 +50,9 @@ from ins_testbed.align.window import coarse_align_batch, predicted_sigma_batch
 from ins_testbed.models import frames
 from ins_testbed.models.units import ARCSEC, wrap_pi
 
-from .experiment import Experiment, align_record, imu_errors
+from .align_result import align_record
+from .error_spec import imu_errors
+from .experiment import Experiment
 from .sim import ImuRecord
 
 #: Methods compared, in the order tables and plots show them.

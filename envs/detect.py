@@ -9,7 +9,7 @@ import math
 
 from ins_testbed import align
 
-from .experiment import DETECT_WINDOW_S, FALSE_ALARM_P, run_detector
+from .detector_setup import DETECT_WINDOW_S, FALSE_ALARM_P, run_detector
 from .sim import ImuRecord
 
 #: The score fields of each detector in :func:`score_detectors`'s result (besides its statistic and

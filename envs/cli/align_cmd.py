@@ -231,7 +231,7 @@ def _run_log(args) -> int:
     if "imu" in options and args.imu != "ideal":
         from ins_testbed.models.imu import resolve_imu
 
-        from ..experiment import imu_errors
+        from ..error_spec import imu_errors
 
         errors_for = functools.partial(imu_errors, resolve_imu(args.imu))  # (duration, f_mean, w_mean) -> errors
     out = align_log(

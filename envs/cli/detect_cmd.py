@@ -88,7 +88,8 @@ def run(args) -> int:
 def _check(args) -> tuple[float, float, Path]:
     """The detector window (s), the false-alarm probability and the output folder, refused naming the
     option before any simulation; the output paths too."""
-    from ..experiment import DETECT_WINDOW_S, FALSE_ALARM_P, Experiment
+    from ..detector_setup import DETECT_WINDOW_S, FALSE_ALARM_P
+    from ..experiment import Experiment
 
     check_run(args.settle, args.duration, Experiment.timestep)  # detect keeps the default timestep
     window_s = args.window_s or DETECT_WINDOW_S

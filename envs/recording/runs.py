@@ -11,7 +11,9 @@ import numpy as np
 from ins_testbed import align
 from ins_testbed.models import frames
 
-from ..experiment import Simulation, align_simulation, imu_errors, stillness_mask
+from ..detector_setup import stillness_mask
+from ..error_spec import imu_errors
+from ..experiment import Simulation, align_simulation
 from ..sim import ImuRecord
 from .blueprint import default_blueprint
 from .writer import RunRecorder
@@ -20,7 +22,7 @@ from .writer import RunRecorder
 def window_errors(spec):
     """The error spec of each growing window for an IMU spec: ``errors(T, f_mean_b, w_mean_b)``, or None.
 
-    The same :func:`ins_testbed.envs.experiment.imu_errors` that ``align`` uses on the whole window,
+    The same :func:`ins_testbed.envs.error_spec.imu_errors` that ``align`` uses on the whole window,
     so the last point's 1-sigma is the reported one.
     """
     if spec is None:
