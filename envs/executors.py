@@ -32,7 +32,6 @@ from __future__ import annotations
 import logging
 import os
 import signal
-import sys
 import threading
 import time
 from collections.abc import Callable, Iterable, Iterator
@@ -164,16 +163,17 @@ def _pool_chunk(indices, tries, faults):
     return run_chunk(fn, shared, indices, tries, faults)
 
 
-def _mp_context():
+def _mp_context(fresh: bool = False):
     """fork: workers inherit the imported modules (no re-import per worker, and scripts need no
-    __main__ guard); nothing MuJoCo-owned exists in the parent when the pool starts.  Once torch has run
-    in the parent (a saved policy loaded), its thread pools do not survive a fork (a forked worker hangs
-    on their lock the first time it runs the network): then forkserver, whose workers start from a fresh
-    interpreter (``fn`` and ``shared`` travel pickled, as they do to Ray)."""
+    __main__ guard); nothing MuJoCo-owned exists in the parent when the pool starts.  ``fresh``: workers
+    that will run torch (saved policies, training) after torch has run in the parent, whose thread pools
+    do not survive a fork (a forked worker hangs on their lock the first time it runs the network):
+    forkserver, whose workers start from a fresh interpreter (``fn`` and ``shared`` travel pickled, as
+    they do to Ray)."""
     import multiprocessing
 
     methods = multiprocessing.get_all_start_methods()
-    if "torch" in sys.modules and "forkserver" in methods:
+    if fresh and "forkserver" in methods:
         return get_context("forkserver")
     return get_context("fork") if "fork" in methods else get_context("spawn")
 
@@ -201,12 +201,14 @@ class LocalProcesses:
     """Runs in this process (``jobs`` 1) or on a pool of ``jobs`` forked worker processes (0: one per core).
 
     Within :meth:`map`, the pool has ``min(jobs, runs)`` workers; ``retries`` is how often a run that raised is
-    tried again before it is reported.
+    tried again before it is reported; ``fresh_workers``: start the workers from a fresh interpreter
+    (forkserver) rather than forking this process (for runs that use torch, see :func:`_mp_context`).
     """
 
-    def __init__(self, jobs: int = 1, retries: int = 1):
+    def __init__(self, jobs: int = 1, retries: int = 1, fresh_workers: bool = False):
         self.jobs = worker_count(jobs)
         self.retries = int(retries)
+        self.fresh_workers = bool(fresh_workers)
 
     def __enter__(self) -> LocalProcesses:
         return self
@@ -230,7 +232,7 @@ class LocalProcesses:
             return
         pool = ProcessPoolExecutor(
             max_workers=min(self.jobs, max(1, len(indices))),
-            mp_context=_mp_context(),
+            mp_context=_mp_context(self.fresh_workers),
             initializer=_start_worker,
             initargs=(fn, shared),
         )
@@ -385,9 +387,10 @@ class RayCluster:
                 yield from pairs
 
 
-def make_executor(jobs: int = 0, ray: str | None = None, retries: int = 1):
+def make_executor(jobs: int = 0, ray: str | None = None, retries: int = 1, fresh_workers: bool = False):
     """The executor of the command-line options: ``--ray [ADDRESS]`` (``--jobs`` then sets a local instance's
-    CPUs, 0 for all cores), else ``--jobs`` local processes."""
+    CPUs, 0 for all cores), else ``--jobs`` local processes (``fresh_workers``: see :class:`LocalProcesses`;
+    Ray's workers are always fresh processes)."""
     if ray is not None:
         return RayCluster(ray, cpus=jobs or None, retries=retries)
-    return LocalProcesses(jobs, retries=retries)
+    return LocalProcesses(jobs, retries=retries, fresh_workers=fresh_workers)

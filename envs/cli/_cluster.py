@@ -20,7 +20,7 @@ def add_ray_option(p) -> None:
     )
 
 
-def executor(args, retries: int = 1):
+def executor(args, retries: int = 1, fresh_workers: bool = False):
     """The executor ``--jobs`` and ``--ray`` ask for (see :mod:`ins_testbed.envs.executors`): with ``--ray``,
     ``--jobs`` given sets a local instance's CPUs (refused with an address), else all cores."""
     from ..executors import make_executor
@@ -28,4 +28,4 @@ def executor(args, retries: int = 1):
     jobs = getattr(args, "jobs", 1)
     if args.ray is not None and "jobs" not in given(args):
         jobs = 0
-    return make_executor(jobs, args.ray, retries=retries)
+    return make_executor(jobs, args.ray, retries=retries, fresh_workers=fresh_workers)

@@ -195,7 +195,7 @@ def run_evaluate(args) -> int:
     from ..baselines import BASELINES
     from ..executors import RunsFailed
     from ..progress import progress_bar
-    from ..rl_evaluation import Evaluation, check_seeds, evaluate_on, make_named_policy, rows_by_policy
+    from ..rl_evaluation import Evaluation, check_seeds, evaluate_on, is_model_file, make_named_policy, rows_by_policy
 
     seeds = check_seeds(args.seed_start, args.episodes, "eval")
     if args.rrd is not None and args.rrd_episode >= args.episodes:
@@ -222,7 +222,11 @@ def run_evaluate(args) -> int:
     outcomes: dict = {}
     failures: list = []
     try:
-        with executor(args) as where, progress_bar(len(seeds), "rl evaluate", unit="seeds") as advance:
+        fresh = any(is_model_file(n) for n in names)  # saved policies run torch in the workers
+        with (
+            executor(args, fresh_workers=fresh) as where,
+            progress_bar(len(seeds), "rl evaluate", unit="seeds") as advance,
+        ):
             rows = evaluate_on(where, ev, outcomes, progress=advance)
     except RunsFailed as exc:  # the other seeds finished: summarised and written, the failures named
         failures, rows = exc.failures, rows_by_policy(ev, list(exc.finished.values()))
@@ -394,7 +398,10 @@ def run_train(args) -> int:
     job = TrainingJob(args.env, args.steps, seeds, str(args.out), **common)
     failures: list = []
     try:  # retries=0: a training that raised would raise again, and a retry would cost the whole budget
-        with executor(args, retries=0) as ex, progress_bar(len(seeds), "training seeds", unit="seeds") as advance:
+        with (
+            executor(args, retries=0, fresh_workers=True) as ex,
+            progress_bar(len(seeds), "training seeds", unit="seeds") as advance,
+        ):
             metas = train_seeds(ex, job, progress=advance)
     except RunsFailed as exc:  # the other seeds trained: summarised, the failures named by seed
         failures, metas = exc.failures, list(exc.finished.values())
