@@ -195,6 +195,12 @@ def _end_workers(pool: ProcessPoolExecutor) -> None:
                 proc.terminate()
     for proc in procs:
         proc.join()
+    # The pool's manager thread notices its ended workers and closes its wakeup pipe; waiting for it here
+    # keeps that close from racing the interpreter's exit, whose hook writes to the same pipe ("Exception
+    # ignored ... Bad file descriptor" on stderr after an interruption).
+    manager = getattr(pool, "_executor_manager_thread", None)
+    if manager is not None and manager.is_alive():
+        manager.join(timeout=10.0)
 
 
 class LocalProcesses:
