@@ -24,7 +24,7 @@ import numpy as np
 from ins_testbed.models.units import ARCSEC_PER_RAD
 
 from .compare_run import COMPARE_QUANTITIES, DEFAULT_ZUPT_SIGMA, LATITUDE_GIVEN, METHODS, compare_record, curve_times
-from .executors import LocalProcesses, in_order
+from .executors import LocalProcesses, collect, in_order
 from .experiment import Simulation
 from .montecarlo import MonteCarlo
 
@@ -143,11 +143,7 @@ def run_comparison(
     mc.experiment(study.seed_start)  # refuses a bad IMU, scenario before any worker starts
     runs = list(study.run_indices)
     outcomes = {} if outcomes is None else outcomes
-    with executor.map(_compare_one, study, runs) as done:
-        for i, r in done:
-            outcomes[i - study.seed_start] = r
-            if progress:
-                progress(1)
+    collect(executor, _compare_one, study, runs, outcomes, progress, offset=study.seed_start)
     return in_order(outcomes, len(runs), lambda i: mc.experiment(i).seed)
 
 

@@ -96,6 +96,17 @@ def in_order(outcomes: dict, total: int, seed_of: Callable[[int], int] | None = 
     return [outcomes[i] for i in range(total)]
 
 
+def collect(executor, fn, shared, indices, outcomes: dict, progress=None, offset: int = 0) -> None:
+    """Fill ``outcomes`` ``{index - offset: result or RunFailure}`` as ``executor``'s chunks of
+    ``fn(shared, index)`` finish, calling ``progress(1)`` after each run (the dict a caller keeps when it is
+    interrupted; :func:`in_order` then puts it in run order)."""
+    with executor.map(fn, shared, indices) as done:
+        for i, r in done:
+            outcomes[i - offset] = r
+            if progress is not None:
+                progress(1)
+
+
 def worker_count(jobs: int) -> int:
     """Worker processes for ``jobs`` (0: one per core), refusing a negative count."""
     jobs = (os.cpu_count() or 1) if jobs == 0 else int(jobs)

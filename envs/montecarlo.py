@@ -22,6 +22,7 @@ from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
 from .executors import LocalProcesses, in_order
+from .executors import collect as _collect  # one name, so a test can stand in for the runs
 from .experiment import QUANTITIES, Experiment, Simulation, align_simulation, imu_errors, truth_attitude
 from .scenarios import ScenarioFile, read_scenario
 
@@ -133,15 +134,6 @@ class _Study:
 def _run_one(study: _Study, i: int) -> dict:
     result, _ = align_simulation(study.simulation(study.mc.experiment(i)), keep_record=False)
     return result
-
-
-def _collect(executor, fn, shared, indices, outcomes: dict, progress=None) -> None:
-    """Fill ``outcomes`` ``{index: result or RunFailure}`` as the executor's chunks finish."""
-    with executor.map(fn, shared, indices) as done:
-        for i, r in done:
-            outcomes[i] = r
-            if progress:
-                progress(1)
 
 
 def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None, executor=None, outcomes=None) -> list[dict]:

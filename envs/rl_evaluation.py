@@ -187,15 +187,11 @@ def evaluate_on(executor, ev: Evaluation, outcomes: dict | None = None, progress
     that is interrupted).  Raises :class:`~ins_testbed.envs.executors.RunsFailed` (naming each failed seed)
     if a seed failed; the exception holds the seeds that finished.  ``progress(1)`` is called as each seed ends.
     """
-    from .executors import in_order
+    from .executors import collect, in_order
 
     outcomes = {} if outcomes is None else outcomes
     try:
-        with executor.map(_evaluate_seed, ev, range(len(ev.seeds))) as done:
-            for i, r in done:
-                outcomes[i] = r
-                if progress is not None:
-                    progress(1)
+        collect(executor, _evaluate_seed, ev, range(len(ev.seeds)), outcomes, progress)
     finally:
         for env, _ in _WORKER_SETUP.values():  # this process's own, when it ran seeds itself
             env.close()

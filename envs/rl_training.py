@@ -115,6 +115,11 @@ class ModelPolicy:
         return {"file": self.name}
 
 
+def _curve_row(values: list) -> list:
+    """A ``learning_curve.csv`` row: floats to 6 significant digits, the rest as they are."""
+    return [f"{x:.6g}" if isinstance(x, float) else x for x in values]
+
+
 def normalizer_path(model_path) -> Path:
     """Where the observation statistics of a model trained with ``normalize_obs`` lie: ``<stem>_vecnormalize.pkl``
     beside the ``.zip`` (copy both to move a model)."""
@@ -250,7 +255,7 @@ def train(
                 val = check(self.num_timesteps)
                 self.next_eval += eval_every
             row = [self.num_timesteps, self.episodes, *(float(x) for x in d.mean(axis=0)), *val, time.time() - t0]
-            self.writer.writerow([f"{x:.6g}" if isinstance(x, float) else x for x in row])
+            self.writer.writerow(_curve_row(row))
             self.file.flush()
             self.done = []
             if progress is not None:
@@ -273,8 +278,7 @@ def train(
         best["steps"] = int(model.num_timesteps)
     else:
         with open(curve_path, "a", newline="", encoding="utf-8") as fh:  # the final model's validation
-            row = [model.num_timesteps, "", "", "", "", *final, time.time() - t0]
-            csv.writer(fh).writerow([f"{x:.6g}" if isinstance(x, float) else x for x in row])
+            csv.writer(fh).writerow(_curve_row([model.num_timesteps, "", "", "", "", *final, time.time() - t0]))
         val_env.close()
     meta = {
         "env": env_id,
@@ -345,12 +349,8 @@ def train_seeds(executor, job: TrainingJob, progress=None) -> list[dict]:
     order.  A seed whose training raised is reported by :class:`~ins_testbed.envs.executors.RunsFailed`
     (by run index and seed) after the others have finished; each seed writes its own folder as it goes, so an
     interrupted run keeps every checkpoint and learning curve written so far.  ``progress(1)`` per seed done."""
-    from .executors import in_order
+    from .executors import collect, in_order
 
     outcomes = {}
-    with executor.map(_train_one, job, range(len(job.seeds))) as done:
-        for i, r in done:
-            outcomes[i] = r
-            if progress is not None:
-                progress(1)
+    collect(executor, _train_one, job, range(len(job.seeds)), outcomes, progress)
     return in_order(outcomes, len(job.seeds), lambda i: job.seeds[i])

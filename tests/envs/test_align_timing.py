@@ -281,6 +281,20 @@ def test_rerun_recording_of_an_episode_cut_short_is_scored_as_if_finished(tmp_pa
     assert ep["result"]["reward_accuracy"] == pytest.approx(info["reward_accuracy"])
 
 
+def _offscreen(code: str, *args: str, timeout: float):
+    """Run ``code`` in a fresh Python with MuJoCo's EGL renderer; skip the test where there is no offscreen GL."""
+    out = subprocess.run(
+        [sys.executable, "-c", code, *args],
+        capture_output=True,
+        text=True,
+        timeout=timeout,
+        env={**os.environ, "MUJOCO_GL": "egl"},
+    )
+    if out.returncode != 0 and ("EGL" in out.stderr or "OpenGL" in out.stderr or "gladLoadGL" in out.stderr):
+        pytest.skip(f"no offscreen OpenGL here: {out.stderr.strip().splitlines()[-1]}")
+    return out
+
+
 def test_rgb_array_renders_the_scene_offscreen():
     code = (
         "from ins_testbed.envs.align_timing import AlignTimingEnv\n"
@@ -290,15 +304,7 @@ def test_rgb_array_renders_the_scene_offscreen():
         "print(img.shape, img.dtype, float(img.std()))\n"
         "env.close()\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code],
-        capture_output=True,
-        text=True,
-        timeout=300,
-        env={**os.environ, "MUJOCO_GL": "egl"},
-    )
-    if out.returncode != 0 and ("EGL" in out.stderr or "OpenGL" in out.stderr or "gladLoadGL" in out.stderr):
-        pytest.skip(f"no offscreen OpenGL here: {out.stderr.strip().splitlines()[-1]}")
+    out = _offscreen(code, timeout=300)
     assert out.returncode == 0, out.stderr
     shape, dtype, std = out.stdout.split(") ")[0] + ")", out.stdout.split()[3], float(out.stdout.split()[-1])
     assert shape == "(48, 64, 3)" and dtype == "uint8" and std > 5  # a picture, not a blank frame
@@ -328,15 +334,7 @@ def test_record_video_on_rgb_array_passes_the_checker_for_every_variant(tmp_path
         "    env.close()\n"
         "    print(env_id)\n"
     )
-    out = subprocess.run(
-        [sys.executable, "-c", code, str(tmp_path)],
-        capture_output=True,
-        text=True,
-        timeout=600,
-        env={**os.environ, "MUJOCO_GL": "egl"},
-    )
-    if out.returncode != 0 and ("EGL" in out.stderr or "OpenGL" in out.stderr or "gladLoadGL" in out.stderr):
-        pytest.skip(f"no offscreen OpenGL here: {out.stderr.strip().splitlines()[-1]}")
+    out = _offscreen(code, str(tmp_path), timeout=600)
     assert out.returncode == 0, out.stderr[-3000:]
     assert out.stdout.split() == sorted(ENVIRONMENTS)
     for env_id in ENVIRONMENTS:
