@@ -26,6 +26,7 @@ import ins_testbed
 
 from .report.files import write_text_atomic
 from .rl_evaluation import VALIDATION_SEED_START
+from .training_wrappers import SHAPINGS, TrainingSeeds, TruthShaping
 
 #: Algorithms :func:`train` knows.
 ALGOS = ("ppo",)
@@ -51,19 +52,6 @@ def require_sb3():
             'stable-baselines3 is not installed: pip install -e ".[rl]" (stable-baselines3 and torch 2.13.0 CPU)'
         ) from None
     return stable_baselines3
-
-
-class TrainingSeeds(gym.Wrapper):
-    """Reset every episode of a training run with the next seed of the training split."""
-
-    def __init__(self, env, seed: int):
-        super().__init__(env)
-        self.base, self.episode = int(seed) * 100003, 0
-
-    def reset(self, *, seed=None, options=None):
-        s = (self.base + self.episode) % VALIDATION_SEED_START
-        self.episode += 1
-        return self.env.reset(seed=s, options=options)
 
 
 class ModelPolicy:
@@ -150,6 +138,7 @@ def train(
     eval_every: int = 9_600,
     eval_episodes: int = 24,
     normalize_obs: bool = False,
+    shaping: str = "none",
 ) -> dict:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps; write into ``out``:
 
@@ -178,17 +167,22 @@ def train(
         raise ValueError(f"steps {steps!r} must be >= 1")
     if max_wall_s is not None and not (math.isfinite(max_wall_s) and max_wall_s > 0):
         raise ValueError(f"max_wall_s {max_wall_s!r} must be finite and > 0")
+    if shaping not in SHAPINGS:
+        raise ValueError(f"shaping {shaping!r} is not one of {', '.join(SHAPINGS)}")
     if eval_every < 1 or eval_episodes < 0:
         raise ValueError(f"eval_every {eval_every!r} must be >= 1 and eval_episodes {eval_episodes!r} >= 0")
     ins_testbed.register_envs()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    gamma = 0.999
     env = TrainingSeeds(gym.make(env_id, **(env_kwargs or {})), seed)
+    if shaping == "truth":
+        env = TruthShaping(env, gamma)
     normalizer = None
     if normalize_obs:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-        env = normalizer = VecNormalize(DummyVecEnv([lambda: env]), norm_obs=True, norm_reward=False, gamma=0.999)
+        env = normalizer = VecNormalize(DummyVecEnv([lambda: env]), norm_obs=True, norm_reward=False, gamma=gamma)
     val_env = gym.make(env_id, **(env_kwargs or {})) if eval_episodes else None
     val_seeds = range(VALIDATION_SEED_START, VALIDATION_SEED_START + int(eval_episodes))
     n_steps = max(2, min(int(n_steps), int(steps)))
@@ -198,7 +192,7 @@ def train(
         n_steps=n_steps,
         batch_size=min(120, n_steps),
         learning_rate=3e-4,
-        gamma=0.999,
+        gamma=gamma,
         gae_lambda=0.95,
         ent_coef=0.01,
         seed=int(seed),
@@ -236,9 +230,9 @@ def train(
             self.stopping = False
 
         def _on_step(self):
-            self.ret += float(self.locals["rewards"][0])
+            info = self.locals["infos"][0]
+            self.ret += float(self.locals["rewards"][0]) - info.get("reward_shaping", 0.0)  # the env's own
             if self.locals["dones"][0]:
-                info = self.locals["infos"][0]
                 self.done.append((self.ret, float(info.get("reward_accuracy", math.nan)), float(info["collected_s"])))
                 self.episodes += 1
                 self.ret = 0.0
@@ -290,6 +284,7 @@ def train(
         "seed": int(seed),
         "n_steps": n_steps,
         "normalize_obs": bool(normalize_obs),
+        "shaping": shaping,
         "training_seeds": f"(seed * 100003 + episode) mod {VALIDATION_SEED_START}",
         "validation_seeds": f"{val_seeds.start}..{val_seeds.stop - 1}" if eval_episodes else None,
         "final_validation_return": None if math.isnan(final[0]) else final[0],
@@ -322,6 +317,7 @@ class TrainingJob:
     eval_every: int = 9_600
     eval_episodes: int = 24
     normalize_obs: bool = False
+    shaping: str = "none"
 
     def folder(self, i: int) -> Path:
         return Path(self.out) / f"seed{self.seeds[i]}"
@@ -341,6 +337,7 @@ def _train_one(job: TrainingJob, i: int) -> dict:
         eval_every=job.eval_every,
         eval_episodes=job.eval_episodes,
         normalize_obs=job.normalize_obs,
+        shaping=job.shaping,
     )
 
 

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from ..report.files import write_text_atomic
 from ..report.leaderboard import merged_leaderboard, read_leaderboard
+from ..training_wrappers import SHAPINGS
 from ._args import job_count, nonnegative_int, positive_float, positive_int, seed
 from ._cluster import add_ray_option, executor
 from ._json import dumps as strict_json
@@ -126,6 +127,12 @@ def add_parser(sub) -> None:
         "--normalize-obs",
         action="store_true",
         help="normalise observations by their running statistics (VecNormalize; saved beside each model)",
+    )
+    r.add_argument(
+        "--shaping",
+        choices=SHAPINGS,
+        default="none",
+        help="truth: learn from the reward plus a potential-based shaping from the truth (scored without it)",
     )
     r.add_argument(
         "--jobs", type=job_count, default=1, help="worker processes, a training seed each (default 1; 0: one per core)"
@@ -378,6 +385,7 @@ def run_train(args) -> int:
         eval_every=args.eval_every,
         eval_episodes=args.eval_episodes,
         normalize_obs=args.normalize_obs,
+        shaping=args.shaping,
     )
     if len(seeds) == 1 and args.ray is None:
         with progress_bar(args.steps, f"training seed {seeds[0]}", unit="steps") as advance:

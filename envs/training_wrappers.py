@@ -1,0 +1,74 @@
+"""Wrappers used only while training an agent on AlignTiming (:mod:`ins_testbed.envs.rl_training`).
+
+:class:`TrainingSeeds` draws every episode from the training split of the seeds.  :class:`TruthShaping` adds
+a potential-based shaping reward built from the simulation's truth, so that the effect of collecting a
+stretch is felt at the step that collects it rather than only in the score at the end; it changes what the
+agent *learns from*, never what it is scored on (evaluation runs the bare environment).
+"""
+
+from __future__ import annotations
+
+import math
+
+import gymnasium as gym
+
+from .rl_evaluation import VALIDATION_SEED_START
+
+#: Shaping recipes :func:`ins_testbed.envs.rl_training.train` knows.
+SHAPINGS = ("none", "truth")
+
+
+class TrainingSeeds(gym.Wrapper):
+    """Reset every episode of a training run with the next seed of the training split."""
+
+    def __init__(self, env, seed: int):
+        super().__init__(env)
+        self.base, self.episode = int(seed) * 100003, 0
+
+    def reset(self, *, seed=None, options=None):
+        s = (self.base + self.episode) % VALIDATION_SEED_START
+        self.episode += 1
+        return self.env.reset(seed=s, options=options)
+
+
+def potential(info: dict) -> float:
+    """``Phi = -0.5 ln(1 + E[z2])``: the accuracy reward expected if the episode finished now, from the true
+    turns of the collected stretches and the IMU's sigma over the collected time
+    (``info["truth_expected_z2"]``, :class:`~ins_testbed.envs.align_timing.AlignTimingEnv`)."""
+    return -0.5 * math.log1p(float(info["truth_expected_z2"]))
+
+
+class TruthShaping(gym.Wrapper):
+    """Potential-based reward shaping (Ng, Harada and Russell 1999) with :func:`potential` from the truth.
+
+    Each step adds ``F = gamma Phi(s') - Phi(s)``, with ``Phi = 0`` once the episode has ended.  Over an
+    episode (``gamma = 1``) the shaping sums to ``-Phi(s_0)``, which no action changes, so the policies that
+    are best for the shaped reward are the best for the environment's own; what changes is the credit: a
+    stretch that turns the car costs at once, not 100 steps later in the final score.  The truth reaches the
+    reward only, never the observation, so the trained policy still acts on the IMU alone.
+
+    The environment scores an episode when its own step limit truncates it, so nothing comes after:
+    that truncation is passed on as a termination (a learner would otherwise bootstrap a value past the
+    end).  ``info["reward_shaping"]`` carries ``F``.
+    """
+
+    def __init__(self, env, gamma: float):
+        super().__init__(env)
+        if not 0.0 < gamma <= 1.0:
+            raise ValueError(f"gamma {gamma!r} must be in (0, 1]")
+        self.gamma = float(gamma)
+        self._phi = 0.0
+
+    def reset(self, *, seed=None, options=None):
+        obs, info = self.env.reset(seed=seed, options=options)
+        self._phi = potential(info)
+        return obs, info
+
+    def step(self, action):
+        obs, reward, terminated, truncated, info = self.env.step(action)
+        ended = terminated or truncated
+        phi = 0.0 if ended else potential(info)
+        shaping = self.gamma * phi - self._phi
+        self._phi = phi
+        info = dict(info, reward_shaping=shaping)
+        return obs, float(reward + shaping), bool(ended), False, info

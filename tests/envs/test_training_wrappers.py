@@ -1,0 +1,68 @@
+"""Training-only wrappers: the training split of the seeds, and the potential-based shaping from the truth."""
+
+import math
+
+import numpy as np
+import pytest
+
+from ins_testbed.envs.align_timing import COLLECT, FINISH, SKIP, AlignTimingEnv
+from ins_testbed.envs.training_wrappers import TruthShaping, potential
+
+SHORT = dict(disturbances="busy", max_time_s=12.0, settle_s=1.0)
+
+
+def _play(env, actions, seed):
+    obs, info = env.reset(seed=seed)
+    out = [(0.0, info)]
+    for a in actions:
+        obs, r, term, trunc, info = env.step(a)
+        out.append((r, info, term, trunc))
+        if term or trunc:
+            break
+    return out
+
+
+@pytest.mark.parametrize("ending", ["finish", "limit"])
+def test_the_shaping_telescopes_to_minus_the_first_potential_and_leaves_the_score_alone(ending):
+    """gamma = 1: the shaping summed over an episode is -Phi(s0) whatever was done, the environment's own
+    rewards are untouched, and the environment's own step limit ends the episode as a termination."""
+    rng = np.random.default_rng(3)
+    actions = list(rng.choice([SKIP, COLLECT], size=30, p=[0.3, 0.7]))
+    if ending == "finish":
+        actions = actions[:15] + [FINISH]
+    bare = _play(AlignTimingEnv(**SHORT), actions, seed=5)
+    shaped = _play(TruthShaping(AlignTimingEnv(**SHORT), gamma=1.0), actions, seed=5)
+    assert len(bare) == len(shaped)
+    phi0 = potential(shaped[0][1])
+    assert phi0 < -3  # nothing collected: no estimate, far below any alignment
+    f = [s[1]["reward_shaping"] for s in shaped[1:]]
+    assert sum(f) == pytest.approx(-phi0, rel=1e-12)
+    for b, s in zip(bare[1:], shaped[1:]):
+        assert s[0] == pytest.approx(b[0] + s[1]["reward_shaping"], abs=1e-12)
+    *_, (_, _, term, trunc) = bare
+    assert (term, trunc) == ((True, False) if ending == "finish" else (False, True))
+    assert shaped[-1][2:] == (True, False)
+
+
+def test_collecting_a_turn_costs_at_the_step_that_collects_it():
+    """The shaping's sign follows the true expected score: on a still stretch collecting pays, while the
+    stretch that the oracle would skip (it raises the expected z2) costs."""
+    env = TruthShaping(AlignTimingEnv(disturbances="busy", max_time_s=60.0, settle_s=1.0), gamma=1.0)
+    _, info = env.reset(seed=3)
+    seen = {"pays": 0, "costs": 0}
+    for _ in range(120):
+        better = info["truth_expected_z2_if_collect"] < info["truth_expected_z2"]
+        _, r, term, trunc, info_next = env.step(COLLECT)
+        if term or trunc:
+            break
+        want = -0.5 * math.log1p(info["truth_expected_z2_if_collect"]) + 0.5 * math.log1p(info["truth_expected_z2"])
+        assert info_next["reward_shaping"] == pytest.approx(want, rel=1e-9, abs=1e-12)
+        seen["pays" if better else "costs"] += 1
+        assert (info_next["reward_shaping"] > 0) == better
+        info = info_next
+    assert seen["pays"] > 0 and seen["costs"] > 0
+
+
+def test_a_gamma_outside_the_unit_interval_is_refused():
+    with pytest.raises(ValueError, match="gamma 1.5"):
+        TruthShaping(AlignTimingEnv(**SHORT), gamma=1.5)
