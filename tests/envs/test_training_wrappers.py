@@ -1,5 +1,7 @@
 """Training-only wrappers: the training split of the seeds, and the potential-based shaping from the truth."""
 
+import csv
+import importlib.util
 import math
 
 import numpy as np
@@ -66,3 +68,24 @@ def test_collecting_a_turn_costs_at_the_step_that_collects_it():
 def test_a_gamma_outside_the_unit_interval_is_refused():
     with pytest.raises(ValueError, match="gamma 1.5"):
         TruthShaping(AlignTimingEnv(**SHORT), gamma=1.5)
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None,
+    reason="stable-baselines3 not installed (the optional rl extra: pip install -e '.[rl]')",
+)
+def test_the_learning_curve_reports_the_environments_own_return_under_shaping(tmp_path):
+    """Before the first update the policy (same seed) plays the same actions with or without shaping, so the
+    first rollout's mean training return must be the same: the shaping (about +7.6 per episode) is left out."""
+    from ins_testbed.envs.rl_training import train
+
+    kw = dict(env_kwargs=dict(max_time_s=3.0, settle_s=1.0), n_steps=64, eval_episodes=0, checkpoint_every=10**6)
+    rows = {}
+    for shaping in ("none", "truth"):
+        meta = train("InsTestbed/AlignTiming-calm-v1", 64, 4, tmp_path / shaping, shaping=shaping, **kw)
+        assert meta["shaping"] == shaping
+        with open(tmp_path / shaping / "learning_curve.csv", encoding="utf-8") as fh:
+            rows[shaping] = next(csv.DictReader(fh))
+    assert int(rows["none"]["episodes"]) >= 5 and rows["none"]["episodes"] == rows["truth"]["episodes"]
+    assert float(rows["truth"]["mean_return"]) == pytest.approx(float(rows["none"]["mean_return"]), abs=1e-5)
+    assert float(rows["none"]["mean_return"]) < -1.0  # a random policy's return, not the shaped one
