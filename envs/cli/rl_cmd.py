@@ -411,6 +411,15 @@ def run_train(args) -> int:
             progress_bar(len(seeds), "training seeds", unit="seeds") as advance,
         ):
             metas = train_seeds(ex, job, progress=advance)
+    except KeyboardInterrupt:  # Ctrl-C or SIGTERM: each seed's folder keeps what it wrote; say how far it got
+        done = [k for i, k in enumerate(seeds) if (job.folder(i) / "train.json").is_file()]
+        named = f" (seed {', '.join(map(str, done))})" if done else ""
+        print(
+            f"ins-testbed rl train: {len(done)} of {len(seeds)} seeds finished{named}; the others' checkpoints "
+            f"and learning curves so far are in {args.out}/seed<K>",
+            file=sys.stderr,
+        )
+        raise
     except RunsFailed as exc:  # the other seeds trained: summarised, the failures named by seed
         failures, metas = exc.failures, list(exc.finished.values())
     for failure, k in failures:

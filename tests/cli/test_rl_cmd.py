@@ -141,3 +141,22 @@ def test_train_without_stable_baselines3_says_how_to_install(monkeypatch, capsys
     assert main(["rl", "train", *SHORT, "--steps", "10"]) == 2
     err = capsys.readouterr().err
     assert "stable-baselines3 is not installed" in err and "pip install" in err
+
+
+@pytest.mark.skipif(
+    importlib.util.find_spec("stable_baselines3") is None,
+    reason="stable-baselines3 not installed (the optional rl extra: pip install -e '.[rl]')",
+)
+def test_an_interrupted_multi_seed_training_says_how_many_seeds_finished(tmp_path, monkeypatch, capsys):
+    from ins_testbed.envs import rl_training
+
+    def one_then_interrupt(executor, job, progress=None):
+        job.folder(0).mkdir(parents=True)
+        (job.folder(0) / "train.json").write_text("{}\n", encoding="utf-8")  # seed 3 finished
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(rl_training, "train_seeds", one_then_interrupt)
+    out = tmp_path / "ppo"
+    assert main(["rl", "train", *SHORT, "--steps", "10", "--seed", "3", "4", "--out", str(out)]) == 130
+    err = capsys.readouterr().err
+    assert f"1 of 2 seeds finished (seed 3); the others' checkpoints and learning curves so far are in {out}" in err
