@@ -191,11 +191,26 @@ def _make_env(args):
         raise ValueError(f"--env-arg: {exc}") from None
 
 
-def _key(name: str) -> str:
-    """The name a policy goes by in the table: a baseline's name, a model file's stem."""
+def _keys(names: list[str]) -> dict[str, str]:
+    """The name each policy goes by in the table: a baseline's name, a model file's stem, or, where two
+    model files share a stem (``seed6/model_best.zip``, ``seed7/model_best.zip``), their paths' shortest
+    distinguishing tails (``seed6/model_best``)."""
     from ..rl_evaluation import is_model_file
 
-    return Path(name).stem if is_model_file(name) else name
+    keys = {n: n for n in names if not is_model_file(n)}
+    files = [n for n in names if is_model_file(n)]
+    parts = {n: Path(n).with_suffix("").parts for n in files}
+    for depth in range(1, 1 + max((len(p) for p in parts.values()), default=0)):
+        tails = {n: "/".join(p[-depth:]) for n, p in parts.items()}
+        clash = {t for t in tails.values() if list(tails.values()).count(t) > 1 or t in keys}
+        for n in [n for n in files if tails[n] not in clash]:
+            keys[n] = tails[n]
+            files.remove(n)
+            parts.pop(n)
+        if not files:
+            break
+    keys.update({n: str(Path(n).resolve()) for n in files})  # the same file under two spellings
+    return keys
 
 
 def run_evaluate(args) -> int:
@@ -210,10 +225,11 @@ def run_evaluate(args) -> int:
     names = []
     for n in args.policy or [ALL]:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
-    if _key(args.reference) not in map(_key, names):
+    if args.reference not in names:
         names.append(args.reference)
-    policies = {_key(n): make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
-    ref_name = _key(args.reference)
+    keys = _keys(names)
+    policies = {keys[n]: make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
+    ref_name = keys[args.reference]
     out = Path(args.out) if args.out else None
     if out is not None and out.exists() and not out.is_dir():
         raise ValueError(f"--out {out} exists and is not a folder")
@@ -225,7 +241,7 @@ def run_evaluate(args) -> int:
         require_ray()
     env, kwargs = _make_env(args)  # refuses a bad id or argument before any episode
     env.close()
-    ev = Evaluation.of(args.env, kwargs, {_key(n): n for n in names}, seeds)
+    ev = Evaluation.of(args.env, kwargs, {keys[n]: n for n in names}, seeds)
     outcomes: dict = {}
     failures: list = []
     try:

@@ -4,6 +4,7 @@ import csv
 import importlib.util
 import json
 import math
+import shutil
 
 import pytest
 
@@ -125,6 +126,19 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     # hung on torch's thread-pool lock), and give the same rows as this process
     assert main([*evaluate, "--jobs", "2"]) == 0
     assert strict_json.loads(capsys.readouterr().out)["policies"] == summary["policies"]
+    # two model files of one name (rl train --seed 6 7 writes seed6/model.zip, seed7/model.zip): both evaluated
+    for k in ("seed6", "seed7"):
+        (tmp_path / k).mkdir()
+        shutil.copy(out / "model.zip", tmp_path / k / "model.zip")
+    two = [str(tmp_path / k / "model.zip") for k in ("seed6", "seed7")]
+    assert main([*evaluate[:-5], "--policy", two[0], "--policy", two[1], "--episodes", "2", "--json"]) == 0
+    both = strict_json.loads(capsys.readouterr().out)["policies"]
+    assert sorted(both) == ["collect-everything", "seed6/model", "seed7/model"]
+    assert (
+        both["seed6/model"]["mean_return"]
+        == both["seed7/model"]["mean_return"]
+        == summary["policies"]["model"]["mean_return"]
+    )
 
 
 def test_train_without_stable_baselines3_says_how_to_install(monkeypatch, capsys):
