@@ -140,6 +140,26 @@ def is_model_file(name: str) -> bool:
     return name.endswith(".zip") or Path(name).is_file()
 
 
+def policy_keys(names: list[str]) -> dict[str, str]:
+    """The name each policy goes by in the table: a baseline's name, a model file's stem, or, where two
+    model files share a stem (``seed6/model_best.zip``, ``seed7/model_best.zip``), their paths' shortest
+    distinguishing tails (``seed6/model_best``)."""
+    keys = {n: n for n in names if not is_model_file(n)}
+    files = [n for n in names if is_model_file(n)]
+    parts = {n: Path(n).with_suffix("").parts for n in files}
+    for depth in range(1, 1 + max((len(p) for p in parts.values()), default=0)):
+        tails = {n: "/".join(p[-depth:]) for n, p in parts.items()}
+        clash = {t for t in tails.values() if list(tails.values()).count(t) > 1 or t in keys}
+        for n in [n for n in files if tails[n] not in clash]:
+            keys[n] = tails[n]
+            files.remove(n)
+            parts.pop(n)
+        if not files:
+            break
+    keys.update({n: str(Path(n).resolve()) for n in files})  # the same file under two spellings
+    return keys
+
+
 def make_named_policy(name: str, env_id: str):
     """The policy a ``--policy`` names: a saved model file, or a baseline with its tuned parameters for ``env_id``."""
     if is_model_file(name):

@@ -28,6 +28,7 @@ import numpy as np
 import ins_testbed
 from ins_testbed.envs.align_timing import COLLECT, FINISH
 from ins_testbed.envs.baselines import make_policy
+from ins_testbed.envs.rl_evaluation import policy_keys
 
 
 def load_policy(name: str, env_id: str):
@@ -105,7 +106,8 @@ def main(argv=None) -> int:
     ins_testbed.register_envs()
     env = gym.make(a.env)
     names = a.policy or ["mag", "oracle"]
-    policies = {Path(n).stem if n.endswith(".zip") else n: load_policy(n, a.env) for n in names}
+    keys = policy_keys(names)
+    policies = {keys[n]: load_policy(n, a.env) for n in names}
     runs = {n: [] for n in policies}
     for seed in range(a.seed_start, a.seed_start + a.episodes):
         for n, p in policies.items():

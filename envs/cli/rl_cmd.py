@@ -191,33 +191,19 @@ def _make_env(args):
         raise ValueError(f"--env-arg: {exc}") from None
 
 
-def _keys(names: list[str]) -> dict[str, str]:
-    """The name each policy goes by in the table: a baseline's name, a model file's stem, or, where two
-    model files share a stem (``seed6/model_best.zip``, ``seed7/model_best.zip``), their paths' shortest
-    distinguishing tails (``seed6/model_best``)."""
-    from ..rl_evaluation import is_model_file
-
-    keys = {n: n for n in names if not is_model_file(n)}
-    files = [n for n in names if is_model_file(n)]
-    parts = {n: Path(n).with_suffix("").parts for n in files}
-    for depth in range(1, 1 + max((len(p) for p in parts.values()), default=0)):
-        tails = {n: "/".join(p[-depth:]) for n, p in parts.items()}
-        clash = {t for t in tails.values() if list(tails.values()).count(t) > 1 or t in keys}
-        for n in [n for n in files if tails[n] not in clash]:
-            keys[n] = tails[n]
-            files.remove(n)
-            parts.pop(n)
-        if not files:
-            break
-    keys.update({n: str(Path(n).resolve()) for n in files})  # the same file under two spellings
-    return keys
-
-
 def run_evaluate(args) -> int:
     from ..baselines import BASELINES
     from ..executors import RunsFailed
     from ..progress import progress_bar
-    from ..rl_evaluation import Evaluation, check_seeds, evaluate_on, is_model_file, make_named_policy, rows_by_policy
+    from ..rl_evaluation import (
+        Evaluation,
+        check_seeds,
+        evaluate_on,
+        is_model_file,
+        make_named_policy,
+        policy_keys,
+        rows_by_policy,
+    )
 
     seeds = check_seeds(args.seed_start, args.episodes, "eval")
     if args.rrd is not None and args.rrd_episode >= args.episodes:
@@ -227,7 +213,7 @@ def run_evaluate(args) -> int:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
     if args.reference not in names:
         names.append(args.reference)
-    keys = _keys(names)
+    keys = policy_keys(names)
     policies = {keys[n]: make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
     ref_name = keys[args.reference]
     out = Path(args.out) if args.out else None
