@@ -203,6 +203,79 @@ TUNED: dict[str, dict] = {
 }
 
 TUNED["InsTestbed/AlignTiming-random-v1"] = TUNED["InsTestbed/AlignTiming-v1"]  # the same environment
+# the other rungs of the ladder, tuned the same way (ins-testbed rl tune --env ID --episodes 16 --seed-start 0)
+TUNED["InsTestbed/AlignTiming-calm-v1"] = {
+    "clock": {"params": {"delay_s": 0.0, "window_s": 45.0}, "train_mean_return": -0.617, "seeds": [0, 15]},
+    "shoe": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 40.0},
+        "train_mean_return": -0.551,
+        "seeds": [0, 15],
+    },
+    "mv": {
+        "params": {"threshold": 0.0, "stop": 2.0, "hold_s": 3.0, "target_s": 40.0},
+        "train_mean_return": -0.551,
+        "seeds": [0, 15],
+    },
+    "mag": {
+        "params": {"threshold": 0.0, "stop": 2.0, "hold_s": 3.0, "target_s": 40.0},
+        "train_mean_return": -0.551,
+        "seeds": [0, 15],
+    },
+    "are": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 40.0},
+        "train_mean_return": -0.551,
+        "seeds": [0, 15],
+    },
+    "oracle": {"params": {"target_s": 30.0}, "train_mean_return": -0.615, "seeds": [0, 15]},
+}
+TUNED["InsTestbed/AlignTiming-busy-v1"] = {
+    "clock": {"params": {"delay_s": 10.0, "window_s": 15.0}, "train_mean_return": -2.863, "seeds": [0, 15]},
+    "shoe": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 20.0},
+        "train_mean_return": -2.525,
+        "seeds": [0, 15],
+    },
+    "mv": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 20.0},
+        "train_mean_return": -2.485,
+        "seeds": [0, 15],
+    },
+    "mag": {
+        "params": {"threshold": 0.0, "stop": 2.0, "hold_s": 0.0, "target_s": 20.0},
+        "train_mean_return": -2.254,
+        "seeds": [0, 15],
+    },
+    "are": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 20.0},
+        "train_mean_return": -2.437,
+        "seeds": [0, 15],
+    },
+    "oracle": {"params": {"target_s": 90.0}, "train_mean_return": -1.049, "seeds": [0, 15]},
+}
+TUNED["InsTestbed/AlignTiming-windy-v1"] = {
+    "clock": {"params": {"delay_s": 10.0, "window_s": 120.0}, "train_mean_return": -4.636, "seeds": [0, 15]},
+    "shoe": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
+        "train_mean_return": -4.499,
+        "seeds": [0, 15],
+    },
+    "mv": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
+        "train_mean_return": -4.497,
+        "seeds": [0, 15],
+    },
+    "mag": {
+        "params": {"threshold": 1.0, "stop": 1.0, "hold_s": 0.0, "target_s": 20.0},
+        "train_mean_return": -4.601,
+        "seeds": [0, 15],
+    },
+    "are": {
+        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
+        "train_mean_return": -4.375,
+        "seeds": [0, 15],
+    },
+    "oracle": {"params": {"target_s": 20.0}, "train_mean_return": -2.196, "seeds": [0, 15]},
+}
 
 #: Names :func:`make_policy` knows.
 BASELINES = ("random", "collect-everything", "finish-immediately", "clock", "shoe", "mv", "mag", "are", "oracle")

@@ -15,7 +15,6 @@ from pathlib import Path
 
 from ..report.files import write_text_atomic
 from ..report.leaderboard import merged_leaderboard, read_leaderboard
-from ..training_wrappers import SHAPINGS
 from ._args import job_count, nonnegative_int, positive_float, positive_int, seed
 from ._cluster import add_ray_option, executor
 from ._json import dumps as strict_json
@@ -130,7 +129,7 @@ def add_parser(sub) -> None:
     )
     r.add_argument(
         "--shaping",
-        choices=SHAPINGS,
+        choices=("none", "truth"),  # training_wrappers.SHAPINGS (imported lazily: it loads gymnasium)
         default="none",
         help="truth: learn from the reward plus a potential-based shaping from the truth (scored without it)",
     )

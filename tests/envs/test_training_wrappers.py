@@ -89,3 +89,18 @@ def test_the_learning_curve_reports_the_environments_own_return_under_shaping(tm
     assert int(rows["none"]["episodes"]) >= 5 and rows["none"]["episodes"] == rows["truth"]["episodes"]
     assert float(rows["truth"]["mean_return"]) == pytest.approx(float(rows["none"]["mean_return"]), abs=1e-5)
     assert float(rows["none"]["mean_return"]) < -1.0  # a random policy's return, not the shaped one
+
+
+def test_the_command_line_offers_every_shaping_there_is():
+    """``rl train --shaping`` lists its choices without importing gymnasium; they must be SHAPINGS."""
+    from ins_testbed.envs.cli import build_parser
+    from ins_testbed.envs.training_wrappers import SHAPINGS
+
+    def actions(parser):
+        for a in parser._actions:
+            yield a
+            for sub in (a.choices or {}).values() if isinstance(a.choices, dict) else ():
+                yield from actions(sub)
+
+    shaping = [a for a in actions(build_parser()) if a.dest == "shaping"]
+    assert len(shaping) == 1 and tuple(shaping[0].choices) == SHAPINGS
