@@ -143,13 +143,15 @@ def is_model_file(name: str) -> bool:
 def policy_keys(names: list[str]) -> dict[str, str]:
     """The name each policy goes by in the table: a baseline's name, a model file's stem, or, where two
     model files share a stem (``seed6/model_best.zip``, ``seed7/model_best.zip``), their paths' shortest
-    distinguishing tails (``seed6/model_best``)."""
+    distinguishing tails (``seed6/model_best``).  A name given twice is one policy."""
+    names = list(dict.fromkeys(names))
     keys = {n: n for n in names if not is_model_file(n)}
     files = [n for n in names if is_model_file(n)]
     parts = {n: Path(n).with_suffix("").parts for n in files}
     for depth in range(1, 1 + max((len(p) for p in parts.values()), default=0)):
         tails = {n: "/".join(p[-depth:]) for n, p in parts.items()}
-        clash = {t for t in tails.values() if list(tails.values()).count(t) > 1 or t in keys}
+        taken = set(keys.values())
+        clash = {t for t in tails.values() if list(tails.values()).count(t) > 1 or t in taken}
         for n in [n for n in files if tails[n] not in clash]:
             keys[n] = tails[n]
             files.remove(n)

@@ -174,6 +174,7 @@ def train(
     ins_testbed.register_envs()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
+    (out / "train.json").unlink(missing_ok=True)  # written at the end: present means this training finished
     gamma = 0.999
     env = TrainingSeeds(gym.make(env_id, **(env_kwargs or {})), seed)
     if shaping == "truth":
@@ -231,7 +232,7 @@ def train(
 
         def _on_step(self):
             info = self.locals["infos"][0]
-            self.ret += float(self.locals["rewards"][0]) - info.get("reward_shaping", 0.0)  # the env's own
+            self.ret += info["reward_time"] + info["reward_accuracy"]  # the env's own reward, shaped or not
             if self.locals["dones"][0]:
                 self.done.append((self.ret, float(info.get("reward_accuracy", math.nan)), float(info["collected_s"])))
                 self.episodes += 1

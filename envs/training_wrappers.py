@@ -42,8 +42,10 @@ class TruthShaping(gym.Wrapper):
     """Potential-based reward shaping (Ng, Harada and Russell 1999) with :func:`potential` from the truth.
 
     Each step adds ``F = gamma Phi(s') - Phi(s)``, with ``Phi = 0`` once the episode has ended.  Over an
-    episode (``gamma = 1``) the shaping sums to ``-Phi(s_0)``, which no action changes, so the policies that
-    are best for the shaped reward are the best for the environment's own; what changes is the credit: a
+    episode the discounted shaping ``sum_t gamma^t F_t`` is ``-Phi(s_0)``, which no action changes, so the
+    policies that are best for the discounted shaped return (what PPO optimises) are the best for the
+    environment's own; the undiscounted sum differs by ``(gamma - 1) sum_t Phi(s_t)``, small at
+    ``gamma = 0.999`` but not zero.  What changes is the credit: a
     stretch that turns the car costs at once, not 100 steps later in the final score.  The truth reaches the
     reward only, never the observation, so the trained policy still acts on the IMU alone.
 

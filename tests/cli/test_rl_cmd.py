@@ -134,6 +134,11 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     assert main([*evaluate[:-5], "--policy", two[0], "--policy", two[1], "--episodes", "2", "--json"]) == 0
     both = strict_json.loads(capsys.readouterr().out)["policies"]
     assert sorted(both) == ["collect-everything", "seed6/model", "seed7/model"]
+    # the reference named as the table names it; a file given twice is one policy
+    argv = [*evaluate[:-5], "--policy", two[0], "--policy", two[0], "--policy", two[1], "--reference", "seed6/model"]
+    assert main([*argv, "--episodes", "2", "--json"]) == 0
+    paired = strict_json.loads(capsys.readouterr().out)
+    assert sorted(paired["policies"]) == ["seed6/model", "seed7/model"] and paired["reference"] == "seed6/model"
     assert (
         both["seed6/model"]["mean_return"]
         == both["seed7/model"]["mean_return"]

@@ -65,6 +65,17 @@ def test_collecting_a_turn_costs_at_the_step_that_collects_it():
     assert seen["pays"] > 0 and seen["costs"] > 0
 
 
+def test_the_discounted_shaping_sums_to_minus_the_first_potential():
+    """gamma < 1: sum_t gamma^t F_t = -Phi(s0) (what keeps the discounted objective's best policies)."""
+    gamma = 0.9
+    actions = [COLLECT] * 6 + [SKIP] * 3 + [COLLECT] * 4 + [FINISH]
+    shaped = _play(TruthShaping(AlignTimingEnv(**SHORT), gamma=gamma), actions, seed=5)
+    f = np.array([s[1]["reward_shaping"] for s in shaped[1:]])
+    assert len(f) == len(actions)
+    assert np.sum(gamma ** np.arange(len(f)) * f) == pytest.approx(-potential(shaped[0][1]), rel=1e-12)
+    assert np.sum(f) != pytest.approx(-potential(shaped[0][1]), rel=1e-3)  # undiscounted: not the same
+
+
 def test_a_gamma_outside_the_unit_interval_is_refused():
     with pytest.raises(ValueError, match="gamma 1.5"):
         TruthShaping(AlignTimingEnv(**SHORT), gamma=1.5)
@@ -87,7 +98,7 @@ def test_the_learning_curve_reports_the_environments_own_return_under_shaping(tm
         with open(tmp_path / shaping / "learning_curve.csv", encoding="utf-8") as fh:
             rows[shaping] = next(csv.DictReader(fh))
     assert int(rows["none"]["episodes"]) >= 5 and rows["none"]["episodes"] == rows["truth"]["episodes"]
-    assert float(rows["truth"]["mean_return"]) == pytest.approx(float(rows["none"]["mean_return"]), abs=1e-5)
+    assert rows["truth"]["mean_return"] == rows["none"]["mean_return"]
     assert float(rows["none"]["mean_return"]) < -1.0  # a random policy's return, not the shaped one
 
 
