@@ -172,110 +172,50 @@ class Oracle(_Targeted):
         return {"target_s": self.target_s}
 
 
+def _tuned(train_mean_return: float, **params) -> dict:
+    """One :data:`TUNED` entry: the parameters, and their mean return on the 16 training seeds 0-15."""
+    return {"params": params, "train_mean_return": train_mean_return, "seeds": [0, 15]}
+
+
 #: Parameters tuned on training seeds (``ins-testbed rl tune --env ID --episodes 16 --seed-start 0``), by
 #: environment id, with the seeds they were tuned on and the mean return there.  Ids not listed use the
-#: defaults of each class.
+#: defaults of each class.  ``AlignTiming-random-v1`` is ``AlignTiming-v1``; the other rungs of the ladder
+#: are tuned the same way.
 TUNED: dict[str, dict] = {
     "InsTestbed/AlignTiming-v1": {
-        "clock": {"params": {"delay_s": 10.0, "window_s": 15.0}, "train_mean_return": -2.068, "seeds": [0, 15]},
-        "shoe": {
-            "params": {"threshold": 0.5, "stop": 0.5, "hold_s": 0.0, "target_s": 20.0},
-            "train_mean_return": -2.826,
-            "seeds": [0, 15],
-        },
-        "mv": {
-            "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
-            "train_mean_return": -2.626,
-            "seeds": [0, 15],
-        },
-        "mag": {
-            "params": {"threshold": 0.0, "stop": 1.0, "hold_s": 0.0, "target_s": 20.0},
-            "train_mean_return": -2.605,
-            "seeds": [0, 15],
-        },
-        "are": {
-            "params": {"threshold": 0.5, "stop": 1.5, "hold_s": 0.0, "target_s": 40.0},
-            "train_mean_return": -2.692,
-            "seeds": [0, 15],
-        },
-        "oracle": {"params": {"target_s": 30.0}, "train_mean_return": -1.104, "seeds": [0, 15]},
+        "clock": _tuned(-2.068, delay_s=10.0, window_s=15.0),
+        "shoe": _tuned(-2.826, threshold=0.5, stop=0.5, hold_s=0.0, target_s=20.0),
+        "mv": _tuned(-2.626, threshold=1.0, stop=3.0, hold_s=0.0, target_s=40.0),
+        "mag": _tuned(-2.605, threshold=0.0, stop=1.0, hold_s=0.0, target_s=20.0),
+        "are": _tuned(-2.692, threshold=0.5, stop=1.5, hold_s=0.0, target_s=40.0),
+        "oracle": _tuned(-1.104, target_s=30.0),
+    },
+    "InsTestbed/AlignTiming-calm-v1": {
+        "clock": _tuned(-0.617, delay_s=0.0, window_s=45.0),
+        "shoe": _tuned(-0.551, threshold=1.0, stop=3.0, hold_s=3.0, target_s=40.0),
+        "mv": _tuned(-0.551, threshold=0.0, stop=2.0, hold_s=3.0, target_s=40.0),
+        "mag": _tuned(-0.551, threshold=0.0, stop=2.0, hold_s=3.0, target_s=40.0),
+        "are": _tuned(-0.551, threshold=1.0, stop=3.0, hold_s=3.0, target_s=40.0),
+        "oracle": _tuned(-0.615, target_s=30.0),
+    },
+    "InsTestbed/AlignTiming-busy-v1": {
+        "clock": _tuned(-2.863, delay_s=10.0, window_s=15.0),
+        "shoe": _tuned(-2.525, threshold=1.0, stop=3.0, hold_s=3.0, target_s=20.0),
+        "mv": _tuned(-2.485, threshold=1.0, stop=3.0, hold_s=3.0, target_s=20.0),
+        "mag": _tuned(-2.254, threshold=0.0, stop=2.0, hold_s=0.0, target_s=20.0),
+        "are": _tuned(-2.437, threshold=1.0, stop=3.0, hold_s=3.0, target_s=20.0),
+        "oracle": _tuned(-1.049, target_s=90.0),
+    },
+    "InsTestbed/AlignTiming-windy-v1": {
+        "clock": _tuned(-4.636, delay_s=10.0, window_s=120.0),
+        "shoe": _tuned(-4.499, threshold=1.0, stop=3.0, hold_s=0.0, target_s=40.0),
+        "mv": _tuned(-4.497, threshold=1.0, stop=3.0, hold_s=0.0, target_s=40.0),
+        "mag": _tuned(-4.601, threshold=1.0, stop=1.0, hold_s=0.0, target_s=20.0),
+        "are": _tuned(-4.375, threshold=1.0, stop=3.0, hold_s=0.0, target_s=40.0),
+        "oracle": _tuned(-2.196, target_s=20.0),
     },
 }
-
 TUNED["InsTestbed/AlignTiming-random-v1"] = TUNED["InsTestbed/AlignTiming-v1"]  # the same environment
-# the other rungs of the ladder, tuned the same way (ins-testbed rl tune --env ID --episodes 16 --seed-start 0)
-TUNED["InsTestbed/AlignTiming-calm-v1"] = {
-    "clock": {"params": {"delay_s": 0.0, "window_s": 45.0}, "train_mean_return": -0.617, "seeds": [0, 15]},
-    "shoe": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 40.0},
-        "train_mean_return": -0.551,
-        "seeds": [0, 15],
-    },
-    "mv": {
-        "params": {"threshold": 0.0, "stop": 2.0, "hold_s": 3.0, "target_s": 40.0},
-        "train_mean_return": -0.551,
-        "seeds": [0, 15],
-    },
-    "mag": {
-        "params": {"threshold": 0.0, "stop": 2.0, "hold_s": 3.0, "target_s": 40.0},
-        "train_mean_return": -0.551,
-        "seeds": [0, 15],
-    },
-    "are": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 40.0},
-        "train_mean_return": -0.551,
-        "seeds": [0, 15],
-    },
-    "oracle": {"params": {"target_s": 30.0}, "train_mean_return": -0.615, "seeds": [0, 15]},
-}
-TUNED["InsTestbed/AlignTiming-busy-v1"] = {
-    "clock": {"params": {"delay_s": 10.0, "window_s": 15.0}, "train_mean_return": -2.863, "seeds": [0, 15]},
-    "shoe": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 20.0},
-        "train_mean_return": -2.525,
-        "seeds": [0, 15],
-    },
-    "mv": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 20.0},
-        "train_mean_return": -2.485,
-        "seeds": [0, 15],
-    },
-    "mag": {
-        "params": {"threshold": 0.0, "stop": 2.0, "hold_s": 0.0, "target_s": 20.0},
-        "train_mean_return": -2.254,
-        "seeds": [0, 15],
-    },
-    "are": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 3.0, "target_s": 20.0},
-        "train_mean_return": -2.437,
-        "seeds": [0, 15],
-    },
-    "oracle": {"params": {"target_s": 90.0}, "train_mean_return": -1.049, "seeds": [0, 15]},
-}
-TUNED["InsTestbed/AlignTiming-windy-v1"] = {
-    "clock": {"params": {"delay_s": 10.0, "window_s": 120.0}, "train_mean_return": -4.636, "seeds": [0, 15]},
-    "shoe": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
-        "train_mean_return": -4.499,
-        "seeds": [0, 15],
-    },
-    "mv": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
-        "train_mean_return": -4.497,
-        "seeds": [0, 15],
-    },
-    "mag": {
-        "params": {"threshold": 1.0, "stop": 1.0, "hold_s": 0.0, "target_s": 20.0},
-        "train_mean_return": -4.601,
-        "seeds": [0, 15],
-    },
-    "are": {
-        "params": {"threshold": 1.0, "stop": 3.0, "hold_s": 0.0, "target_s": 40.0},
-        "train_mean_return": -4.375,
-        "seeds": [0, 15],
-    },
-    "oracle": {"params": {"target_s": 20.0}, "train_mean_return": -2.196, "seeds": [0, 15]},
-}
 
 #: Names :func:`make_policy` knows.
 BASELINES = ("random", "collect-everything", "finish-immediately", "clock", "shoe", "mv", "mag", "are", "oracle")

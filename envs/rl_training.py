@@ -234,7 +234,7 @@ def train(
             info = self.locals["infos"][0]
             self.ret += info["reward_time"] + info["reward_accuracy"]  # the env's own reward, shaped or not
             if self.locals["dones"][0]:
-                self.done.append((self.ret, float(info.get("reward_accuracy", math.nan)), float(info["collected_s"])))
+                self.done.append((self.ret, float(info["reward_accuracy"]), float(info["collected_s"])))
                 self.episodes += 1
                 self.ret = 0.0
             # The budget is checked on a rollout's last step: past it, the rollout is not learnt from.

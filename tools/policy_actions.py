@@ -27,17 +27,7 @@ import numpy as np
 
 import ins_testbed
 from ins_testbed.envs.align_timing import COLLECT, FINISH
-from ins_testbed.envs.baselines import make_policy
-from ins_testbed.envs.rl_evaluation import policy_keys
-
-
-def load_policy(name: str, env_id: str):
-    """A baseline by name or a saved stable-baselines3 model (.zip)."""
-    if name.endswith(".zip"):
-        from ins_testbed.envs.rl_training import ModelPolicy
-
-        return ModelPolicy(name)
-    return make_policy(name, env_id)
+from ins_testbed.envs.rl_evaluation import make_named_policy, policy_keys
 
 
 def play(env, policy, seed: int) -> dict:
@@ -107,7 +97,7 @@ def main(argv=None) -> int:
     env = gym.make(a.env)
     names = a.policy or ["mag", "oracle"]
     keys = policy_keys(names)
-    policies = {keys[n]: load_policy(n, a.env) for n in names}
+    policies = {keys[n]: make_named_policy(n, a.env) for n in names}
     runs = {n: [] for n in policies}
     for seed in range(a.seed_start, a.seed_start + a.episodes):
         for n, p in policies.items():

@@ -210,13 +210,11 @@ def run_evaluate(args) -> int:
     names = []
     for n in args.policy or [ALL]:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
-    keys = policy_keys(names)
-    by_key = {k: n for n, k in keys.items()}
-    if args.reference in by_key:  # the reference named as the table names it (a model file's stem)
-        args.reference = by_key[args.reference]
-    elif args.reference not in names:
+    by_key = {k: n for n, k in policy_keys(names).items()}  # the reference may be named as the table names it
+    args.reference = by_key.get(args.reference, args.reference)
+    if args.reference not in names:
         names.append(args.reference)
-        keys = policy_keys(names)
+    keys = policy_keys(names)
     policies = {keys[n]: make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
     ref_name = keys[args.reference]
     out = Path(args.out) if args.out else None
