@@ -272,7 +272,9 @@ class ParkedVehicle:
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._mass0, self._inertia0 = m.body_mass.copy(), m.body_inertia.copy()  # payload empty
         self._nstate = mujoco.mj_stateSize(m, _FULL)
-        self._rollout = rollout.Rollout(nthread=0)
+        # nthread=1: the rollout runs on the Rollout's own thread with the GIL released (with nthread=0 it
+        # holds the GIL throughout, and nothing of :mod:`.pipeline` overlaps it); the same numbers either way.
+        self._rollout = rollout.Rollout(nthread=1)
         self.reset()
 
     # ------------------------------------------------------------------ state
