@@ -62,15 +62,19 @@ def quat_to_dcm(q_wxyz):
     """DCM (..., 3, 3) from unit quaternions (..., 4), scalar first (MuJoCo order)."""
     q = np.asarray(q_wxyz, dtype=float)
     q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    return np.stack(
-        [
-            np.stack([1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)], -1),
-            np.stack([2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)], -1),
-            np.stack([2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)], -1),
-        ],
-        -2,
-    )
+    w, x, y, z = np.ascontiguousarray(np.moveaxis(q, -1, 0))
+    xx, yy, zz, xy, xz, yz, wx, wy, wz = x * x, y * y, z * z, x * y, x * z, y * z, w * x, w * y, w * z
+    r = np.empty(q.shape[:-1] + (9,))
+    r[..., 0] = 1 - 2 * (yy + zz)
+    r[..., 1] = 2 * (xy - wz)
+    r[..., 2] = 2 * (xz + wy)
+    r[..., 3] = 2 * (xy + wz)
+    r[..., 4] = 1 - 2 * (xx + zz)
+    r[..., 5] = 2 * (yz - wx)
+    r[..., 6] = 2 * (xz - wy)
+    r[..., 7] = 2 * (yz + wx)
+    r[..., 8] = 1 - 2 * (xx + yy)
+    return r.reshape(q.shape[:-1] + (3, 3))
 
 
 def dcm_to_quat(dcm):
