@@ -312,8 +312,6 @@ class AlignTimingEnv(gym.Env):
         self._close_recording()
         self._reset_seed = seed
         if self._episode is None or self._episode.key != key or self.render_mode is not None:
-            if self._episode is not None:
-                self._episode.close()
             self._episode = self._new_episode(key, site, run_seed, sc)
         ep = self._episode
         self._site, self._scenario = site, ep.sim.scenario
@@ -378,7 +376,6 @@ class AlignTimingEnv(gym.Env):
         import mujoco
 
         v = self._episode.vehicle
-        v.wait()  # the simulation looks ahead: its data is read once the rollout running now has ended
         if self._renderer is None:
             self._renderer = mujoco.Renderer(v.model, self.height, self.width)
             self._camera = mujoco.MjvCamera()
@@ -389,8 +386,6 @@ class AlignTimingEnv(gym.Env):
 
     def close(self):
         self._close_recording()
-        if self._episode is not None:
-            self._episode.close()
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

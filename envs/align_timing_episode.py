@@ -1,9 +1,7 @@
 """The physics of one AlignTiming episode: the simulated vehicle, its stretches of IMU data and their features.
 
 :class:`Episode` simulates the run in blocks of whole stretches (``SIM_BLOCK_S``), independently of the
-agent's actions, one chunk ahead (the next chunk's MuJoCo rollout runs on a worker thread while the
-environment computes features, rewards and observations; :func:`ins_testbed.envs.pipeline.rounds` with
-``ahead``), and keeps every :class:`Stretch` with its IMU-only features (the stretch's own entries of
+agent's actions, and keeps every :class:`Stretch` with its IMU-only features (the stretch's own entries of
 the summary observation of :class:`ins_testbed.envs.align_timing.AlignTimingEnv`) and its truth.  The
 features of a block are computed together: one :func:`ins_testbed.align.detector_statistics` call on the
 block's stretches side by side (each with the detector window's reach into the data before it), then
@@ -23,7 +21,6 @@ import numpy as np
 from ins_testbed import align
 from ins_testbed.models import earth, frames
 
-from . import pipeline
 from .experiment import Simulation, detector_sigmas
 from .sim import ImuRecord
 
@@ -102,9 +99,6 @@ class Episode:
         # attitude, and the specific force and rate (IMU frame) it sees at rest
         self.sigma_geometry = None
         self._w_prev = None
-        self._chunks = None  # the blocks still to simulate, one stream looking ahead (made when first needed)
-        #: the rollout threads of that stream (the vector env's episodes share its ``nthread``)
-        self.nthread = 1
 
     def _log(self, chunk):
         if self.recorder is not None:
@@ -112,31 +106,8 @@ class Episode:
 
     def stretch(self, i: int) -> Stretch:
         while len(self.stretches) <= i:
-            self.add_block(self._next_block())
+            self.add_block(list(self.vehicle.stream(self.block_s())))
         return self.stretches[i]
-
-    def _next_block(self) -> list:
-        """The chunks of the next block, from one stream over all the blocks left whose next chunk rolls
-        out while the caller works on this one (:func:`.pipeline.rounds` with ``ahead``).  Its chunks
-        never cross a block's end, so they are those of one ``stream(block_s())`` per block: the same
-        numbers."""
-        if self._chunks is None:
-            v, n_k = self.vehicle, self.k
-            left = self.max_stretches - len(self.stretches)
-            sizes = [min(self.block, left - j) * n_k for j in range(0, left, self.block)]
-            self._chunks = pipeline.rounds([v], [sizes], nthread=self.nthread, ahead=True)
-        need, parts = int(round(self.block_s() / self.vehicle.dt_out)), []
-        while need > 0:
-            (rec,) = next(self._chunks)
-            parts.append(rec)
-            need -= len(rec)
-        return parts
-
-    def close(self) -> None:
-        """Stop simulating ahead (waits for a rollout still running)."""
-        if self._chunks is not None:
-            self._chunks.close()
-            self._chunks = None
 
     def needs_block(self, i: int) -> bool:
         """Whether stretch ``i`` is not simulated yet (the vector env simulates the block ahead)."""
@@ -146,10 +117,6 @@ class Episode:
         """Simulated seconds of the next block of stretches, s."""
         n = min(self.block, self.max_stretches - len(self.stretches))
         return n * self.k * self.vehicle.dt_out
-
-    def next_block(self) -> list:
-        """The chunks of the next block of stretches (for :func:`add_blocks`)."""
-        return self._next_block()
 
     def add_block(self, parts: list) -> None:
         """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""

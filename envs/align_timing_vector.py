@@ -9,18 +9,15 @@
 It is gymnasium's :class:`~gymnasium.vector.SyncVectorEnv` over the single environments (each
 ``AlignTimingEnv`` inside the ``TimeLimit`` and :class:`ScoreOnTruncation` that ``gym.make`` gives it), with
 one change: before every step, the blocks of IMU data the step will need (every ``SIM_BLOCK_S``, per
-sub-environment) are taken from every sub-environment's episode at once, and the stretch features of all
-those blocks come from one detector-statistics call (:func:`ins_testbed.envs.align_timing_episode.add_blocks`).
-Each episode simulates ahead (:meth:`Episode.next_block`): its next chunk rolls out on one of ``nthread``
-threads while the calling thread works, so the rollouts of all the sub-environments run in parallel with
-each other and with the features.
+sub-environment) are simulated for all the sub-environments at once, their MuJoCo rollouts in parallel on
+``nthread`` threads (:class:`ins_testbed.envs.batch.VehicleBatch`), and the stretch features of all those
+blocks come from one detector-statistics call (:func:`ins_testbed.envs.align_timing_episode.add_blocks`).
 Autoreset is gymnasium's ``NEXT_STEP``
 (``metadata["autoreset_mode"]``), and since vehicle k of a batch is vehicle k alone, the trajectories are
 those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")`` for the same seeds, to the last bit.
 
 Resets are batched too: a new episode's draws are made ahead on a copy of the generator the reset will
-use, the settling of all new episodes simulated as one :class:`ins_testbed.envs.batch.VehicleBatch`, and
-the episode left for the reset to find
+use, its settling and first block simulated with the others, and the episode left for the reset to find
 (as a reset with the same seed replays an episode).  Not batched: a first reset without a seed.
 """
 
@@ -92,7 +89,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         draws the reset makes (``AlignTimingEnv._draw_day``), and left in the environment, whose reset
         then finds it under its key and replays it instead of simulating (the replay of
         :class:`Episode`)."""
-        episodes = []
+        episodes, durations = [], []
         if actions is not None:
             for i, env in enumerate(self.envs):
                 base = env.unwrapped
@@ -100,6 +97,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                     continue
                 if base._episode.needs_block(base._step + 1):
                     episodes.append(base._episode)
+                    durations.append(base._episode.block_s())
         fresh = []
         for i, seed in resets.items():
             base = self.envs[i].unwrapped
@@ -111,17 +109,16 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                 continue  # replayed as it is
             sim = base._new_simulation(site, run_seed, sc)
             fresh.append((base, key, sim))
+        settles = self._batch(
+            [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
+            [b.settle_s for b, _, _ in fresh] + durations,
+        )
         if episodes:
-            add_blocks(episodes, [ep.next_block() for ep in episodes])
-        settles = self._batch([sim.vehicle for _, _, sim in fresh], [b.settle_s for b, _, _ in fresh])
+            add_blocks(episodes, settles[len(fresh) :])
         new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
-        for ep in new:
-            ep.nthread = self.nthread
         if new:
-            add_blocks(new, [ep.next_block() for ep in new])
+            add_blocks(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new]))
         for (base, _, _), ep in zip(fresh, new):
-            if base._episode is not None:
-                base._episode.close()
             base._episode = ep
 
     def _batch(self, vehicles, durations) -> list[list]:

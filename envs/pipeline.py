@@ -14,14 +14,12 @@ to the last bit, alone or in a batch of any size, whatever ``nthread``.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
 
 import mujoco
-import numpy as np
 
 _pools: dict[tuple[int, int], ThreadPoolExecutor] = {}
 _tls = threading.local()
@@ -46,14 +44,11 @@ def _warning(msg: str) -> None:
     target = getattr(_tls, "target", None)
     if target is not None:
         target.append(msg)
-    elif getattr(catching_warnings, "_previous", None) is not None:
-        catching_warnings._previous(msg)  # a thread that named no target: the handler set before
 
 
 class catching_warnings:
-    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`,
-    not to the terminal (nor MUJOCO_LOG.TXT); on a thread that named none, to the handler set before the
-    block (dropped if that is MuJoCo's default).  The handler is
+    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`
+    (dropped on a thread that named none), not to the terminal (nor MUJOCO_LOG.TXT).  The handler is
     process-wide: the previous one is put back when the last of nested blocks (on any thread) ends."""
 
     _depth = 0
@@ -74,21 +69,8 @@ class catching_warnings:
         return False
 
 
-def rounds(
-    vehicles: Sequence, n_outs: Sequence, nthread: int = 1, progress=None, ahead: bool = False
-) -> Iterator[list]:
+def rounds(vehicles: Sequence, n_outs: Sequence[int], nthread: int = 1, progress=None) -> Iterator[list]:
     """Simulate ``n_outs[i]`` output intervals of each of ``vehicles``, chunk by chunk.
-
-    Parameters
-    ----------
-    n_outs
-        Per vehicle, a count of output intervals, or a sequence of counts (segments, in time order): a
-        chunk never spans two segments, so the chunks are those of one call per segment, and the
-        numbers too.
-    ahead
-        If True, each round is yielded while the next round's rollouts run (the caller runs alongside
-        MuJoCo): the caller must not touch the vehicles' MuJoCo model or data before it resumes the
-        generator (or calls a vehicle's ``wait``).  Closing the generator waits for them.
 
     Yields
     ------
@@ -104,55 +86,31 @@ def rounds(
     SimulationUnstable
         When MuJoCo went unstable in a vehicle's chunk, after the round's rollouts have all ended.
     """
-    segments = [[int(x) for x in np.atleast_1d(n)] for n in n_outs]
-    left = [_next_segment(s) for s in segments]
+    left = [int(n) for n in n_outs]
     run = pool(nthread).submit if nthread > 0 else _inline
     with catching_warnings():
         jobs = _launch(vehicles, left, run)
         _wait(jobs)
-    # ahead: rollouts run while the generator is suspended, so their warnings are caught throughout (the
-    # caller's own thread names no target: its warnings go to the handler before, as outside the block)
-    held = catching_warnings() if ahead else contextlib.nullcontext()
-    with held:
-        try:
-            while any(j is not None for j in jobs):
-                for v, j in zip(vehicles, jobs):
-                    if j is not None:
-                        v._end(j[0])
-                for i, j in enumerate(jobs):
-                    if j is not None:
-                        left[i] -= j[0].n_out
-                        if left[i] <= 0:
-                            left[i] = _next_segment(segments[i])
-                # MuJoCo's warnings are caught only while rollouts run: not between rounds, in the caller's code
-                with catching_warnings():
-                    nxt = _launch(vehicles, left, run)
-                    try:
-                        out = [None if j is None else v._finish(j[0]) for v, j in zip(vehicles, jobs)]
-                    except BaseException:
-                        _wait(nxt)
-                        raise
-                    if not ahead:
-                        _wait(nxt)  # the caller never runs alongside MuJoCo
-                jobs = nxt
-                yield out
-                if ahead:
-                    _wait(jobs)
-                if progress is not None:
-                    for v, rec in zip(vehicles, out):
-                        if rec is not None:
-                            progress(len(rec) * v.dt_out)
-        finally:
-            _wait(jobs)  # closed early (or an error): no rollout left running behind
-
-
-def _next_segment(segments: list[int]) -> int:
-    """The next segment's count of output intervals with any (0: none left), taken from ``segments``."""
-    while segments:
-        n = segments.pop(0)
-        if n > 0:
-            return n
-    return 0
+    while any(j is not None for j in jobs):
+        for v, j in zip(vehicles, jobs):
+            if j is not None:
+                v._end(j[0])
+        for i, j in enumerate(jobs):
+            if j is not None:
+                left[i] -= j[0].n_out
+        # MuJoCo's warnings are caught only while rollouts run: not between rounds, in the caller's code
+        with catching_warnings():
+            nxt = _launch(vehicles, left, run)
+            try:
+                out = [None if j is None else v._finish(j[0]) for v, j in zip(vehicles, jobs)]
+            finally:
+                _wait(nxt)  # the caller never runs alongside MuJoCo
+        jobs = nxt
+        yield out
+        if progress is not None:
+            for v, rec in zip(vehicles, out):
+                if rec is not None:
+                    progress(len(rec) * v.dt_out)
 
 
 def _launch(vehicles, left, run) -> list:
@@ -165,7 +123,6 @@ def _launch(vehicles, left, run) -> list:
                 continue
             job = v._begin(v._next_outputs(n))
             jobs.append((job, run(v._roll, job)))
-            v._inflight = jobs[-1][1]
     except BaseException:
         _wait(jobs)  # no rollout left running behind an error
         raise

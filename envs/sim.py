@@ -272,8 +272,7 @@ class ParkedVehicle:
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._mass0, self._inertia0 = m.body_mass.copy(), m.body_inertia.copy()  # payload empty
         self._nstate = mujoco.mj_stateSize(m, _FULL)
-        self._rollout = rollout.Rollout(nthread=0)  # on the calling thread (it releases the GIL meanwhile)
-        self._inflight = None  # the future of the rollout last started (:mod:`.pipeline`)
+        self._rollout = rollout.Rollout(nthread=0)
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -326,12 +325,6 @@ class ParkedVehicle:
         seconds = check_run_length(name, seconds)
         check_steps(seconds, self.dt)
         return seconds
-
-    def wait(self) -> None:
-        """Wait for this vehicle's rollout still running, if any (a stream that looks ahead,
-        :func:`.pipeline.rounds` with ``ahead``): after it, ``data`` may be read."""
-        if self._inflight is not None:
-            self._inflight.result()
 
     def _stream(self, n_out: int, progress) -> Iterator[ImuRecord]:
         for (rec,) in pipeline.rounds([self], [n_out], nthread=1, progress=progress):
