@@ -8,6 +8,8 @@ step, so settling after a reset is not counted):
 * one environment (``gym.make``): steps/s, simulated s per wall s and the ratio to the bare loop
   (target >= 0.7), and the CPU ms per step of the calling thread alone (the environment's Python and
   numpy work; MuJoCo's rollouts run on a worker thread) beside the bare loop's CPU ms per step;
+* what the machine's cores give together: bare MuJoCo in one process per core at once, against one alone
+  (the ceiling for any vector env on this machine);
 * the vector environment (``vectorization_mode="vector_entry_point"``, MuJoCo rollouts on ``--nthread``
   threads, default the cores) at each ``--num-envs``, beside gymnasium's ``sync`` and ``async`` vector envs
   of the same environment: total steps/s, simulated s per wall s, and the ratio to the single env (target:
@@ -62,6 +64,30 @@ def bare_rate(timestep: float, seconds: float = 20.0) -> tuple[float, float]:
     for _ in range(int(round(seconds / timestep)) // k):
         mujoco.mj_step(v.model, d, nstep=k)
     return _rates(seconds, t)
+
+
+def _bare_in_process(timestep: float, seconds: float, out) -> None:
+    out.put(bare_rate(timestep, seconds)[0])
+
+
+def parallel_ceiling(timestep: float, seconds: float = 10.0) -> float:
+    """What the machine's cores give together: the total simulated s per wall s of one bare mj_step loop
+    in each of ``default_threads()`` processes at once, over one such process alone (2.0 on two free
+    cores; a vector env cannot do better than this on the same machine)."""
+    import multiprocessing as mp
+
+    ctx = mp.get_context("spawn")
+    rates = []
+    for n in (1, default_threads()):
+        q = ctx.Queue()
+        procs = [ctx.Process(target=_bare_in_process, args=(timestep, seconds, q)) for _ in range(n)]
+        for pr in procs:
+            pr.start()
+        got = [q.get() for _ in procs]
+        for pr in procs:
+            pr.join()
+        rates.append(sum(got))
+    return rates[1] / rates[0]
 
 
 def single_rate(steps: int, seed: int) -> tuple[float, float, float]:
@@ -141,6 +167,11 @@ def main(argv=None) -> int:
             per_cpu = f"{cpu * dec:12.1f} {cpu / s_cpu:10.2f}" if mode != "async" else f"{'-':>12s} {'-':>10s}"
             print(f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}")
     print("(target: vector N = 8 on 2 cores >= 1.7 x one env, wall)")
+    ceiling = parallel_ceiling(ts)
+    print(
+        f"machine ceiling: {default_threads()} bare mj_step processes at once run {ceiling:.2f} x one alone "
+        "(no vector env can beat this here)"
+    )
     return 0
 
 
