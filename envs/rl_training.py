@@ -13,6 +13,7 @@ model with the baselines' interface, for ``ins-testbed rl evaluate --policy FILE
 from __future__ import annotations
 
 import csv
+import functools
 import json
 import math
 import time
@@ -139,6 +140,7 @@ def train(
     eval_episodes: int = 24,
     normalize_obs: bool = False,
     shaping: str = "none",
+    num_envs: int = 1,
 ) -> dict:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps; write into ``out``:
 
@@ -169,6 +171,8 @@ def train(
         raise ValueError(f"max_wall_s {max_wall_s!r} must be finite and > 0")
     if shaping not in SHAPINGS:
         raise ValueError(f"shaping {shaping!r} is not one of {', '.join(SHAPINGS)}")
+    if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
+        raise ValueError(f"num_envs {num_envs!r} must be a whole number >= 1")
     if eval_every < 1 or eval_episodes < 0:
         raise ValueError(f"eval_every {eval_every!r} must be >= 1 and eval_episodes {eval_episodes!r} >= 0")
     ins_testbed.register_envs()
@@ -176,22 +180,29 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     (out / "train.json").unlink(missing_ok=True)  # written at the end: present means this training finished
     gamma = 0.999
-    env = TrainingSeeds(gym.make(env_id, **(env_kwargs or {})), seed)
-    if shaping == "truth":
-        env = TruthShaping(env, gamma)
+    make = functools.partial(_training_env, env_id, env_kwargs or {}, seed, num_envs, shaping, gamma)
+    if num_envs == 1:
+        env = make(0)
+    else:
+        from stable_baselines3.common.vec_env import SubprocVecEnv
+
+        # forkserver: torch is loaded here, and a forked copy of its threads can hang
+        env = SubprocVecEnv([functools.partial(make, i) for i in range(num_envs)], start_method="forkserver")
     normalizer = None
     if normalize_obs:
         from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
 
-        env = normalizer = VecNormalize(DummyVecEnv([lambda: env]), norm_obs=True, norm_reward=False, gamma=gamma)
+        inner = env if num_envs > 1 else DummyVecEnv([lambda: env])
+        env = normalizer = VecNormalize(inner, norm_obs=True, norm_reward=False, gamma=gamma)
     val_env = gym.make(env_id, **(env_kwargs or {})) if eval_episodes else None
     val_seeds = range(VALIDATION_SEED_START, VALIDATION_SEED_START + int(eval_episodes))
-    n_steps = max(2, min(int(n_steps), int(steps)))
+    n_steps = max(2, min(int(n_steps), int(steps)) // num_envs)  # per environment
+    rollout = n_steps * num_envs
     model = sb3.PPO(
         "MlpPolicy",
         env,
         n_steps=n_steps,
-        batch_size=min(120, n_steps),
+        batch_size=min(120, rollout),
         learning_rate=3e-4,
         gamma=gamma,
         gae_lambda=0.95,
@@ -226,20 +237,20 @@ def train(
             self.file = open(curve_path, "w", newline="", encoding="utf-8")
             self.writer = csv.writer(self.file)
             self.writer.writerow(CURVE_COLUMNS)
-            self.ret = 0.0
+            self.ret = [0.0] * num_envs
             self.next_eval = eval_every
             self.stopping = False
 
         def _on_step(self):
-            info = self.locals["infos"][0]
-            self.ret += info["reward_time"] + info["reward_accuracy"]  # the env's own reward, shaped or not
-            if self.locals["dones"][0]:
-                self.done.append((self.ret, float(info["reward_accuracy"]), float(info["collected_s"])))
-                self.episodes += 1
-                self.ret = 0.0
+            for i, info in enumerate(self.locals["infos"]):
+                self.ret[i] += info["reward_time"] + info["reward_accuracy"]  # the env's own reward, shaped or not
+                if self.locals["dones"][i]:
+                    self.done.append((self.ret[i], float(info["reward_accuracy"]), float(info["collected_s"])))
+                    self.episodes += 1
+                    self.ret[i] = 0.0
             # The budget is checked on a rollout's last step: past it, the rollout is not learnt from.
             over = max_wall_s is not None and time.time() - t0 >= max_wall_s
-            self.stopping = self.num_timesteps % n_steps == 0 and over
+            self.stopping = self.num_timesteps % rollout == 0 and over
             return not self.stopping
 
         def _on_rollout_end(self):
@@ -260,7 +271,7 @@ def train(
             self.file.close()
 
     ckpt = CheckpointCallback(
-        save_freq=max(1, int(checkpoint_every)),
+        save_freq=max(1, int(checkpoint_every) // num_envs),  # counted in steps of the vector env
         save_path=str(out / "checkpoints"),
         name_prefix="model",
         save_vecnormalize=normalizer is not None,
@@ -284,6 +295,7 @@ def train(
         "max_wall_s": max_wall_s,
         "seed": int(seed),
         "n_steps": n_steps,
+        "num_envs": num_envs,
         "normalize_obs": bool(normalize_obs),
         "shaping": shaping,
         "training_seeds": f"(seed * 100003 + episode) mod {VALIDATION_SEED_START}",
@@ -319,9 +331,18 @@ class TrainingJob:
     eval_episodes: int = 24
     normalize_obs: bool = False
     shaping: str = "none"
+    num_envs: int = 1
 
     def folder(self, i: int) -> Path:
         return Path(self.out) / f"seed{self.seeds[i]}"
+
+
+def _training_env(env_id: str, env_kwargs: dict, seed: int, lanes: int, shaping: str, gamma: float, lane: int):
+    """Lane ``lane`` of ``lanes`` training environments of seed ``seed`` (a module function: it is sent to
+    the environment processes)."""
+    ins_testbed.register_envs()
+    env = TrainingSeeds(gym.make(env_id, **env_kwargs), seed, lane, lanes)
+    return TruthShaping(env, gamma) if shaping == "truth" else env
 
 
 def _train_one(job: TrainingJob, i: int) -> dict:
@@ -339,6 +360,7 @@ def _train_one(job: TrainingJob, i: int) -> dict:
         eval_episodes=job.eval_episodes,
         normalize_obs=job.normalize_obs,
         shaping=job.shaping,
+        num_envs=job.num_envs,
     )
 
 

@@ -19,14 +19,22 @@ SHAPINGS = ("none", "truth")
 
 
 class TrainingSeeds(gym.Wrapper):
-    """Reset every episode of a training run with the next seed of the training split."""
+    """Reset every episode of a training run with the next seed of the training split.
 
-    def __init__(self, env, seed: int):
+    Episode ``e`` of a training run of seed ``K`` is the day ``(K * 100003 + e) mod VALIDATION_SEED_START``.
+    With ``lanes`` environments stepping side by side (``rl train --num-envs``), lane ``i`` takes episodes
+    ``i, i + lanes, i + 2 lanes, ...``: together they walk the days of one environment.
+    """
+
+    def __init__(self, env, seed: int, lane: int = 0, lanes: int = 1):
         super().__init__(env)
+        if not 0 <= int(lane) < int(lanes):
+            raise ValueError(f"lane {lane!r} must be in [0, {lanes!r})")
         self.base, self.episode = int(seed) * 100003, 0
+        self.lane, self.lanes = int(lane), int(lanes)
 
     def reset(self, *, seed=None, options=None):
-        s = (self.base + self.episode) % VALIDATION_SEED_START
+        s = (self.base + self.episode * self.lanes + self.lane) % VALIDATION_SEED_START
         self.episode += 1
         return self.env.reset(seed=s, options=options)
 

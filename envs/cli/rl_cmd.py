@@ -134,6 +134,14 @@ def add_parser(sub) -> None:
         help="truth: learn from the reward plus a potential-based shaping from the truth (scored without it)",
     )
     r.add_argument(
+        "--num-envs",
+        type=positive_int,
+        default=1,
+        metavar="N",
+        help="environments per training seed, each in its own process, taking the rollout's steps in turn "
+        "(default 1: the environment in the training process)",
+    )
+    r.add_argument(
         "--jobs", type=job_count, default=1, help="worker processes, a training seed each (default 1; 0: one per core)"
     )
     add_ray_option(r)
@@ -389,6 +397,7 @@ def run_train(args) -> int:
         eval_episodes=args.eval_episodes,
         normalize_obs=args.normalize_obs,
         shaping=args.shaping,
+        num_envs=args.num_envs,
     )
     if len(seeds) == 1 and args.ray is None:
         with progress_bar(args.steps, f"training seed {seeds[0]}", unit="steps") as advance:

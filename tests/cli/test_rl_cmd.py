@@ -146,6 +146,28 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     )
 
 
+def test_train_with_two_environment_processes(tmp_path, capsys):
+    out = tmp_path / "ppo2"
+    env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
+    argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
+    argv += ["--eval-every", "100", "--eval-episodes", "2", "--num-envs", "2", "--normalize-obs"]
+    assert main(argv) == 0
+    meta = strict_json.loads(capsys.readouterr().out)
+    # a rollout of 100 steps is 50 of each environment; checkpoints and the budget count all of them
+    assert meta["steps_done"] == 200 and meta["num_envs"] == 2 and meta["n_steps"] == 50
+    assert sorted(p.name for p in (out / "checkpoints").iterdir() if p.suffix == ".zip") == [
+        "model_100_steps.zip",
+        "model_200_steps.zip",
+    ]
+    with open(out / "learning_curve.csv", encoding="utf-8") as fh:
+        training = list(csv.DictReader(fh))[:-1]
+    # the episodes of both environments are counted
+    assert [int(r["timesteps"]) for r in training] == [100, 200] and int(training[-1]["episodes"]) >= 9
+    assert math.isfinite(float(training[0]["mean_return"]))
+    assert main(["rl", "evaluate", *SHORT, "--policy", str(out / "model.zip"), "--episodes", "2", "--json"]) == 0
+    assert strict_json.loads(capsys.readouterr().out)["policies"]["model"]["episodes"] == 2
+
+
 def test_train_without_stable_baselines3_says_how_to_install(monkeypatch, capsys):
     import builtins
 

@@ -4,11 +4,13 @@ import csv
 import importlib.util
 import math
 
+import gymnasium
 import numpy as np
 import pytest
 
 from ins_testbed.envs.align_timing import COLLECT, FINISH, SKIP, AlignTimingEnv
-from ins_testbed.envs.training_wrappers import TruthShaping, potential
+from ins_testbed.envs.rl_evaluation import VALIDATION_SEED_START
+from ins_testbed.envs.training_wrappers import TrainingSeeds, TruthShaping, potential
 
 SHORT = dict(disturbances="busy", max_time_s=12.0, settle_s=1.0)
 
@@ -115,3 +117,32 @@ def test_the_command_line_offers_every_shaping_there_is():
 
     shaping = [a for a in actions(build_parser()) if a.dest == "shaping"]
     assert len(shaping) == 1 and tuple(shaping[0].choices) == SHAPINGS
+
+
+class _Days(gymnasium.Env):
+    """Records the seeds it is reset with."""
+
+    observation_space = gymnasium.spaces.Discrete(1)
+    action_space = gymnasium.spaces.Discrete(1)
+
+    def __init__(self):
+        self.seeds = []
+
+    def reset(self, *, seed=None, options=None):
+        self.seeds.append(seed)
+        return 0, {}
+
+
+def test_lanes_of_training_environments_walk_the_days_of_one_together():
+    one = TrainingSeeds(_Days(), seed=7)
+    for _ in range(12):
+        one.reset()
+    lanes = [TrainingSeeds(_Days(), seed=7, lane=i, lanes=3) for i in range(3)]
+    for _ in range(4):
+        for lane in lanes:
+            lane.reset()
+    interleaved = [lane.env.seeds[e] for e in range(4) for lane in lanes]
+    assert interleaved == one.env.seeds and len(set(one.env.seeds)) == 12
+    assert all(s < VALIDATION_SEED_START for s in one.env.seeds)  # never a validation or held-out day
+    with pytest.raises(ValueError, match="lane 3 must be in"):
+        TrainingSeeds(_Days(), seed=7, lane=3, lanes=3)
