@@ -8,17 +8,18 @@ step, so settling after a reset is not counted):
 * one environment (``gym.make``): steps/s, simulated s per wall s and the ratio to the bare loop
   (target >= 0.7), and the CPU ms per step of the calling thread alone (the environment's Python and
   numpy work; MuJoCo's rollouts run on a worker thread) beside the bare loop's CPU ms per step;
-* what the machine's cores give together: bare MuJoCo in one process per core at once, against one alone
-  (the ceiling for any vector env on this machine);
+* a guide to what the machine's cores give together: bare MuJoCo in one process per core over one wall
+  window, against one process alone, per trial;
 * the vector environment (``vectorization_mode="vector_entry_point"``, MuJoCo rollouts on ``--nthread``
   threads, default the cores) at each ``--num-envs``, beside gymnasium's ``sync`` and ``async`` vector envs
   of the same environment: total steps/s, simulated s per wall s, and the ratio to the single env (target:
   N = 8 on 2 cores >= 1.7).
 
-Each figure is the best of ``--repeat`` trials; the bare loop is measured between them, so a busy machine
-affects all alike.  Beside the wall figures, the bare loop, the single env and the in-process vector envs
-(``vector``, ``sync``) give simulated s per CPU s of this process (all its threads): on a loaded machine
-that ratio is the work the env adds, whatever the load (``async`` runs in other processes: no CPU figure).
+Each figure but the guide (printed per trial) is the best of ``--repeat`` trials; the bare loop is
+measured between them, so a busy machine affects all alike.  Beside the wall figures, the bare loop,
+the single env and the in-process vector envs (``vector``, ``sync``) give simulated s per CPU s of this
+process (all its threads): on a loaded machine that ratio is the work the env adds, whatever the load
+(``async`` runs in other processes: no CPU figure).
 
     python benchmarks/bench_env.py [--steps 96] [--repeat 2] [--num-envs 1 2 8 32] [--modes vector sync async]
                                    [--async-max 8] [--nthread N]
@@ -66,28 +67,51 @@ def bare_rate(timestep: float, seconds: float = 20.0) -> tuple[float, float]:
     return _rates(seconds, t)
 
 
-def _bare_in_process(timestep: float, seconds: float, out) -> None:
-    out.put(bare_rate(timestep, seconds)[0])
+def _bare_for(timestep: float, wall_s: float, start, out) -> None:
+    """In a child process: build the model, wait for the others (``start``, a barrier), then step a bare
+    mj_step loop for ``wall_s`` s of wall time; put its simulated s per wall s on ``out``."""
+    v = Simulation.of(Experiment(timestep=timestep)).vehicle
+    d = mujoco.MjData(v.model)
+    v.scene.initial_state(d)
+    k = v.steps_per_chunk
+    start.wait()
+    t0 = time.perf_counter()
+    n = 0
+    while time.perf_counter() - t0 < wall_s:
+        mujoco.mj_step(v.model, d, nstep=k)
+        n += k
+    out.put(n * timestep / (time.perf_counter() - t0))
 
 
-def parallel_ceiling(timestep: float, seconds: float = 10.0) -> float:
-    """What the machine's cores give together: the total simulated s per wall s of one bare mj_step loop
-    in each of ``default_threads()`` processes at once, over one such process alone (2.0 on two free
-    cores; a vector env cannot do better than this on the same machine)."""
+def _bare_processes(ctx, n: int, timestep: float, wall_s: float) -> float:
+    """Total simulated s per wall s of ``n`` bare loops, one per process, running over the same wall window."""
+    q, start = ctx.Queue(), ctx.Barrier(n)
+    procs = [ctx.Process(target=_bare_for, args=(timestep, wall_s, start, q)) for _ in range(n)]
+    for pr in procs:
+        pr.start()
+    try:
+        got = [q.get(timeout=120.0 + wall_s) for _ in procs]
+    finally:
+        for pr in procs:
+            pr.join(timeout=10.0)
+            if pr.is_alive():
+                pr.kill()
+    return sum(got)
+
+
+def parallel_guide(timestep: float, repeat: int, wall_s: float = 3.0) -> list[float]:
+    """What the cores give for pure MuJoCo work: per trial, the total simulated s per wall s of one bare
+    mj_step loop in each of ``default_threads()`` processes stepping over the same wall window (a barrier
+    starts them together), over one such process alone just before; ``repeat`` trials, alternated.  A guide
+    to what two cores give here (2.0 on two free ones), not a bound on a vector env, which may do less work
+    per env."""
     import multiprocessing as mp
 
     ctx = mp.get_context("spawn")
-    rates = []
-    for n in (1, default_threads()):
-        q = ctx.Queue()
-        procs = [ctx.Process(target=_bare_in_process, args=(timestep, seconds, q)) for _ in range(n)]
-        for pr in procs:
-            pr.start()
-        got = [q.get() for _ in procs]
-        for pr in procs:
-            pr.join()
-        rates.append(sum(got))
-    return rates[1] / rates[0]
+    n = default_threads()
+    return [
+        _bare_processes(ctx, n, timestep, wall_s) / _bare_processes(ctx, 1, timestep, wall_s) for _ in range(repeat)
+    ]
 
 
 def single_rate(steps: int, seed: int) -> tuple[float, float, float]:
@@ -167,10 +191,11 @@ def main(argv=None) -> int:
             per_cpu = f"{cpu * dec:12.1f} {cpu / s_cpu:10.2f}" if mode != "async" else f"{'-':>12s} {'-':>10s}"
             print(f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}")
     print("(target: vector N = 8 on 2 cores >= 1.7 x one env, wall)")
-    ceiling = parallel_ceiling(ts)
+    guide = parallel_guide(ts, a.repeat)
     print(
-        f"machine ceiling: {default_threads()} bare mj_step processes at once run {ceiling:.2f} x one alone "
-        "(no vector env can beat this here)"
+        f"guide: {default_threads()} bare mj_step processes over one wall window give "
+        + ", ".join(f"{g:.2f}" for g in guide)
+        + " x one alone (per trial; pure MuJoCo work, not a bound on the envs above)"
     )
     return 0
 

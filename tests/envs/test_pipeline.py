@@ -1,5 +1,5 @@
-"""The run loop's driver (envs/pipeline.py): MuJoCo's rollout on a worker thread lets the calling thread's
-Python go on."""
+"""What the run loop's pipeline (envs/pipeline.py) rests on: ``ParkedVehicle._roll`` (MuJoCo's
+``Rollout(nthread=0)``) releases the GIL, so the calling thread's Python goes on beside it."""
 
 import threading
 import time
@@ -29,6 +29,7 @@ def test_a_rollout_releases_the_gil_so_the_caller_runs_beside_it():
         ticks.append(time.perf_counter())
     worker.join()
     v._end(job)
+    assert spans, "the rollout raised on the worker thread"
     (t0, t1), ticks = spans[0], np.array(ticks)
     inside = ticks[(ticks > t0) & (ticks < t1)]
     gaps = np.diff(np.concatenate([[t0], inside, [t1]]))
