@@ -54,31 +54,33 @@ def _rates(count: float, start: tuple[float, float]) -> tuple[float, float]:
     return count / (wall - start[0]), count / max(cpu - start[1], 1e-9)
 
 
-def bare_rate(timestep: float, seconds: float = 20.0) -> tuple[float, float]:
-    """Simulated s per wall s and per CPU s of a bare mj_step loop on the environment's model, in the run
-    loop's chunks."""
+def _bare_loop(timestep: float):
+    """The environment's model, a data at its parked state and the run loop's chunk (physics steps)."""
     v = Simulation.of(Experiment(timestep=timestep)).vehicle
     d = mujoco.MjData(v.model)
     v.scene.initial_state(d)
-    k = v.steps_per_chunk
+    return v.model, d, v.steps_per_chunk
+
+
+def bare_rate(timestep: float, seconds: float = 20.0) -> tuple[float, float]:
+    """Simulated s per wall s and per CPU s of a bare mj_step loop on the environment's model, in the run
+    loop's chunks."""
+    m, d, k = _bare_loop(timestep)
     t = _clock()
     for _ in range(int(round(seconds / timestep)) // k):
-        mujoco.mj_step(v.model, d, nstep=k)
+        mujoco.mj_step(m, d, nstep=k)
     return _rates(seconds, t)
 
 
 def _bare_for(timestep: float, wall_s: float, start, out) -> None:
     """In a child process: build the model, wait for the others (``start``, a barrier), then step a bare
     mj_step loop for ``wall_s`` s of wall time; put its simulated s per wall s on ``out``."""
-    v = Simulation.of(Experiment(timestep=timestep)).vehicle
-    d = mujoco.MjData(v.model)
-    v.scene.initial_state(d)
-    k = v.steps_per_chunk
+    m, d, k = _bare_loop(timestep)
     start.wait()
     t0 = time.perf_counter()
     n = 0
     while time.perf_counter() - t0 < wall_s:
-        mujoco.mj_step(v.model, d, nstep=k)
+        mujoco.mj_step(m, d, nstep=k)
         n += k
     out.put(n * timestep / (time.perf_counter() - t0))
 
@@ -102,7 +104,7 @@ def _bare_processes(ctx, n: int, timestep: float, wall_s: float) -> float:
 def parallel_guide(timestep: float, repeat: int, wall_s: float = 3.0) -> list[float]:
     """What the cores give for pure MuJoCo work: per trial, the total simulated s per wall s of one bare
     mj_step loop in each of ``default_threads()`` processes stepping over the same wall window (a barrier
-    starts them together), over one such process alone just before; ``repeat`` trials, alternated.  A guide
+    starts them together), over one such process alone just after; ``repeat`` trials, alternated.  A guide
     to what two cores give here (2.0 on two free ones), not a bound on a vector env, which may do less work
     per env."""
     import multiprocessing as mp

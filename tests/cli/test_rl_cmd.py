@@ -12,6 +12,10 @@ from ins_testbed.envs.cli import main
 from tests.cli import strict_json
 
 SHORT = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=2", "--env-arg", "settle_s=1"]
+#: A short training: 200 steps in rollouts of 100, a checkpoint and a validation on 2 days every 100.
+TRAIN = ["rl", "train", "--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg"]
+TRAIN += ["settle_s=1", "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100"]
+TRAIN += ["--eval-every", "100", "--eval-episodes", "2"]
 
 
 def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys):
@@ -100,10 +104,7 @@ def test_tune_reports_the_best_parameters_on_training_seeds(tmp_path, capsys):
 )
 def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     out = tmp_path / "ppo"
-    env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
-    argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
-    argv += ["--eval-every", "100", "--eval-episodes", "2"]
-    assert main([*argv, "--max-wall-s", "3600"]) == 0
+    assert main([*TRAIN, "--out", str(out), "--max-wall-s", "3600"]) == 0
     meta = strict_json.loads(capsys.readouterr().out)
     assert meta["steps"] == meta["steps_done"] == 200 and (out / "model.zip").is_file()
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_100_steps.zip", "model_200_steps.zip"]
@@ -148,10 +149,7 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
 
 def test_train_with_two_environment_processes(tmp_path, capsys):
     out = tmp_path / "ppo2"
-    env = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=10", "--env-arg", "settle_s=1"]
-    argv = ["rl", "train", *env, "--steps", "200", "--n-steps", "100", "--checkpoint-every", "100", "--out", str(out)]
-    argv += ["--eval-every", "100", "--eval-episodes", "2", "--num-envs", "2", "--normalize-obs"]
-    assert main(argv) == 0
+    assert main([*TRAIN, "--out", str(out), "--num-envs", "2", "--normalize-obs"]) == 0
     meta = strict_json.loads(capsys.readouterr().out)
     # a rollout of 100 steps is 50 of each environment; checkpoints and the budget count all of them
     assert meta["steps_done"] == 200 and meta["num_envs"] == 2 and meta["n_steps"] == 50
