@@ -14,6 +14,7 @@ limits are listed in :mod:`ins_testbed.envs.registration`.
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 
 import gymnasium as gym
 import numpy as np
@@ -191,6 +192,12 @@ class AlignTimingEnv(gym.Env):
     | ``render_mode`` | None | ``"rerun"``: record the episode to ``rrd_path``; ``"rgb_array"``: offscreen image |
     | ``rrd_path`` | ``"align_timing.rrd"`` | where ``render_mode="rerun"`` writes |
     | ``width``, ``height`` | 480, 360 | image size of ``"rgb_array"``, pixels |
+    | ``keep_days`` | 1 | days whose simulation is kept, so that a reset to one of them replays it (below) |
+
+    ``keep_days``: the physics of a day does not depend on the actions, so a reset to a day kept replays
+    its simulated stretches (bit-identical, about 40 x faster than simulating: 2400-2700 steps/s against
+    55 here) and simulates on only past them.  The days reset last are kept, up to 16 MB each (a day
+    simulated whole).  ``rl train --days`` uses it for a bank of training days revisited.
 
     ``method`` (:mod:`ins_testbed.align.methods`): ``coarse`` averages the collected samples, wherever they
     lie.  The others integrate every increment, so scattered stretches will not do: they align on the
@@ -230,6 +237,7 @@ class AlignTimingEnv(gym.Env):
         rrd_path="align_timing.rrd",
         width=480,
         height=360,
+        keep_days=1,
     ):
         if render_mode not in (None, *self.metadata["render_modes"]):
             raise ValueError(f"render_mode {render_mode!r} is not one of None, 'rerun', 'rgb_array'")
@@ -284,6 +292,9 @@ class AlignTimingEnv(gym.Env):
                 raise ValueError(f"{name} {v!r} must be a whole number of pixels in [16, 4096]")
         if not isinstance(rrd_path, str) or not rrd_path:
             raise ValueError(f"rrd_path {rrd_path!r} must be a file path")
+        if isinstance(keep_days, bool) or not isinstance(keep_days, int) or keep_days < 1:
+            raise ValueError(f"keep_days {keep_days!r} must be a whole number >= 1")
+        self.keep_days = keep_days
         self.obs_mode, self.render_mode, self.rrd_path = obs_mode, render_mode, rrd_path
         self.width, self.height = width, height
         self.max_steps = int(round(self.max_time_s / self.decision_s))
@@ -292,6 +303,7 @@ class AlignTimingEnv(gym.Env):
         self.action_space = spaces.Discrete(3)
         self.observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
         self._episode: Episode | None = None
+        self._days: OrderedDict = OrderedDict()  # key -> Episode, the last ``keep_days`` days reset
         self._recorder = None
         self._renderer = None
         self._done = True
@@ -311,9 +323,7 @@ class AlignTimingEnv(gym.Env):
         key, site, run_seed, sc = self._draw_day(self.np_random)
         self._close_recording()
         self._reset_seed = seed
-        if self._episode is None or self._episode.key != key or self.render_mode is not None:
-            self._episode = self._new_episode(key, site, run_seed, sc)
-        ep = self._episode
+        self._episode = ep = self._kept_episode(key, site, run_seed, sc)
         self._site, self._scenario = site, ep.sim.scenario
         self._events = self._scenario.events()
         wind = [d for d in self._scenario.disturbances if type(d).__name__ == "Wind"]
@@ -398,6 +408,23 @@ class AlignTimingEnv(gym.Env):
         sc = self.distribution.draw(self.run_length_s, rng) if self.scenario is None else None
         run_seed = int(rng.integers(2**31))
         return (site, run_seed), site, run_seed, sc
+
+    def _kept_episode(self, key, site, run_seed, sc) -> Episode:
+        """The day ``key``: the episode in hand or a kept one (replayed: the physics does not depend on the
+        actions), else a new simulation; the last ``keep_days`` days are kept.  A recorded or rendered
+        episode is always simulated anew (its recorder and renderer follow the live simulation)."""
+        if self.render_mode is not None:
+            self._days.clear()
+            return self._new_episode(key, site, run_seed, sc)
+        if self._episode is not None and self._episode.key == key:
+            ep = self._episode  # also the one the vector env simulated ahead and left here
+        else:
+            ep = self._days.pop(key, None) or self._new_episode(key, site, run_seed, sc)
+        self._days.pop(key, None)
+        self._days[key] = ep
+        while len(self._days) > self.keep_days:
+            self._days.popitem(last=False)
+        return ep
 
     def _new_episode(self, key, site, run_seed, sc) -> Episode:
         sim = self._new_simulation(site, run_seed, sc)

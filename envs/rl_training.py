@@ -141,6 +141,7 @@ def train(
     normalize_obs: bool = False,
     shaping: str = "none",
     num_envs: int = 1,
+    days: int | None = None,
 ) -> dict:
     """Train ``algo`` on ``env_id`` for ``steps`` environment steps; write into ``out``:
 
@@ -157,6 +158,10 @@ def train(
     ``normalize_obs``: the policy sees observations normalised by their running mean and variance
     (stable-baselines3's ``VecNormalize``, rewards left as they are); the statistics are saved beside every
     model (:func:`normalizer_path`), and :class:`ModelPolicy` applies them.
+    ``days``: train on a bank of this many training days, revisited in turn (:class:`TrainingSeeds`), whose
+    simulations every environment keeps (``keep_days``), so that a day revisited is replayed; None: a new
+    day every episode.  The validation environment keeps its validation days either way (the same
+    numbers as simulating them anew, each validation after the first far faster).
     """
     sb3 = require_sb3()
     import torch
@@ -173,6 +178,8 @@ def train(
         raise ValueError(f"shaping {shaping!r} is not one of {', '.join(SHAPINGS)}")
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs {num_envs!r} must be a whole number >= 1")
+    if days is not None and (isinstance(days, bool) or not isinstance(days, int) or days < 1):
+        raise ValueError(f"days {days!r} must be a whole number >= 1 (or None: a new day every episode)")
     if eval_every < 1 or eval_episodes < 0:
         raise ValueError(f"eval_every {eval_every!r} must be >= 1 and eval_episodes {eval_episodes!r} >= 0")
     ins_testbed.register_envs()
@@ -180,7 +187,7 @@ def train(
     out.mkdir(parents=True, exist_ok=True)
     (out / "train.json").unlink(missing_ok=True)  # written at the end: present means this training finished
     gamma = 0.999
-    make = functools.partial(_training_env, env_id, env_kwargs or {}, seed, num_envs, shaping, gamma)
+    make = functools.partial(_training_env, env_id, env_kwargs or {}, seed, num_envs, shaping, gamma, days)
     if num_envs == 1:
         env = make(0)
     else:
@@ -194,7 +201,7 @@ def train(
 
         inner = env if num_envs > 1 else DummyVecEnv([lambda: env])
         env = normalizer = VecNormalize(inner, norm_obs=True, norm_reward=False, gamma=gamma)
-    val_env = gym.make(env_id, **(env_kwargs or {})) if eval_episodes else None
+    val_env = gym.make(env_id, **(env_kwargs or {}), keep_days=int(eval_episodes)) if eval_episodes else None
     val_seeds = range(VALIDATION_SEED_START, VALIDATION_SEED_START + int(eval_episodes))
     n_steps = max(2, min(int(n_steps), int(steps)) // num_envs)  # per environment
     rollout = n_steps * num_envs
@@ -286,6 +293,7 @@ def train(
         with open(curve_path, "a", newline="", encoding="utf-8") as fh:  # the final model's validation
             csv.writer(fh).writerow(_curve_row([model.num_timesteps, "", "", "", "", *final, time.time() - t0]))
         val_env.close()
+    bank = "" if days is None else f" mod {days}"
     meta = {
         "env": env_id,
         "env_kwargs": env_kwargs or {},
@@ -298,7 +306,8 @@ def train(
         "num_envs": num_envs,
         "normalize_obs": bool(normalize_obs),
         "shaping": shaping,
-        "training_seeds": f"(seed * 100003 + episode) mod {VALIDATION_SEED_START}",
+        "days": days,
+        "training_seeds": f"(seed * 100003 + episode{bank}) mod {VALIDATION_SEED_START}",
         "validation_seeds": f"{val_seeds.start}..{val_seeds.stop - 1}" if eval_episodes else None,
         "final_validation_return": None if math.isnan(final[0]) else final[0],
         "best_steps": best["steps"],
@@ -332,16 +341,20 @@ class TrainingJob:
     normalize_obs: bool = False
     shaping: str = "none"
     num_envs: int = 1
+    days: int | None = None
 
     def folder(self, i: int) -> Path:
         return Path(self.out) / f"seed{self.seeds[i]}"
 
 
-def _training_env(env_id: str, env_kwargs: dict, seed: int, lanes: int, shaping: str, gamma: float, lane: int):
-    """Lane ``lane`` of ``lanes`` training environments of seed ``seed`` (a module function: it is sent to
-    the environment processes)."""
+def _training_env(
+    env_id: str, env_kwargs: dict, seed: int, lanes: int, shaping: str, gamma: float, days: int | None, lane: int
+):
+    """Lane ``lane`` of ``lanes`` training environments of seed ``seed``, on a bank of ``days`` days or a new
+    day every episode (a module function: it is sent to the environment processes)."""
     ins_testbed.register_envs()
-    env = TrainingSeeds(gym.make(env_id, **env_kwargs), seed, lane, lanes)
+    keep = 1 if days is None else days  # what one lane can meet of the bank, at most
+    env = TrainingSeeds(gym.make(env_id, **env_kwargs, keep_days=keep), seed, lane, lanes, days)
     return TruthShaping(env, gamma) if shaping == "truth" else env
 
 
@@ -361,6 +374,7 @@ def _train_one(job: TrainingJob, i: int) -> dict:
         normalize_obs=job.normalize_obs,
         shaping=job.shaping,
         num_envs=job.num_envs,
+        days=job.days,
     )
 
 

@@ -22,19 +22,29 @@ class TrainingSeeds(gym.Wrapper):
     """Reset every episode of a training run with the next seed of the training split.
 
     Episode ``e`` of a training run of seed ``K`` is the day ``(K * 100003 + e) mod VALIDATION_SEED_START``.
-    With ``lanes`` environments stepping side by side (``rl train --num-envs``), lane ``i`` takes episodes
+    With ``days`` = D, a bank of D days is revisited in turn: episode ``e`` is the day
+    ``(K * 100003 + e mod D) mod VALIDATION_SEED_START`` (``rl train --days``; the environment keeps
+    their simulations, ``keep_days``, so a day revisited is replayed, not simulated).  With ``lanes``
+    environments stepping side by side (``rl train --num-envs``), lane ``i`` takes episodes
     ``i, i + lanes, i + 2 lanes, ...``: together they walk the days of one environment.
     """
 
-    def __init__(self, env, seed: int, lane: int = 0, lanes: int = 1):
+    def __init__(self, env, seed: int, lane: int = 0, lanes: int = 1, days: int | None = None):
         super().__init__(env)
         if not 0 <= int(lane) < int(lanes):
             raise ValueError(f"lane {lane!r} must be in [0, {lanes!r})")
+        if days is not None and (isinstance(days, bool) or not isinstance(days, int) or days < 1):
+            raise ValueError(f"days {days!r} must be a whole number >= 1 (or None: a new day every episode)")
         self.base, self.episode = int(seed) * 100003, 0
-        self.lane, self.lanes = int(lane), int(lanes)
+        self.lane, self.lanes, self.days = int(lane), int(lanes), days
+
+    def day(self, episode: int) -> int:
+        """The seed of this lane's episode ``episode``."""
+        e = episode * self.lanes + self.lane
+        return (self.base + (e if self.days is None else e % self.days)) % VALIDATION_SEED_START
 
     def reset(self, *, seed=None, options=None):
-        s = (self.base + self.episode * self.lanes + self.lane) % VALIDATION_SEED_START
+        s = self.day(self.episode)
         self.episode += 1
         return self.env.reset(seed=s, options=options)
 

@@ -142,6 +142,14 @@ def add_parser(sub) -> None:
         "(default 1: the environment in the training process)",
     )
     r.add_argument(
+        "--days",
+        type=positive_int,
+        default=None,
+        metavar="D",
+        help="train on a bank of D training days revisited in turn, their simulations kept in memory (up to "
+        "16 MB a day per environment) and replayed (default: a new day every episode)",
+    )
+    r.add_argument(
         "--jobs", type=job_count, default=1, help="worker processes, a training seed each (default 1; 0: one per core)"
     )
     add_ray_option(r)
@@ -398,6 +406,7 @@ def run_train(args) -> int:
         normalize_obs=args.normalize_obs,
         shaping=args.shaping,
         num_envs=args.num_envs,
+        days=args.days,
     )
     if len(seeds) == 1 and args.ray is None:
         with progress_bar(args.steps, f"training seed {seeds[0]}", unit="steps") as advance:

@@ -106,7 +106,7 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
     out = tmp_path / "ppo"
     assert main([*TRAIN, "--out", str(out), "--max-wall-s", "3600"]) == 0
     meta = strict_json.loads(capsys.readouterr().out)
-    assert meta["steps"] == meta["steps_done"] == 200 and (out / "model.zip").is_file()
+    assert meta["steps"] == meta["steps_done"] == 200 and (out / "model.zip").is_file() and meta["days"] is None
     assert sorted(p.name for p in (out / "checkpoints").iterdir()) == ["model_100_steps.zip", "model_200_steps.zip"]
     with open(out / "learning_curve.csv", encoding="utf-8") as fh:
         curve = list(csv.DictReader(fh))
@@ -149,10 +149,11 @@ def test_train_a_few_hundred_steps_then_evaluate_the_model(tmp_path, capsys):
 
 def test_train_with_two_environment_processes(tmp_path, capsys):
     out = tmp_path / "ppo2"
-    assert main([*TRAIN, "--out", str(out), "--num-envs", "2", "--normalize-obs"]) == 0
+    assert main([*TRAIN, "--out", str(out), "--num-envs", "2", "--normalize-obs", "--days", "4"]) == 0
     meta = strict_json.loads(capsys.readouterr().out)
     # a rollout of 100 steps is 50 of each environment; checkpoints and the budget count all of them
     assert meta["steps_done"] == 200 and meta["num_envs"] == 2 and meta["n_steps"] == 50
+    assert meta["days"] == 4 and meta["training_seeds"] == "(seed * 100003 + episode mod 4) mod 900000"
     assert sorted(p.name for p in (out / "checkpoints").iterdir() if p.suffix == ".zip") == [
         "model_100_steps.zip",
         "model_200_steps.zip",

@@ -136,6 +136,40 @@ def test_replaying_a_seed_gives_the_same_episode():
     assert c[1]["truth_latitude_deg"] != a[1]["truth_latitude_deg"]
 
 
+def test_kept_days_replay_bit_for_bit_and_the_oldest_is_dropped():
+    """keep_days = 2: a day reset again after another is replayed from the kept simulation (the same
+    Episode, so nothing is simulated twice), its observations, rewards and score equal to a fresh run's
+    to the bit, with a shorter first visit simulated on past where it stopped; a third day drops the
+    day reset longest ago."""
+
+    def observed(env, seed, policy):
+        obs, info = env.reset(seed=seed)
+        out = [obs]
+        done = False
+        while not done:
+            obs, r, term, trunc, info = env.step(policy(info))
+            out += [obs, np.array([r, info["truth_azimuth_error_arcsec"] if term or trunc else 0.0])]
+            done = term or trunc
+        return out
+
+    collect = lambda i: COLLECT  # noqa: E731
+    early = lambda i: FINISH if i["step"] >= 2 else COLLECT  # noqa: E731
+    fresh = [observed(AlignTimingEnv(**SHORT), s, collect) for s in (7, 8)]
+    env = AlignTimingEnv(**SHORT, keep_days=2)
+    observed(env, 7, early)
+    first = env._episode
+    observed(env, 8, collect)
+    again = observed(env, 7, collect)
+    assert env._episode is first
+    assert len(again) == len(fresh[0]) and all(np.array_equal(a, b) for a, b in zip(again, fresh[0]))
+    assert all(np.array_equal(a, b) for a, b in zip(observed(env, 8, collect), fresh[1]))
+    observed(env, 9, early)  # kept: 8 and 9
+    observed(env, 7, early)
+    assert env._episode is not first
+    with pytest.raises(ValueError, match="keep_days 0 must be a whole number >= 1"):
+        AlignTimingEnv(**SHORT, keep_days=0)
+
+
 def test_truth_is_only_in_info_under_truth_keys():
     env = AlignTimingEnv(**SHORT)
     obs, info = env.reset(seed=1)

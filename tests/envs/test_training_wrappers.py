@@ -146,3 +146,22 @@ def test_lanes_of_training_environments_walk_the_days_of_one_together():
     assert all(s < VALIDATION_SEED_START for s in one.env.seeds)  # never a validation or held-out day
     with pytest.raises(ValueError, match="lane 3 must be in"):
         TrainingSeeds(_Days(), seed=7, lane=3, lanes=3)
+
+
+def test_a_bank_of_days_is_revisited_in_turn_and_lanes_share_it():
+    """days = 5: the first five days of the seed's walk, over and over; three lanes together meet the same
+    sequence of days as one environment."""
+    walk = TrainingSeeds(_Days(), seed=7)
+    for _ in range(5):
+        walk.reset()
+    bank = TrainingSeeds(_Days(), seed=7, days=5)
+    for _ in range(12):
+        bank.reset()
+    assert bank.env.seeds == (walk.env.seeds * 3)[:12]
+    lanes = [TrainingSeeds(_Days(), seed=7, lane=i, lanes=3, days=5) for i in range(3)]
+    for _ in range(4):
+        for lane in lanes:
+            lane.reset()
+    assert [lane.env.seeds[e] for e in range(4) for lane in lanes] == bank.env.seeds
+    with pytest.raises(ValueError, match="days 0 must be a whole number >= 1"):
+        TrainingSeeds(_Days(), seed=7, days=0)
