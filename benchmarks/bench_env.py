@@ -8,6 +8,8 @@ step, so settling after a reset is not counted):
 * one environment (``gym.make``): steps/s, simulated s per wall s and the ratio to the bare loop
   (target >= 0.7), and the CPU ms per step of the calling thread alone (the environment's Python and
   numpy work; MuJoCo's rollouts run on a worker thread) beside the bare loop's CPU ms per step;
+* one environment keeping 4 days (``keep_days=4``, ``rl train --days``): steps/s simulating whole days and
+  replaying them, and the resident memory per day kept;
 * a guide to what the machine's cores give together: bare MuJoCo in one process per core over one wall
   window, against one process alone, per trial;
 * the vector environment (``vectorization_mode="vector_entry_point"``, MuJoCo rollouts on ``--nthread``
@@ -135,6 +137,32 @@ def single_rate(steps: int, seed: int) -> tuple[float, float, float]:
     return (*rates, 1e3 * main / steps)
 
 
+def kept_days(days: int, seed: int) -> tuple[float, float, float]:
+    """One environment with ``keep_days=days`` plays ``days`` whole days (always collect, to the step
+    limit), then each again: steps per wall s of the first pass (simulated) and of the second (replayed),
+    and the growth of this process's resident memory per day kept, MB."""
+    import psutil
+
+    env = gym.make(ENV, keep_days=days)
+    env.reset(seed=seed - 1)  # imports and caches warm: not counted
+    proc = psutil.Process()
+    rss0 = proc.memory_info().rss
+    rates = []
+    for _ in range(2):
+        t0, n = time.perf_counter(), 0
+        for d in range(days):
+            env.reset(seed=seed + d)
+            done = False
+            while not done:
+                _, _, term, trunc, _ = env.step(COLLECT)
+                n, done = n + 1, term or trunc
+        rates.append(n / (time.perf_counter() - t0))
+        if len(rates) == 1:
+            per_day = (proc.memory_info().rss - rss0) / days / 1e6
+    env.close()
+    return rates[0], rates[1], per_day
+
+
 def vector_rate(mode: str, n: int, steps: int, seed: int, nthread: int) -> tuple[float, float]:
     """Total steps per wall s and per CPU s of this process of a vector env of ``n`` environments over
     ``steps`` vector steps."""
@@ -181,6 +209,11 @@ def main(argv=None) -> int:
     bare_ms = 1e3 * dec / b_cpu
     print(f"  calling thread (outside MuJoCo): {s_main:.2f} CPU ms per step; bare MuJoCo {bare_ms:.2f} CPU ms per step")
     print("  (target >= 0.7)")
+    fresh, replayed, mb = kept_days(4, 300)
+    print(
+        f"  keep_days=4, 4 whole days then again: {fresh:.1f} steps/s simulated, {replayed:.1f} replayed "
+        f"({replayed / fresh:.0f} x); {mb:.1f} MB resident per day kept"
+    )
     head = ("mode", "N", "steps/s", "sim s/s", "x one env", "sim s/CPU s", "x one env")
     print("{:8s} {:>4s} {:>9s} {:>9s} {:>10s} {:>12s} {:>10s}".format(*head))
     for n in a.num_envs:

@@ -195,9 +195,11 @@ class AlignTimingEnv(gym.Env):
     | ``keep_days`` | 1 | days whose simulation is kept, so that a reset to one of them replays it (below) |
 
     ``keep_days``: the physics of a day does not depend on the actions, so a reset to a day kept replays
-    its simulated stretches (bit-identical, about 40 x faster than simulating: 2400-2700 steps/s against
-    55 here) and simulates on only past them.  The days reset last are kept, up to 16 MB each (a day
-    simulated whole).  ``rl train --days`` uses it for a bank of training days revisited.
+    its simulated stretches (bit-identical, about 30 x faster than simulating: 2800 steps/s against 80-90
+    here) and simulates on only past them.  The days reset last are kept, about 8 MB each (a day simulated
+    whole; ``python benchmarks/bench_env.py`` prints both figures).  With a ``render_mode`` nothing is
+    kept (the recording and the image follow the live simulation).  ``rl train --days`` uses it for a bank of
+    training days revisited.
 
     ``method`` (:mod:`ins_testbed.align.methods`): ``coarse`` averages the collected samples, wherever they
     lie.  The others integrate every increment, so scattered stretches will not do: they align on the
@@ -335,7 +337,7 @@ class AlignTimingEnv(gym.Env):
         self._rotation_sum_b = np.zeros(3)
         self._step, self._prev_collected, self._done, self._started = 0, False, False, True
         self._terminated = False
-        self._stretch = ep.stretch(0)
+        self._stretch = self._simulated_stretch(0)
         self._obs = self._observe()
         return self._obs, self._info(SKIP, 0.0, 0.0)
 
@@ -359,7 +361,7 @@ class AlignTimingEnv(gym.Env):
             self._step += 1
             truncated = self._step >= self.max_steps
             if not truncated:
-                self._stretch = self._episode.stretch(self._step)
+                self._stretch = self._simulated_stretch(self._step)
         r_acc = 0.0
         if terminated or truncated:
             self._done, self._terminated = True, terminated
@@ -396,6 +398,7 @@ class AlignTimingEnv(gym.Env):
 
     def close(self):
         self._close_recording()
+        self._days.clear()  # the kept days' simulations (about 8 MB each)
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None
@@ -418,13 +421,26 @@ class AlignTimingEnv(gym.Env):
             return self._new_episode(key, site, run_seed, sc)
         if self._episode is not None and self._episode.key == key:
             ep = self._episode  # also the one the vector env simulated ahead and left here
+            self._days.pop(key, None)
         else:
-            ep = self._days.pop(key, None) or self._new_episode(key, site, run_seed, sc)
-        self._days.pop(key, None)
-        self._days[key] = ep
+            ep = self._days.pop(key, None)
+            if ep is None:
+                ep = self._new_episode(key, site, run_seed, sc)
+        self._days[key] = ep  # the newest
         while len(self._days) > self.keep_days:
             self._days.popitem(last=False)
         return ep
+
+    def _simulated_stretch(self, i: int):
+        """Stretch ``i`` of the episode, simulated if need be.  A simulation that raised (unstable,
+        interrupted) has advanced the vehicle part of a block: that day is forgotten, not kept or
+        replayed, and the env must be reset."""
+        try:
+            return self._episode.stretch(i)
+        except BaseException:
+            self._days.pop(self._episode.key, None)
+            self._episode, self._started = None, False
+            raise
 
     def _new_episode(self, key, site, run_seed, sc) -> Episode:
         sim = self._new_simulation(site, run_seed, sc)

@@ -105,8 +105,8 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                 continue  # an unseeded first reset: its draws are unknown until it happens
             rng = seeding.np_random(seed)[0] if seed is not None else copy.deepcopy(base.np_random)
             key, site, run_seed, sc = base._draw_day(rng)
-            if base._episode is not None and base._episode.key == key:
-                continue  # replayed as it is
+            if key in base._days or (base._episode is not None and base._episode.key == key):
+                continue  # replayed as it is (a kept day, ``keep_days``)
             sim = base._new_simulation(site, run_seed, sc)
             fresh.append((base, key, sim))
         settles = self._batch(

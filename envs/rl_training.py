@@ -180,6 +180,8 @@ def train(
         raise ValueError(f"num_envs {num_envs!r} must be a whole number >= 1")
     if days is not None and (isinstance(days, bool) or not isinstance(days, int) or days < 1):
         raise ValueError(f"days {days!r} must be a whole number >= 1 (or None: a new day every episode)")
+    if "keep_days" in (env_kwargs or {}):
+        raise ValueError("env argument keep_days is set by training: --days (training) and --eval-episodes")
     if eval_every < 1 or eval_episodes < 0:
         raise ValueError(f"eval_every {eval_every!r} must be >= 1 and eval_episodes {eval_episodes!r} >= 0")
     ins_testbed.register_envs()

@@ -23,10 +23,12 @@ class TrainingSeeds(gym.Wrapper):
 
     Episode ``e`` of a training run of seed ``K`` is the day ``(K * 100003 + e) mod VALIDATION_SEED_START``.
     With ``days`` = D, a bank of D days is revisited in turn: episode ``e`` is the day
-    ``(K * 100003 + e mod D) mod VALIDATION_SEED_START`` (``rl train --days``; the environment keeps
-    their simulations, ``keep_days``, so a day revisited is replayed, not simulated).  With ``lanes``
-    environments stepping side by side (``rl train --num-envs``), lane ``i`` takes episodes
-    ``i, i + lanes, i + 2 lanes, ...``: together they walk the days of one environment.
+    ``(K * 100003 + e mod D) mod VALIDATION_SEED_START`` (``rl train --days``, which makes the environment
+    with ``keep_days=D``, so that a day revisited is replayed, not simulated; this wrapper only chooses the
+    seeds).  With ``lanes`` environments stepping side by side (``rl train --num-envs``), lane ``i`` takes
+    episodes ``i, i + lanes, i + 2 lanes, ...``: together they walk the days of one environment.  With a
+    bank, lane ``i`` then meets only the ``D / g`` days ``j`` with ``j = i mod g``, ``g = gcd(lanes, D)``
+    (each lane keeps and simulates only those; a D that is a multiple of ``lanes`` puts each day in one lane).
     """
 
     def __init__(self, env, seed: int, lane: int = 0, lanes: int = 1, days: int | None = None):

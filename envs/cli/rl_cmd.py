@@ -120,7 +120,8 @@ def add_parser(sub) -> None:
         "--eval-episodes",
         type=nonnegative_int,
         default=24,
-        help="validation seeds 900000.. (training split) per validation; the best is model_best.zip (default 24)",
+        help="validation seeds 900000.. (training split) per validation, kept in memory and replayed after the "
+        "first (about 8 MB each); the best is model_best.zip (default 24)",
     )
     r.add_argument(
         "--normalize-obs",
@@ -146,8 +147,8 @@ def add_parser(sub) -> None:
         type=positive_int,
         default=None,
         metavar="D",
-        help="train on a bank of D training days revisited in turn, their simulations kept in memory (up to "
-        "16 MB a day per environment) and replayed (default: a new day every episode)",
+        help="train on a bank of D training days revisited in turn, their simulations kept in memory (about "
+        "8 MB a day per environment) and replayed (default: a new day every episode)",
     )
     r.add_argument(
         "--jobs", type=job_count, default=1, help="worker processes, a training seed each (default 1; 0: one per core)"

@@ -49,6 +49,7 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
         (["rl", "evaluate", "--episodes", "2", "--rrd", "x.rrd", "--rrd-episode", "2"], "--rrd-episode 2"),
         (["rl", "tune", "--seed-start", "999999", "--episodes", "2"], "reach the evaluation seeds"),
         (["rl", "tune", "--policy", "random"], "no parameters to tune"),
+        (["rl", "train", "--env-arg", "keep_days=3", "--steps", "10"], "keep_days is set by training"),
     ],
 )
 def test_errors_are_one_line_and_exit_2(argv, message, capsys):

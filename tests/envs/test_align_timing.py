@@ -163,11 +163,40 @@ def test_kept_days_replay_bit_for_bit_and_the_oldest_is_dropped():
     assert env._episode is first
     assert len(again) == len(fresh[0]) and all(np.array_equal(a, b) for a, b in zip(again, fresh[0]))
     assert all(np.array_equal(a, b) for a, b in zip(observed(env, 8, collect), fresh[1]))
-    observed(env, 9, early)  # kept: 8 and 9
+    eight = env._episode
+    observed(env, 7, early)  # 7 used after 8: 8 is the day dropped next
+    observed(env, 9, early)  # kept: 7 and 9
     observed(env, 7, early)
-    assert env._episode is not first
+    assert env._episode is first
+    observed(env, 8, early)
+    assert env._episode is not eight
     with pytest.raises(ValueError, match="keep_days 0 must be a whole number >= 1"):
         AlignTimingEnv(**SHORT, keep_days=0)
+
+
+def test_a_day_whose_simulation_raised_is_not_kept(monkeypatch):
+    """A simulation that raises mid-block (unstable, interrupted) has advanced the vehicle part of a block:
+    the env forgets that day, refuses step() until reset, and the next reset to it simulates it anew, to the
+    numbers of a fresh run."""
+    from ins_testbed.envs import align_timing_episode
+
+    env = AlignTimingEnv(**SHORT, keep_days=2)
+    env.reset(seed=7)
+    real = align_timing_episode.Episode.add_block
+
+    def fails(self, parts):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(align_timing_episode.Episode, "add_block", fails)
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(6):
+            env.step(COLLECT)
+    assert not env._days
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(COLLECT)
+    monkeypatch.setattr(align_timing_episode.Episode, "add_block", real)
+    fresh = AlignTimingEnv(**SHORT)
+    assert _episode(env, 7, lambda o, i: COLLECT)[2] == _episode(fresh, 7, lambda o, i: COLLECT)[2]
 
 
 def test_truth_is_only_in_info_under_truth_keys():

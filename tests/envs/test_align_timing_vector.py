@@ -66,6 +66,26 @@ def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread, monkeypa
     sync.close()
 
 
+@pytest.mark.parametrize("keep", [1, 2])
+def test_vector_env_replays_kept_days_without_simulating(keep, monkeypatch):
+    """Days 7, 8, then 7 again: with keep_days = 2 the third reset replays the kept day (no simulation, the
+    first reset's observations); with 1 it simulates it again, to the same numbers."""
+    from ins_testbed.envs.batch import VehicleBatch
+
+    kw = dict(vectorization_mode="vector_entry_point", keep_days=keep, **SHORT)
+    vec = gym.make_vec("InsTestbed/AlignTimingVec-busy-v1", num_envs=2, **kw)
+    first = vec.reset(seed=7)[0]
+    days = [env.unwrapped._episode for env in vec.envs]
+    vec.reset(seed=8)
+    batches = []
+    stream = VehicleBatch.stream
+    monkeypatch.setattr(VehicleBatch, "stream", lambda self, *a, **k: batches.append(1) or stream(self, *a, **k))
+    np.testing.assert_array_equal(vec.reset(seed=7)[0], first)
+    replayed = [env.unwrapped._episode is day for env, day in zip(vec.envs, days)]
+    assert replayed == [keep == 2] * 2 and (len(batches) == 0) == (keep == 2)
+    vec.close()
+
+
 def test_every_variant_has_a_vector_id():
     assert sorted(VECTOR_ENVIRONMENTS) == sorted(
         i.replace("/AlignTiming-", "/AlignTimingVec-")

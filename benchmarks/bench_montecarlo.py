@@ -1,0 +1,62 @@
+"""Benchmark: ``ins-testbed montecarlo`` against bare MuJoCo on all the machine's cores (issue 12, item 4).
+
+Prints, from one run:
+
+* the Monte Carlo's wall time (``run_monte_carlo(MonteCarlo(imu, runs), jobs=cores)``: one worker process
+  per core this process may use, as ``ins-testbed montecarlo --imu navigation --runs 200`` runs it; the
+  workers' start and imports included) and its simulated s per wall s;
+* the floor: the same simulated seconds stepped by bare ``mj_step`` loops on the same model at the same
+  timestep, one process per core over one wall window (started together by a barrier, as
+  ``bench_env.py``'s guide), with no IMU model, no alignment and no Python between chunks;
+* their ratio, Monte Carlo / floor: an estimate of the most that any rewrite of the Monte Carlo on these
+  CPU cores (a batched testbed included) could gain while it steps the same model at the same timestep,
+  which it must for the same results per seed.  An estimate, not a bound: the floor's vehicle stays parked
+  at one site (no slope, no disturbances, the Earth's pose frozen), and its few seconds are measured after
+  the Monte Carlo, whose minutes may see the host at another speed.  The issue's target is 2.
+
+Each figure is the best of ``--repeat`` trials, the floor measured after each Monte Carlo.
+
+    python benchmarks/bench_montecarlo.py [--imu navigation] [--runs 200] [--repeat 1]
+"""
+
+from __future__ import annotations
+
+import argparse
+import multiprocessing as mp
+import time
+
+from bench_env import _bare_processes
+
+from ins_testbed.envs.batch import default_threads
+from ins_testbed.envs.montecarlo import MonteCarlo, run_monte_carlo
+
+
+def main(argv=None) -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--imu", default="navigation")
+    p.add_argument("--runs", type=int, default=200)
+    p.add_argument("--repeat", type=int, default=1)
+    p.add_argument("--floor-s", type=float, default=5.0, help="wall seconds of each floor measurement")
+    a = p.parse_args(argv)
+    mc = MonteCarlo(imu=a.imu, runs=a.runs)
+    cores = default_threads()
+    ctx = mp.get_context("spawn")
+    sim_s = mc.runs * (mc.settle + mc.duration)
+    walls, floors = [], []
+    for _ in range(a.repeat):
+        t0 = time.perf_counter()
+        run_monte_carlo(mc, jobs=cores)
+        walls.append(time.perf_counter() - t0)
+        floors.append(_bare_processes(ctx, cores, mc.timestep, a.floor_s))
+    wall, rate = min(walls), max(floors)
+    floor = sim_s / rate
+    print(f"{mc.runs} runs of {mc.settle + mc.duration:g} s simulated ({sim_s:g} s in all), IMU {mc.imu}, ")
+    print(f"timestep {mc.timestep:g} s, {cores} cores, {cores} worker processes")
+    print(f"Monte Carlo          : {wall:8.1f} s wall, {sim_s / wall:7.1f} simulated s / wall s")
+    print(f"floor (bare mj_step) : {floor:8.1f} s wall, {rate:7.1f} simulated s / wall s, {cores} processes")
+    print(f"Monte Carlo / floor  : {wall / floor:8.3f}  (about the most a rewrite could gain here; target 2)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
