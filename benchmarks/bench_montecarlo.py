@@ -11,10 +11,12 @@ Prints, from one run:
 * their ratio, Monte Carlo / floor: an estimate of the most that any rewrite of the Monte Carlo on these
   CPU cores (a batched testbed included) could gain while it steps the same model at the same timestep,
   which it must for the same results per seed.  An estimate, not a bound: the floor's vehicle stays parked
-  at one site (no slope, no disturbances, the Earth's pose frozen), and its few seconds are measured after
-  the Monte Carlo, whose minutes may see the host at another speed.  The issue's target is 2.
+  at one site (no slope, no disturbances, the Earth's pose frozen), and its few seconds are measured around
+  the Monte Carlo, whose minutes may see the host at another speed (hence the floor on both sides).
+  The issue's target is 2.
 
-Each figure is the best of ``--repeat`` trials, the floor measured after each Monte Carlo.
+Per trial (``--repeat``), the floor is measured just before and just after the Monte Carlo, and the ratio
+is taken against their mean, so that the host's speed, which drifts from minute to minute here, is paired.
 
     python benchmarks/bench_montecarlo.py [--imu navigation] [--runs 200] [--repeat 1]
 """
@@ -42,19 +44,23 @@ def main(argv=None) -> int:
     cores = default_threads()
     ctx = mp.get_context("spawn")
     sim_s = mc.runs * (mc.settle + mc.duration)
-    walls, floors = [], []
-    for _ in range(a.repeat):
-        t0 = time.perf_counter()
-        run_monte_carlo(mc, jobs=cores)
-        walls.append(time.perf_counter() - t0)
-        floors.append(_bare_processes(ctx, cores, mc.timestep, a.floor_s))
-    wall, rate = min(walls), max(floors)
-    floor = sim_s / rate
     print(f"{mc.runs} runs of {mc.settle + mc.duration:g} s simulated ({sim_s:g} s in all), IMU {mc.imu}, ")
     print(f"timestep {mc.timestep:g} s, {cores} cores, {cores} worker processes")
-    print(f"Monte Carlo          : {wall:8.1f} s wall, {sim_s / wall:7.1f} simulated s / wall s")
-    print(f"floor (bare mj_step) : {floor:8.1f} s wall, {rate:7.1f} simulated s / wall s, {cores} processes")
-    print(f"Monte Carlo / floor  : {wall / floor:8.3f}  (about the most a rewrite could gain here; target 2)")
+    print("trial  floor before [sim s/s]  Monte Carlo [s]  [sim s/s]  floor after [sim s/s]  MC / floor")
+    ratios = []
+    for k in range(a.repeat):
+        before = _bare_processes(ctx, cores, mc.timestep, a.floor_s)
+        t0 = time.perf_counter()
+        run_monte_carlo(mc, jobs=cores)
+        wall = time.perf_counter() - t0
+        after = _bare_processes(ctx, cores, mc.timestep, a.floor_s)
+        ratios.append(wall / (sim_s / (0.5 * (before + after))))  # against the floor's mean around it
+        print(f"{k:5d}  {before:22.1f}  {wall:15.1f}  {sim_s / wall:9.1f}  {after:21.1f}  {ratios[-1]:10.3f}")
+    print(
+        f"Monte Carlo / floor: {', '.join(f'{r:.3f}' for r in ratios)} per trial (the Monte Carlo's wall time over "
+        "the same simulated time at the floor's mean rate before and after it; about the most a rewrite could "
+        "gain here; target 2)"
+    )
     return 0
 
 

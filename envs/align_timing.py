@@ -14,6 +14,7 @@ limits are listed in :mod:`ins_testbed.envs.registration`.
 from __future__ import annotations
 
 import math
+import numbers
 from collections import OrderedDict
 
 import gymnasium as gym
@@ -294,9 +295,9 @@ class AlignTimingEnv(gym.Env):
                 raise ValueError(f"{name} {v!r} must be a whole number of pixels in [16, 4096]")
         if not isinstance(rrd_path, str) or not rrd_path:
             raise ValueError(f"rrd_path {rrd_path!r} must be a file path")
-        if isinstance(keep_days, bool) or not isinstance(keep_days, int) or keep_days < 1:
+        if isinstance(keep_days, bool) or not isinstance(keep_days, numbers.Integral) or keep_days < 1:
             raise ValueError(f"keep_days {keep_days!r} must be a whole number >= 1")
-        self.keep_days = keep_days
+        self.keep_days = int(keep_days)
         self.obs_mode, self.render_mode, self.rrd_path = obs_mode, render_mode, rrd_path
         self.width, self.height = width, height
         self.max_steps = int(round(self.max_time_s / self.decision_s))
@@ -399,6 +400,7 @@ class AlignTimingEnv(gym.Env):
     def close(self):
         self._close_recording()
         self._days.clear()  # the kept days' simulations (about 8 MB each)
+        self._episode, self._started = None, False
         if self._renderer is not None:
             self._renderer.close()
             self._renderer = None

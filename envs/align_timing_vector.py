@@ -89,7 +89,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         draws the reset makes (``AlignTimingEnv._draw_day``), and left in the environment, whose reset
         then finds it under its key and replays it instead of simulating (the replay of
         :class:`Episode`)."""
-        episodes, durations = [], []
+        episodes, owners, durations = [], [], []
         if actions is not None:
             for i, env in enumerate(self.envs):
                 base = env.unwrapped
@@ -97,6 +97,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                     continue
                 if base._episode.needs_block(base._step + 1):
                     episodes.append(base._episode)
+                    owners.append(base)
                     durations.append(base._episode.block_s())
         fresh = []
         for i, seed in resets.items():
@@ -109,12 +110,20 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                 continue  # replayed as it is (a kept day, ``keep_days``)
             sim = base._new_simulation(site, run_seed, sc)
             fresh.append((base, key, sim))
-        settles = self._batch(
-            [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
-            [b.settle_s for b, _, _ in fresh] + durations,
-        )
-        if episodes:
-            add_blocks(episodes, settles[len(fresh) :])
+        try:
+            settles = self._batch(
+                [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
+                [b.settle_s for b, _, _ in fresh] + durations,
+            )
+            if episodes:
+                add_blocks(episodes, settles[len(fresh) :])
+        except BaseException:
+            # a batch that raised (unstable, interrupted) has advanced the running episodes' vehicles part
+            # of a block: as in the single env, those days are forgotten and their envs must be reset
+            for base, ep in zip(owners, episodes):
+                base._days.pop(ep.key, None)
+                base._episode, base._started = None, False
+            raise
         new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
         if new:
             add_blocks(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new]))

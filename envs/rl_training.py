@@ -355,7 +355,7 @@ def _training_env(
     """Lane ``lane`` of ``lanes`` training environments of seed ``seed``, on a bank of ``days`` days or a new
     day every episode (a module function: it is sent to the environment processes)."""
     ins_testbed.register_envs()
-    keep = 1 if days is None else days  # what one lane can meet of the bank, at most
+    keep = 1 if days is None else days // math.gcd(lanes, days)  # the days this lane meets (TrainingSeeds)
     env = TrainingSeeds(gym.make(env_id, **env_kwargs, keep_days=keep), seed, lane, lanes, days)
     return TruthShaping(env, gamma) if shaping == "truth" else env
 

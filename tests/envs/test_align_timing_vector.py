@@ -86,6 +86,29 @@ def test_vector_env_replays_kept_days_without_simulating(keep, monkeypatch):
     vec.close()
 
 
+def test_vector_env_forgets_the_days_of_a_batch_that_raised(monkeypatch):
+    """A batch that raises while simulating the running episodes' next block has advanced their vehicles:
+    those days are forgotten (not kept, not in hand), and a reset to them simulates them anew."""
+    from ins_testbed.envs.batch import VehicleBatch
+
+    kw = dict(vectorization_mode="vector_entry_point", keep_days=2, **SHORT)
+    vec = gym.make_vec("InsTestbed/AlignTimingVec-busy-v1", num_envs=2, **kw)
+    first = vec.reset(seed=7)[0]
+    stream = VehicleBatch.stream
+
+    def fails(self, *a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(VehicleBatch, "stream", fails)
+    with pytest.raises(KeyboardInterrupt):
+        for _ in range(8):  # the first block holds 4 stretches: the fifth step's block raises
+            vec.step(np.ones(2, dtype=int))
+    assert all(not env.unwrapped._days and env.unwrapped._episode is None for env in vec.envs)
+    monkeypatch.setattr(VehicleBatch, "stream", stream)
+    np.testing.assert_array_equal(vec.reset(seed=7)[0], first)
+    vec.close()
+
+
 def test_every_variant_has_a_vector_id():
     assert sorted(VECTOR_ENVIRONMENTS) == sorted(
         i.replace("/AlignTiming-", "/AlignTimingVec-")

@@ -165,3 +165,14 @@ def test_a_bank_of_days_is_revisited_in_turn_and_lanes_share_it():
     assert [lane.env.seeds[e] for e in range(4) for lane in lanes] == bank.env.seeds
     with pytest.raises(ValueError, match="days 0 must be a whole number >= 1"):
         TrainingSeeds(_Days(), seed=7, days=0)
+
+
+@pytest.mark.parametrize("lanes, days, keep", [(1, None, 1), (1, 5, 5), (3, 5, 5), (2, 4, 2)])
+def test_a_training_environment_keeps_the_days_its_lane_meets(lanes, days, keep):
+    """rl train's environments keep every bank day their lane meets (D / gcd(lanes, D)), one day without a bank."""
+    from ins_testbed.envs.rl_training import _training_env
+
+    env = _training_env("InsTestbed/AlignTiming-calm-v1", {}, 7, lanes, "none", 0.999, days, 0)
+    assert env.unwrapped.keep_days == keep and env.days == days
+    seen = {env.day(e) for e in range(4 * (days or 1))}
+    assert len(seen) == (keep if days else 4)
