@@ -174,6 +174,15 @@ def test_kept_days_replay_bit_for_bit_and_the_oldest_is_dropped():
         AlignTimingEnv(**SHORT, keep_days=0)
 
 
+def test_a_rendered_env_keeps_no_day():
+    """With a render_mode the image and the recording follow the live simulation: every reset simulates anew."""
+    env = AlignTimingEnv(**SHORT, keep_days=2, render_mode="rgb_array")
+    env.reset(seed=7)
+    first = env._episode
+    env.reset(seed=7)
+    assert env._episode is not first and not env._days
+
+
 def test_a_day_whose_simulation_raised_is_not_kept(monkeypatch):
     """A simulation that raises mid-block (unstable, interrupted) has advanced the vehicle part of a block:
     the env forgets that day, refuses step() until reset, and the next reset to it simulates it anew, to the
