@@ -146,9 +146,8 @@ def kept_days(days: int, seed: int) -> tuple[float, float, float]:
     env = gym.make(ENV, keep_days=days)
     env.reset(seed=seed - 1)  # imports and caches warm: not counted
     proc = psutil.Process()
-    rss0 = proc.memory_info().rss
-    rates = []
-    for _ in range(2):
+
+    def play() -> float:
         t0, n = time.perf_counter(), 0
         for d in range(days):
             env.reset(seed=seed + d)
@@ -156,11 +155,14 @@ def kept_days(days: int, seed: int) -> tuple[float, float, float]:
             while not done:
                 _, _, term, trunc, _ = env.step(COLLECT)
                 n, done = n + 1, term or trunc
-        rates.append(n / (time.perf_counter() - t0))
-        if len(rates) == 1:
-            per_day = (proc.memory_info().rss - rss0) / days / 1e6
+        return n / (time.perf_counter() - t0)
+
+    rss0 = proc.memory_info().rss
+    fresh = play()
+    per_day = (proc.memory_info().rss - rss0) / days / 1e6
+    replayed = play()
     env.close()
-    return rates[0], rates[1], per_day
+    return fresh, replayed, per_day
 
 
 def vector_rate(mode: str, n: int, steps: int, seed: int, nthread: int) -> tuple[float, float]:

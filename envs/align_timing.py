@@ -440,9 +440,15 @@ class AlignTimingEnv(gym.Env):
         try:
             return self._episode.stretch(i)
         except BaseException:
-            self._days.pop(self._episode.key, None)
-            self._episode, self._started = None, False
+            self._forget_episode()
             raise
+
+    def _forget_episode(self) -> None:
+        """Drop the episode in hand, whose vehicle a simulation that raised has left part of a block on:
+        not kept, not replayed; ``step()`` is refused until reset."""
+        if self._episode is not None:
+            self._days.pop(self._episode.key, None)
+        self._episode, self._started = None, False
 
     def _new_episode(self, key, site, run_seed, sc) -> Episode:
         sim = self._new_simulation(site, run_seed, sc)

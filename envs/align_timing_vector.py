@@ -97,7 +97,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                     continue
                 if base._episode.needs_block(base._step + 1):
                     episodes.append(base._episode)
-                    owners.append(base)
+                    owners.append(base)  # its episode in hand is the one advanced
                     durations.append(base._episode.block_s())
         fresh = []
         for i, seed in resets.items():
@@ -120,9 +120,8 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         except BaseException:
             # a batch that raised (unstable, interrupted) has advanced the running episodes' vehicles part
             # of a block: as in the single env, those days are forgotten and their envs must be reset
-            for base, ep in zip(owners, episodes):
-                base._days.pop(ep.key, None)
-                base._episode, base._started = None, False
+            for base in owners:
+                base._forget_episode()
             raise
         new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
         if new:

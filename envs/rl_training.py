@@ -27,7 +27,7 @@ import ins_testbed
 
 from .report.files import write_text_atomic
 from .rl_evaluation import VALIDATION_SEED_START
-from .training_wrappers import SHAPINGS, TrainingSeeds, TruthShaping
+from .training_wrappers import SHAPINGS, TrainingSeeds, TruthShaping, check_days
 
 #: Algorithms :func:`train` knows.
 ALGOS = ("ppo",)
@@ -178,8 +178,7 @@ def train(
         raise ValueError(f"shaping {shaping!r} is not one of {', '.join(SHAPINGS)}")
     if isinstance(num_envs, bool) or not isinstance(num_envs, int) or num_envs < 1:
         raise ValueError(f"num_envs {num_envs!r} must be a whole number >= 1")
-    if days is not None and (isinstance(days, bool) or not isinstance(days, int) or days < 1):
-        raise ValueError(f"days {days!r} must be a whole number >= 1 (or None: a new day every episode)")
+    check_days(days)
     if "keep_days" in (env_kwargs or {}):
         raise ValueError("env argument keep_days is set by training: --days (training) and --eval-episodes")
     if eval_every < 1 or eval_episodes < 0:
@@ -295,7 +294,6 @@ def train(
         with open(curve_path, "a", newline="", encoding="utf-8") as fh:  # the final model's validation
             csv.writer(fh).writerow(_curve_row([model.num_timesteps, "", "", "", "", *final, time.time() - t0]))
         val_env.close()
-    bank = "" if days is None else f" mod {days}"
     meta = {
         "env": env_id,
         "env_kwargs": env_kwargs or {},
@@ -309,7 +307,7 @@ def train(
         "normalize_obs": bool(normalize_obs),
         "shaping": shaping,
         "days": days,
-        "training_seeds": f"(seed * 100003 + episode{bank}) mod {VALIDATION_SEED_START}",
+        "training_seeds": TrainingSeeds.formula(days),
         "validation_seeds": f"{val_seeds.start}..{val_seeds.stop - 1}" if eval_episodes else None,
         "final_validation_return": None if math.isnan(final[0]) else final[0],
         "best_steps": best["steps"],
@@ -355,8 +353,8 @@ def _training_env(
     """Lane ``lane`` of ``lanes`` training environments of seed ``seed``, on a bank of ``days`` days or a new
     day every episode (a module function: it is sent to the environment processes)."""
     ins_testbed.register_envs()
-    keep = 1 if days is None else days // math.gcd(lanes, days)  # the days this lane meets (TrainingSeeds)
-    env = TrainingSeeds(gym.make(env_id, **env_kwargs, keep_days=keep), seed, lane, lanes, days)
+    env = gym.make(env_id, **env_kwargs, keep_days=TrainingSeeds.days_met(lanes, days))
+    env = TrainingSeeds(env, seed, lane, lanes, days)
     return TruthShaping(env, gamma) if shaping == "truth" else env
 
 

@@ -35,10 +35,21 @@ class TrainingSeeds(gym.Wrapper):
         super().__init__(env)
         if not 0 <= int(lane) < int(lanes):
             raise ValueError(f"lane {lane!r} must be in [0, {lanes!r})")
-        if days is not None and (isinstance(days, bool) or not isinstance(days, int) or days < 1):
-            raise ValueError(f"days {days!r} must be a whole number >= 1 (or None: a new day every episode)")
+        check_days(days)
         self.base, self.episode = int(seed) * 100003, 0
         self.lane, self.lanes, self.days = int(lane), int(lanes), days
+
+    @staticmethod
+    def formula(days: int | None) -> str:
+        """The day of episode ``episode``, as ``train.json`` states it."""
+        bank = "" if days is None else f" mod {days}"
+        return f"(seed * 100003 + episode{bank}) mod {VALIDATION_SEED_START}"
+
+    @staticmethod
+    def days_met(lanes: int, days: int | None) -> int:
+        """How many days of a bank one of ``lanes`` lanes meets: ``D / gcd(lanes, D)`` (1 without a bank:
+        each day is met once)."""
+        return 1 if days is None else days // math.gcd(int(lanes), days)
 
     def day(self, episode: int) -> int:
         """The seed of this lane's episode ``episode``."""
@@ -49,6 +60,12 @@ class TrainingSeeds(gym.Wrapper):
         s = self.day(self.episode)
         self.episode += 1
         return self.env.reset(seed=s, options=options)
+
+
+def check_days(days) -> None:
+    """Refuse a bank size that is not a whole number >= 1 (None: a new day every episode)."""
+    if days is not None and (isinstance(days, bool) or not isinstance(days, int) or days < 1):
+        raise ValueError(f"days {days!r} must be a whole number >= 1 (or None: a new day every episode)")
 
 
 def potential(info: dict) -> float:
