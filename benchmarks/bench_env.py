@@ -12,18 +12,25 @@ step, so settling after a reset is not counted):
   replaying them, and the resident memory per day kept;
 * a guide to what the machine's cores give together: bare MuJoCo in one process per core over one wall
   window, against one process alone, per trial;
-* the vector environment (``vectorization_mode="vector_entry_point"``, MuJoCo rollouts on ``--nthread``
-  threads, default the cores) at each ``--num-envs``, beside gymnasium's ``sync`` and ``async`` vector envs
-  of the same environment: total steps/s, simulated s per wall s, and the ratio to the single env (target:
-  N = 8 on 2 cores >= 1.7).
+* the vector environment (``vectorization_mode="vector_entry_point"``) at each ``--num-envs``: in this
+  process (``vector``, MuJoCo rollouts on ``--nthread`` threads, default the cores) and in worker processes
+  (``workers``: one per core, each stepping its share of the environments as one batch), beside
+  gymnasium's ``sync`` and ``async`` vector envs of the same environment: total steps/s, simulated s per
+  wall s, and the ratio to the single env (target: N = 8 on 2 cores >= 1.7).  Every vector env is warmed
+  first (a reset and a step on other seeds, not counted): a fresh process's first reset imports
+  ``scipy.stats`` for seconds, and the single env is measured warm too.
 
 Each figure but the guide (printed per trial) is the best of ``--repeat`` trials; the bare loop is
-measured between them, so a busy machine affects all alike.  Beside the wall figures, the bare loop,
+measured between them, so a busy machine affects all alike.  Each vector trial also runs the single env
+just before it and prints its ratio to that one (``paired``, mean +- SE of the trials, and each trial):
+the host's speed drifts by tens of percent from minute to minute, and a ratio of neighbours cancels most
+of it.  Beside the wall figures, the bare loop,
 the single env and the in-process vector envs (``vector``, ``sync``) give simulated s per CPU s of this
 process (all its threads): on a loaded machine that ratio is the work the env adds, whatever the load
-(``async`` runs in other processes: no CPU figure).
+(``workers`` and ``async`` run in other processes: no CPU figure).
 
-    python benchmarks/bench_env.py [--steps 96] [--repeat 2] [--num-envs 1 2 8 32] [--modes vector sync async]
+    python benchmarks/bench_env.py [--steps 96] [--repeat 2] [--num-envs 1 2 8 32]
+                                   [--modes vector workers sync async]
                                    [--async-max 8] [--nthread N]
 """
 
@@ -170,9 +177,14 @@ def vector_rate(mode: str, n: int, steps: int, seed: int, nthread: int) -> tuple
     ``steps`` vector steps."""
     if mode == "vector":
         envs = gym.make_vec(VEC, num_envs=n, vectorization_mode="vector_entry_point", nthread=nthread)
+    elif mode == "workers":
+        workers = min(n, default_threads())
+        envs = gym.make_vec(VEC, num_envs=n, vectorization_mode="vector_entry_point", workers=workers)
     else:
         envs = gym.make_vec(ENV, num_envs=n, vectorization_mode=mode)
     actions = np.full(n, COLLECT)
+    envs.reset(seed=seed + 10_000)  # warm: a process's first reset imports scipy.stats (seconds), not counted
+    envs.step(actions)
     t = _clock()
     envs.reset(seed=seed)
     for _ in range(steps):
@@ -187,7 +199,8 @@ def main(argv=None) -> int:
     p.add_argument("--steps", type=int, default=96, help="steps per environment per trial")
     p.add_argument("--repeat", type=int, default=2)
     p.add_argument("--num-envs", type=int, nargs="+", default=[1, 2, 8, 32])
-    p.add_argument("--modes", nargs="+", default=["vector", "sync", "async"], choices=["vector", "sync", "async"])
+    modes = ["vector", "workers", "sync", "async"]
+    p.add_argument("--modes", nargs="+", default=modes, choices=modes)
     p.add_argument("--async-max", type=int, default=8, help="largest N run with async (a process each)")
     p.add_argument("--nthread", type=int, default=None, help="rollout threads of the vector env (default: cores)")
     a = p.parse_args(argv)
@@ -216,18 +229,28 @@ def main(argv=None) -> int:
         f"  keep_days=4, 4 whole days then again: {fresh:.1f} steps/s simulated, {replayed:.1f} replayed "
         f"({replayed / fresh:.0f} x); {mb:.1f} MB resident per day kept"
     )
-    head = ("mode", "N", "steps/s", "sim s/s", "x one env", "sim s/CPU s", "x one env")
-    print("{:8s} {:>4s} {:>9s} {:>9s} {:>10s} {:>12s} {:>10s}".format(*head))
+    head = ("mode", "N", "steps/s", "sim s/s", "x one env", "sim s/CPU s", "x one env", "paired x one env")
+    print("{:8s} {:>4s} {:>9s} {:>9s} {:>10s} {:>12s} {:>10s}  {}".format(*head))
     for n in a.num_envs:
         for mode in a.modes:
             if mode == "async" and n > a.async_max:
                 continue
             steps = max(4, a.steps // max(1, n // 2)) if n > 8 else a.steps
-            trials = [vector_rate(mode, n, steps, 200 + r, nthread) for r in range(a.repeat)]
+            trials, paired = [], []
+            for r in range(a.repeat):
+                alone = single_rate(a.steps, 400 + r)[0]  # the single env just before: the trial's own baseline
+                trials.append(vector_rate(mode, n, steps, 200 + r, nthread))
+                paired.append(trials[-1][0] / alone)
             rate, cpu = max(w for w, _ in trials), max(c for _, c in trials)
-            per_cpu = f"{cpu * dec:12.1f} {cpu / s_cpu:10.2f}" if mode != "async" else f"{'-':>12s} {'-':>10s}"
-            print(f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}")
-    print("(target: vector N = 8 on 2 cores >= 1.7 x one env, wall)")
+            in_process = mode in ("vector", "sync")
+            per_cpu = f"{cpu * dec:12.1f} {cpu / s_cpu:10.2f}" if in_process else f"{'-':>12s} {'-':>10s}"
+            spread = f" +- {np.std(paired, ddof=1) / np.sqrt(len(paired)):.2f}" if len(paired) > 1 else ""
+            print(
+                f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}  "
+                f"{np.mean(paired):.2f}{spread} ({', '.join(f'{x:.2f}' for x in paired)})"
+            )
+    print("(target: vector N = 8 on 2 cores >= 1.7 x one env, wall; 'paired': each trial against the single env")
+    print(" measured just before it, mean +- SE of the trials)")
     guide = parallel_guide(ts, a.repeat)
     print(
         f"guide: {default_threads()} bare mj_step processes over one wall window give "

@@ -140,7 +140,19 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         return parts
 
 
-def make_vector(num_envs: int = 1, **kwargs) -> AlignTimingVectorEnv:
+def make_vector(num_envs: int = 1, workers: int = 0, **kwargs):
     """The registered ``vector_entry_point`` (gymnasium passes ``num_envs``, the id's keywords and
-    ``max_episode_steps``)."""
+    ``max_episode_steps``).
+
+    ``workers = 0`` (the default) steps every sub-environment in this process
+    (:class:`AlignTimingVectorEnv`); ``workers = W >= 1`` splits them among W worker processes, each an
+    ``AlignTimingVectorEnv`` of its share
+    (:class:`~ins_testbed.envs.align_timing_processes.AlignTimingProcessVectorEnv`).  The trajectories are
+    the same either way."""
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        raise ValueError(f"workers {workers!r} must be a whole number >= 0 (0: in this process)")
+    if workers:
+        from .align_timing_processes import AlignTimingProcessVectorEnv
+
+        return AlignTimingProcessVectorEnv(num_envs=num_envs, workers=workers, **kwargs)
     return AlignTimingVectorEnv(num_envs=num_envs, **kwargs)

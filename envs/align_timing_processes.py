@@ -1,0 +1,267 @@
+"""The vector AlignTiming environment across worker processes, each stepping a batch of the episodes.
+
+.. code-block:: python
+
+    import gymnasium as gym
+    import ins_testbed
+    envs = gym.make_vec("InsTestbed/AlignTimingVec-v1", num_envs=8, vectorization_mode="vector_entry_point",
+                        workers=2)
+
+The in-process vector env (:class:`~ins_testbed.envs.align_timing_vector.AlignTimingVectorEnv`) runs
+MuJoCo's rollouts on threads, but its Python and numpy work (the IMU error model, the controls, the
+stretch features) runs on one thread under the GIL, so it gains little from a second core.  Here the
+``num_envs`` sub-environments are split into ``workers`` contiguous groups, and each group is an
+``AlignTimingVectorEnv`` in its own process (``forkserver``; ``spawn`` where there is none): all of a
+step's work runs in parallel across the processes, and within each the group is still simulated as one
+batch.  A step sends every worker its actions before it waits for any.
+
+Worker ``w`` holds sub-environments ``start_w .. start_w + n_w - 1`` and is reset with the seeds the
+``sync`` vector env would give them (``seed + i`` for sub-environment ``i``), so the trajectories,
+autoreset ``NEXT_STEP`` included, are those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")``
+for the same seeds, to the last bit (tests): observations, rewards and flags are concatenated in order, and
+each info array and its ``_key`` mask put together from the workers' parts, with the dtypes the sync
+vector env gives them.
+
+As with any vector env in processes, a script that makes one must guard its top level with
+``if __name__ == "__main__":`` (the workers import the main module).
+
+An exception in a worker (an unstable simulation, a bad action) is raised in the caller as it was raised
+there; the worker goes on (its own vector env has forgotten the days that raised).  The workers ignore
+Ctrl-C: the caller's ``KeyboardInterrupt`` ends them through :meth:`close`, which also ends a worker that
+does not answer within ``CLOSE_TIMEOUT_S``.
+"""
+
+from __future__ import annotations
+
+import multiprocessing as mp
+import signal
+import traceback
+
+import numpy as np
+from gymnasium.vector import AutoresetMode, VectorEnv
+
+#: Seconds :meth:`AlignTimingProcessVectorEnv.close` waits for a worker to end before it kills it.
+CLOSE_TIMEOUT_S = 10.0
+
+
+def _context():
+    methods = mp.get_all_start_methods()
+    return mp.get_context("forkserver" if "forkserver" in methods else "spawn")
+
+
+def _worker(conn, num_envs: int, nthread: int, max_episode_steps, kwargs: dict) -> None:
+    """A worker process: one in-process vector env of ``num_envs`` sub-environments, driven by ``conn``."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller decides when a worker ends
+    from .align_timing_vector import AlignTimingVectorEnv
+
+    try:
+        env = AlignTimingVectorEnv(num_envs=num_envs, nthread=nthread, max_episode_steps=max_episode_steps, **kwargs)
+    except BaseException as e:  # noqa: BLE001 - reported to the caller, which raises it
+        conn.send(("error", _portable(e)))
+        return
+    conn.send(("ok", (env.single_observation_space, env.single_action_space, dict(env.metadata))))
+    while True:
+        try:
+            cmd, arg = conn.recv()
+        except EOFError:  # the caller is gone
+            break
+        if cmd == "close":
+            env.close()
+            conn.send(("ok", None))
+            break
+        try:
+            out = env.reset(**arg) if cmd == "reset" else env.step(arg)
+        except BaseException as e:  # noqa: BLE001 - reported to the caller, which raises it
+            conn.send(("error", _portable(e)))
+            continue
+        conn.send(("ok", out))
+    conn.close()
+
+
+def _portable(e: BaseException) -> BaseException:
+    """``e`` itself if it survives pickling, else a RuntimeError with its text and traceback."""
+    import pickle
+
+    try:
+        pickle.loads(pickle.dumps(e))
+        return e
+    except Exception:  # noqa: BLE001 - any failure to pickle
+        tb = "".join(traceback.format_exception(type(e), e, e.__traceback__))
+        return RuntimeError(f"{type(e).__name__} in a worker: {e}\n{tb}")
+
+
+def _merge_into(out: dict, infos: dict, start: int, num_envs: int) -> None:
+    """Put a worker's vector infos (its sub-environments ``start, start + 1, ...``) into ``out``, the
+    infos of the whole vector env: each value array and its ``_key`` mask at those rows.  The dtype of a
+    key's array is that of the first worker that has it, as the ``sync`` vector env takes it from the
+    first sub-environment that has it (the worker's own array took it the same way)."""
+    for key, value in infos.items():
+        if key.startswith("_") and key[1:] in infos:
+            continue  # a mask, taken with its key
+        mask = np.asarray(infos.get(f"_{key}", np.ones(len(value), dtype=bool)))
+        rows = slice(start, start + mask.shape[0])
+        if isinstance(value, dict):
+            sub = out.get(key, {})
+            _merge_into(sub, value, start, num_envs)
+            out[key] = sub
+        else:
+            if key not in out:
+                shape, dtype = (num_envs, *value.shape[1:]), value.dtype
+                out[key] = np.full(shape, None, dtype=object) if dtype.kind == "O" else np.zeros(shape, dtype=dtype)
+            out[key][rows][mask] = value[mask]
+        out.setdefault(f"_{key}", np.zeros(num_envs, dtype=np.bool_))[rows] |= mask
+
+
+class AlignTimingProcessVectorEnv(VectorEnv):
+    """``num_envs`` AlignTiming environments in ``workers`` processes (see the module docstring).
+
+    Parameters
+    ----------
+    num_envs : int
+        Number of sub-environments (at least ``workers``).
+    workers : int
+        Worker processes; sub-environments are shared among them as evenly as they go, the first workers
+        taking one more where they do not divide.
+    nthread : int, optional
+        MuJoCo rollout threads per worker (default 1: the processes are the parallelism).
+    max_episode_steps : int, optional
+        The ``TimeLimit`` of each sub-environment (default: the environment's own step limit).
+    **kwargs
+        :class:`~ins_testbed.envs.align_timing.AlignTimingEnv`'s arguments (``render_mode`` must be None);
+        they are sent to the workers, so they must pickle.
+    """
+
+    def __init__(
+        self,
+        num_envs: int = 1,
+        workers: int = 2,
+        nthread: int | None = None,
+        max_episode_steps: int | None = None,
+        **kwargs,
+    ):
+        for name, value, least in (("num_envs", num_envs, 1), ("workers", workers, 1)):
+            if isinstance(value, bool) or not isinstance(value, int) or value < least:
+                raise ValueError(f"{name} {value!r} must be a whole number >= {least}")
+        if workers > num_envs:
+            raise ValueError(f"workers {workers} must be at most num_envs {num_envs}: each needs an environment")
+        if nthread is not None and (isinstance(nthread, bool) or not isinstance(nthread, int) or nthread < 0):
+            raise ValueError(f"nthread {nthread!r} must be a whole number >= 0")
+        if kwargs.get("render_mode") is not None:
+            raise ValueError("the vector environment does not render: leave render_mode None")
+        self.num_envs = num_envs
+        base, extra = divmod(num_envs, workers)
+        self.sizes = [base + (w < extra) for w in range(workers)]
+        self.starts = [sum(self.sizes[:w]) for w in range(workers)]
+        self._procs, self._conns = [], []
+        self.closed = False
+        ctx = _context()
+        try:
+            for n in self.sizes:
+                mine, theirs = ctx.Pipe()
+                proc = ctx.Process(
+                    target=_worker,
+                    args=(theirs, n, 1 if nthread is None else nthread, max_episode_steps, kwargs),
+                    daemon=True,
+                    name="ins-testbed-env-worker",
+                )
+                proc.start()
+                theirs.close()
+                self._procs.append(proc)
+                self._conns.append(mine)
+            spaces = self._gather()
+        except BaseException:
+            self.close()
+            raise
+        obs_space, act_space, metadata = spaces[0]
+        self.single_observation_space, self.single_action_space = obs_space, act_space
+        from gymnasium.vector.utils import batch_space
+
+        self.observation_space = batch_space(obs_space, num_envs)
+        self.action_space = batch_space(act_space, num_envs)
+        self.metadata = {**metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
+        self.render_mode = None
+
+    # ------------------------------------------------------------------ the protocol
+    def _gather(self) -> list:
+        """Every worker's answer, in order; the first error raised once all have answered."""
+        answers, error = [], None
+        for conn in self._conns:
+            try:
+                status, value = conn.recv()
+            except EOFError:
+                status, value = "error", RuntimeError("an environment worker process ended unexpectedly")
+            if status == "error" and error is None:
+                error = value
+            answers.append(value)
+        if error is not None:
+            raise error
+        return answers
+
+    def _check_open(self) -> None:
+        if self.closed:
+            raise RuntimeError("the vector environment is closed")
+
+    def reset(self, *, seed=None, options=None):
+        """Reset every sub-environment (``seed``: None, an int, giving ``seed + i`` to sub-environment i,
+        or one seed per sub-environment)."""
+        self._check_open()
+        if seed is None:
+            seeds = [None] * self.num_envs
+        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+            seeds = [int(seed) + i for i in range(self.num_envs)]
+        else:
+            seeds = list(seed)
+            if len(seeds) != self.num_envs:
+                raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
+        for conn, s, n in zip(self._conns, self.starts, self.sizes):
+            part = seeds[s : s + n]
+            conn.send(("reset", {"seed": None if all(x is None for x in part) else part, "options": options}))
+        parts = self._gather()
+        obs = np.concatenate([o for o, _ in parts])
+        return obs, self._merge([i for _, i in parts])
+
+    def step(self, actions):
+        self._check_open()
+        actions = np.asarray(actions)
+        if actions.shape[:1] != (self.num_envs,):
+            raise ValueError(f"actions of shape {actions.shape}: one action per environment, {self.num_envs}")
+        for conn, s, n in zip(self._conns, self.starts, self.sizes):
+            conn.send(("step", actions[s : s + n]))
+        parts = self._gather()
+        obs, rew, term, trunc = (np.concatenate([p[k] for p in parts]) for k in range(4))
+        return obs, rew, term, trunc, self._merge([p[4] for p in parts])
+
+    def _merge(self, infos: list[dict]) -> dict:
+        """The infos of the whole vector env, as ``sync`` builds them (the same keys, dtypes and masks)."""
+        merged: dict = {}
+        for info, s in zip(infos, self.starts):
+            _merge_into(merged, info, s, self.num_envs)
+        return merged
+
+    def close_extras(self, **kwargs) -> None:
+        """End the workers: ask each to close, then kill any still running after ``CLOSE_TIMEOUT_S``."""
+        for conn in self._conns:
+            try:
+                conn.send(("close", None))
+            except (BrokenPipeError, OSError):
+                pass
+        for conn in self._conns:
+            try:
+                if conn.poll(CLOSE_TIMEOUT_S):
+                    conn.recv()
+            except (EOFError, OSError):
+                pass
+            conn.close()
+        for proc in self._procs:
+            proc.join(timeout=CLOSE_TIMEOUT_S)
+            if proc.is_alive():
+                proc.kill()
+                proc.join()
+        self._procs, self._conns = [], []
+
+    def __del__(self):
+        if not getattr(self, "closed", True):
+            try:
+                self.close()
+            except Exception:  # noqa: BLE001 - at interpreter exit
+                pass

@@ -1,0 +1,125 @@
+"""The vector AlignTiming env across worker processes: the sync vector env's trajectories, to the last bit,
+with autoreset; errors raised in the caller; the workers ended by close()."""
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import ins_testbed
+from ins_testbed.envs.align_timing_processes import AlignTimingProcessVectorEnv
+from ins_testbed.envs.align_timing_vector import AlignTimingVectorEnv, make_vector
+
+ins_testbed.register_envs()
+SHORT = {"max_time_s": 4.0, "settle_s": 1.0}  # 8 steps an episode
+
+
+def _same(a: dict, b: dict, where: str) -> None:
+    """Two vector infos alike: the same keys, and per key the same dtype and values."""
+    assert list(a) == list(b), where
+    for k in a:
+        if isinstance(a[k], dict):
+            _same(a[k], b[k], f"{where} {k}")
+            continue
+        assert a[k].dtype == b[k].dtype, (where, k)
+        np.testing.assert_array_equal(a[k], b[k], err_msg=f"{where}: info {k}")
+
+
+def test_workers_equal_the_sync_vector_env_over_autoresets():
+    """Five sub-environments in two workers (3 + 2) step as gymnasium's sync vector env does, seed for seed:
+    observations, rewards, flags and every info with its dtype and mask, over about three episodes each,
+    some finished early, some truncated; a reset with a list of seeds too."""
+    n = 5
+    vec = gym.make_vec(
+        "InsTestbed/AlignTimingVec-busy-v1", num_envs=n, vectorization_mode="vector_entry_point", workers=2, **SHORT
+    )
+    sync = gym.make_vec("InsTestbed/AlignTiming-busy-v1", num_envs=n, vectorization_mode="sync", **SHORT)
+    try:
+        assert isinstance(vec, AlignTimingProcessVectorEnv) and vec.sizes == [3, 2] and vec.starts == [0, 3]
+        assert vec.observation_space == sync.observation_space and vec.action_space == sync.action_space
+        assert vec.metadata["autoreset_mode"] == sync.metadata["autoreset_mode"]
+        a, b = vec.reset(seed=7), sync.reset(seed=7)
+        np.testing.assert_array_equal(a[0], b[0])
+        _same(a[1], b[1], "reset")
+        rng = np.random.default_rng(3)
+        ends = 0
+        for t in range(30):
+            actions = rng.choice(3, size=n, p=[0.3, 0.62, 0.08])
+            sa, sb = vec.step(actions), sync.step(actions)
+            for name, x, y in zip(("obs", "reward", "terminated", "truncated"), sa[:4], sb[:4]):
+                assert x.dtype == y.dtype, (t, name)
+                np.testing.assert_array_equal(x, y, err_msg=f"step {t}: {name}")
+            _same(sa[4], sb[4], f"step {t}")
+            ends += int(np.sum(sa[2] | sa[3]))
+        assert ends >= 2 * n  # autoreset happened, several times per env
+        seeds = [11, 3, 11, 40, 2]
+        a, b = vec.reset(seed=seeds), sync.reset(seed=seeds)
+        np.testing.assert_array_equal(a[0], b[0])
+        _same(a[1], b[1], "reset with seeds")
+    finally:
+        vec.close()
+        sync.close()
+
+
+def test_a_worker_error_is_raised_in_the_caller_and_close_ends_the_workers():
+    vec = make_vector(num_envs=2, workers=2, disturbances="busy", **SHORT)
+    procs = list(vec._procs)
+    try:
+        vec.reset(seed=1)
+        with pytest.raises(ValueError, match=r"action .*7.* is not one of"):
+            vec.step(np.array([1, 7]))
+        obs, _ = vec.reset(seed=1)  # the workers went on
+        assert obs.shape == (2, *vec.single_observation_space.shape)
+        with pytest.raises(ValueError, match="one action per environment"):
+            vec.step(np.ones(3, dtype=int))
+    finally:
+        vec.close()
+    assert vec.closed and all(not p.is_alive() for p in procs)
+    with pytest.raises(RuntimeError, match="closed"):
+        vec.reset(seed=1)
+    vec.close()  # a second close does nothing
+
+
+def test_workers_arguments_are_checked():
+    assert isinstance(make_vector(num_envs=1, **SHORT), AlignTimingVectorEnv)  # workers = 0: in this process
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match="workers"):
+            make_vector(num_envs=2, workers=bad)
+    with pytest.raises(ValueError, match="workers 3 must be at most num_envs 2"):
+        AlignTimingProcessVectorEnv(num_envs=2, workers=3)
+    with pytest.raises(ValueError, match="nthread"):
+        AlignTimingProcessVectorEnv(num_envs=2, workers=1, nthread=-1)
+    with pytest.raises(ValueError, match="render"):
+        AlignTimingProcessVectorEnv(num_envs=2, workers=1, render_mode="rgb_array")
+
+
+def test_a_worker_that_cannot_build_its_env_is_an_error_in_the_caller():
+    with pytest.raises(ValueError, match="disturbances"):
+        AlignTimingProcessVectorEnv(num_envs=2, workers=2, disturbances="no-such-level", **SHORT)
+
+
+def test_worker_infos_merge_as_the_sync_vector_env_builds_them():
+    """Infos of sub-environments 0-2 and 3-4 built by two vector envs and merged equal those of one vector env
+    of five: keys and their order, masks, dtypes (numbers, arrays, objects) and nested dicts."""
+    from gymnasium.vector import VectorEnv
+
+    from ins_testbed.envs.align_timing_processes import _merge_into
+
+    def vector_infos(infos):
+        v = object.__new__(VectorEnv)
+        v.num_envs = len(infos)
+        out = {}
+        for i, info in enumerate(infos):
+            out = v._add_info(out, info, i)
+        return out
+
+    infos = [
+        {"a": 1, "s": "x"},
+        {"b": np.array([1.0, 2.0]), "flag": np.bool_(True)},
+        {"a": 2, "d": {"e": 3.0}},
+        {"s": "y", "flag": False},
+        {"a": 5, "d": {"e": 1.5, "f": True}},
+    ]
+    merged = {}
+    _merge_into(merged, vector_infos(infos[:3]), 0, 5)
+    _merge_into(merged, vector_infos(infos[3:]), 3, 5)
+    _same(merged, vector_infos(infos), "merged")
