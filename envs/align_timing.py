@@ -221,6 +221,10 @@ class AlignTimingEnv(gym.Env):
     """
 
     metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 2}
+    #: Whether an episode rolls its next block of simulation out while the agent steps through this one
+    #: (:class:`~ins_testbed.envs.align_timing_episode.Episode`'s ``ahead``; never with a ``render_mode``).
+    #: The vector env turns it off in its sub-environments, whose blocks it simulates as batches.
+    _roll_ahead = True
 
     def __init__(
         self,
@@ -399,6 +403,9 @@ class AlignTimingEnv(gym.Env):
 
     def close(self):
         self._close_recording()
+        for ep in [self._episode, *self._days.values()]:
+            if ep is not None:
+                ep.wait()  # no rollout left running behind a closed env
         self._days.clear()  # the kept days' simulations (about 8 MB each)
         self._episode, self._started = None, False
         if self._renderer is not None:
@@ -453,7 +460,7 @@ class AlignTimingEnv(gym.Env):
     def _new_episode(self, key, site, run_seed, sc) -> Episode:
         sim = self._new_simulation(site, run_seed, sc)
         recorder = self._start_recording(sim) if self.render_mode == "rerun" else None
-        return Episode(key, sim, self, recorder)
+        return Episode(key, sim, self, recorder, ahead=self._roll_ahead and self.render_mode is None)
 
     def _new_simulation(self, site, run_seed, sc) -> Simulation:
         exp = Experiment(

@@ -11,6 +11,7 @@ reductions along the stretch axis; every number is the one the stretch computed 
 
 from __future__ import annotations
 
+import concurrent.futures
 import functools
 import math
 from dataclasses import dataclass
@@ -21,6 +22,7 @@ import numpy as np
 from ins_testbed import align
 from ins_testbed.models import earth, frames
 
+from . import pipeline
 from .experiment import Simulation, detector_sigmas
 from .sim import ImuRecord
 
@@ -66,8 +68,13 @@ class Episode:
     already simulated and simulates on only past them.
     """
 
-    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None):
+    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None, ahead: bool = False):
         self.key, self.sim, self.vehicle = key, sim, sim.vehicle
+        #: Whether the next block rolls out while this one's features are computed and the agent steps
+        #: through it (:class:`ins_testbed.envs.pipeline.Ahead`): the single env's; not where something else
+        #: drives the vehicle (the vector env's batches) or reads its data between steps (a renderer).
+        self.ahead = bool(ahead)
+        self._pending: pipeline.Ahead | None = None
         self.recorder = recorder
         v = sim.vehicle
         self.k = int(round(env.decision_s / v.dt_out))
@@ -106,17 +113,39 @@ class Episode:
 
     def stretch(self, i: int) -> Stretch:
         while len(self.stretches) <= i:
-            self.add_block(list(self.vehicle.stream(self.block_s())))
+            if not self.ahead:
+                self.add_block(list(self.vehicle.stream(self.block_s())))
+                continue
+            # the block begun ahead (or this one, begun now), and the next one begun before this one's IMU
+            # output, truth and features are computed, so that MuJoCo rolls it out meanwhile
+            block = self._pending or pipeline.Ahead(self.vehicle, self._block_outputs(len(self.stretches)))
+            self._pending = None
+            block.wait()
+            after = len(self.stretches) + block.n_out // self.k
+            self.add_block(block.records(then=lambda after=after: self._begin_ahead(after)))
         return self.stretches[i]
+
+    def _begin_ahead(self, done: int) -> None:
+        """Begin the block after the first ``done`` stretches, if the episode has one."""
+        if done < self.max_stretches:
+            self._pending = pipeline.Ahead(self.vehicle, self._block_outputs(done))
+
+    def wait(self) -> None:
+        """Wait for a block rolling out ahead, if any (it stays pending; errors are raised when it is used)."""
+        if self._pending is not None:
+            concurrent.futures.wait([self._pending.future])
 
     def needs_block(self, i: int) -> bool:
         """Whether stretch ``i`` is not simulated yet (the vector env simulates the block ahead)."""
         return len(self.stretches) <= i < self.max_stretches
 
+    def _block_outputs(self, done: int) -> int:
+        """IMU output intervals of the block after the first ``done`` stretches."""
+        return min(self.block, self.max_stretches - done) * self.k
+
     def block_s(self) -> float:
         """Simulated seconds of the next block of stretches, s."""
-        n = min(self.block, self.max_stretches - len(self.stretches))
-        return n * self.k * self.vehicle.dt_out
+        return self._block_outputs(len(self.stretches)) * self.vehicle.dt_out
 
     def add_block(self, parts: list) -> None:
         """The stretches of a block simulated by :meth:`block_s` (its chunks, in time order)."""

@@ -59,6 +59,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
 
         def make():
             env = AlignTimingEnv(**kwargs)
+            env._roll_ahead = False  # its blocks are simulated here, in batches
             return ScoreOnTruncation(TimeLimit(OrderEnforcing(env), max_episode_steps or env.max_steps))
 
         super().__init__([make for _ in range(num_envs)], autoreset_mode=AutoresetMode.NEXT_STEP)

@@ -10,11 +10,19 @@ its own parts in the same order and on the same data as if it ran alone, so its 
 to the last bit, alone or in a batch of any size, whatever ``nthread``.
 
 ``nthread = 0`` rolls out on the calling thread (no overlap).
+
+:class:`Ahead` goes one step further for a caller that has work of its own between chunks (the
+AlignTiming environment's features, rewards and observations): it starts a vehicle's next chunk and
+returns at once, so that MuJoCo rolls out while the caller goes on; the caller must not touch that
+vehicle (its model, data or IMU) until it has waited for it.  Only MuJoCo's part runs on the worker
+thread: a second thread running Python or numpy beside the caller's would mostly wait for the GIL (a
+chunk's ``_begin``, 2.6 ms alone, took 117 ms on a worker thread beside a caller busy in Python).
 """
 
 from __future__ import annotations
 
 import os
+import sys
 import threading
 from collections.abc import Iterator, Sequence
 from concurrent.futures import ThreadPoolExecutor
@@ -44,11 +52,19 @@ def _warning(msg: str) -> None:
     target = getattr(_tls, "target", None)
     if target is not None:
         target.append(msg)
+        return
+    # another thread's MuJoCo (the caller's own, while an :class:`Ahead` rolls out): as without us
+    previous = getattr(catching_warnings, "_previous", None)
+    if previous is not None:
+        previous(msg)
+    else:
+        sys.stderr.write(f"MuJoCo warning: {msg}\n")
 
 
 class catching_warnings:
-    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`
-    (dropped on a thread that named none), not to the terminal (nor MUJOCO_LOG.TXT).  The handler is
+    """Within the block, MuJoCo's warning text goes to the list each thread named with :func:`catch_into`,
+    not to the terminal (nor MUJOCO_LOG.TXT); on a thread that named none it goes to the handler that was
+    set before (standard error where that was MuJoCo's own).  The handler is
     process-wide: the previous one is put back when the last of nested blocks (on any thread) ends."""
 
     _depth = 0
@@ -143,3 +159,46 @@ class _Done:
 def _inline(fn, *args):
     fn(*args)
     return _Done()
+
+
+class Ahead:
+    """A vehicle's next ``n_out`` output intervals, begun: their first chunk rolling out on the pool's
+    worker thread (``nthread = 1``) while the caller goes on.
+
+    The chunking, and so every number, is that of ``vehicle.stream`` over the same intervals.  Until
+    :meth:`records` the caller must not touch the vehicle; MuJoCo's warnings of the chunk are caught as
+    :func:`rounds` catches them.
+    """
+
+    def __init__(self, vehicle, n_out: int):
+        self.vehicle, self.n_out = vehicle, int(n_out)
+        self.job = vehicle._begin(vehicle._next_outputs(self.n_out))
+        self.future = pool(1).submit(_roll_catching, vehicle, self.job)
+
+    def wait(self) -> None:
+        """Wait for the rollout (raises :class:`~ins_testbed.envs.sim.SimulationUnstable` if MuJoCo went
+        unstable in it)."""
+        self.future.result()
+        self.vehicle._end(self.job)
+
+    def records(self, then=None) -> list:
+        """The intervals' chunks (:class:`~ins_testbed.envs.sim.ImuRecord`, in time order), after
+        :meth:`wait`.  ``then``, if given, is called once the vehicle is at the end of the intervals and
+        before the first chunk's IMU output and truth are computed (the caller may begin the next
+        :class:`Ahead` there, so that its rollout runs under that work)."""
+        v, left = self.vehicle, self.n_out - self.job.n_out
+        if left == 0:
+            if then is not None:
+                then()
+            return [v._finish(self.job)]
+        # a model change within the intervals (a disturbance's mass change) cut them into more chunks
+        first = v._finish(self.job)
+        rest = [rec for (rec,) in rounds([v], [left], nthread=1)]
+        if then is not None:
+            then()
+        return [first, *rest]
+
+
+def _roll_catching(vehicle, job) -> None:
+    with catching_warnings():
+        vehicle._roll(job)

@@ -208,6 +208,58 @@ def test_a_day_whose_simulation_raised_is_not_kept(monkeypatch):
     assert _episode(env, 7, lambda o, i: COLLECT)[2] == _episode(fresh, 7, lambda o, i: COLLECT)[2]
 
 
+def test_the_next_block_rolls_out_ahead_in_the_single_env_only_to_the_same_numbers():
+    """The single env begins the next block before it computes this one's features (MuJoCo rolls it out
+    while the agent steps): the episodes are those of an env that does not, to the bit; a rendered env and
+    the vector env's sub-environments do not look ahead."""
+    import gymnasium as gym
+
+    ahead = AlignTimingEnv(**SHORT)
+    plain = AlignTimingEnv(**SHORT)
+    plain._roll_ahead = False
+    ahead.reset(seed=5)
+    ahead.step(COLLECT)
+    assert ahead._episode.ahead and ahead._episode._pending is not None
+    for seed in (5, 6):
+        a, b = _episode(ahead, seed, lambda o, i: COLLECT), _episode(plain, seed, lambda o, i: COLLECT)
+        assert a[1] == b[1] and a[2] == b[2]
+    ahead.close()
+    assert ahead._episode is None
+    rendered = AlignTimingEnv(**SHORT, render_mode="rgb_array")
+    rendered.reset(seed=5)
+    rendered.step(COLLECT)
+    assert not rendered._episode.ahead and rendered._episode._pending is None
+    rendered.close()
+    vec = gym.make_vec("InsTestbed/AlignTimingVec-v1", num_envs=2, vectorization_mode="vector_entry_point", **SHORT)
+    vec.reset(seed=5)
+    vec.step(np.ones(2, dtype=int))
+    assert all(not e.unwrapped._roll_ahead and not e.unwrapped._episode.ahead for e in vec.envs)
+    vec.close()
+
+
+def test_an_unstable_block_rolled_out_ahead_raises_at_the_step_that_needs_it(monkeypatch):
+    """MuJoCo going unstable in a block rolled out ahead raises when the agent reaches that block (not
+    earlier), and the day is forgotten as any simulation that raised."""
+    from ins_testbed.envs.sim import ParkedVehicle, SimulationUnstable
+
+    env = AlignTimingEnv(**SHORT, keep_days=2)
+    env.reset(seed=7)  # the first block (stretches 0-3) in hand, the second (4-5) rolling out
+    real = ParkedVehicle._end
+
+    def unstable(self, job):
+        raise SimulationUnstable("MuJoCo: the simulation went unstable (test)")
+
+    monkeypatch.setattr(ParkedVehicle, "_end", unstable)
+    for _ in range(3):
+        env.step(COLLECT)  # stretches 1-3: the first block's, whose rollout has ended
+    with pytest.raises(SimulationUnstable, match="test"):
+        env.step(COLLECT)
+    assert not env._days and env._episode is None
+    monkeypatch.setattr(ParkedVehicle, "_end", real)
+    with pytest.raises(RuntimeError, match="call reset"):
+        env.step(COLLECT)
+
+
 def test_truth_is_only_in_info_under_truth_keys():
     env = AlignTimingEnv(**SHORT)
     obs, info = env.reset(seed=1)
