@@ -8,6 +8,8 @@ step, so settling after a reset is not counted):
 * one environment (``gym.make``): steps/s, simulated s per wall s and the ratio to the bare loop
   (target >= 0.7), and the CPU ms per step of the calling thread alone (the environment's Python and
   numpy work; MuJoCo's rollouts run on a worker thread) beside the bare loop's CPU ms per step;
+* the single env's look-ahead (its next block of simulation rolling out while the agent steps through
+  this one): steps/s with it over steps/s without, paired per trial on the same day;
 * one environment keeping 4 days (``keep_days=4``, ``rl train --days``): steps/s simulating whole days and
   replaying them, and the resident memory per day kept;
 * a guide to what the machine's cores give together: bare MuJoCo in one process per core over one wall
@@ -125,11 +127,13 @@ def parallel_guide(timestep: float, repeat: int, wall_s: float = 3.0) -> list[fl
     ]
 
 
-def single_rate(steps: int, seed: int) -> tuple[float, float, float]:
+def single_rate(steps: int, seed: int, ahead: bool = True) -> tuple[float, float, float]:
     """Steps per wall s and per CPU s of one environment over ``steps`` steps from a reset (resets included),
     and the CPU ms per step of the calling thread alone (the work outside MuJoCo's rollouts, which run on a
-    worker thread), steps only."""
+    worker thread), steps only.  ``ahead=False``: without the look-ahead (each block rolled out when the
+    agent reaches it, as before it)."""
     env = gym.make(ENV)
+    env.unwrapped._roll_ahead = ahead
     t = _clock()
     env.reset(seed=seed)
     main = 0.0
@@ -224,6 +228,12 @@ def main(argv=None) -> int:
     bare_ms = 1e3 * dec / b_cpu
     print(f"  calling thread (outside MuJoCo): {s_main:.2f} CPU ms per step; bare MuJoCo {bare_ms:.2f} CPU ms per step")
     print("  (target >= 0.7)")
+    gain = [single_rate(a.steps, 500 + r)[0] / single_rate(a.steps, 500 + r, ahead=False)[0] for r in range(a.repeat)]
+    spread = f" +- {np.std(gain, ddof=1) / np.sqrt(len(gain)):.2f}" if len(gain) > 1 else ""
+    print(
+        f"  the look-ahead (next block rolling out while the agent steps), paired against none: "
+        f"{np.mean(gain):.2f}{spread} x steps/s ({', '.join(f'{g:.2f}' for g in gain)})"
+    )
     fresh, replayed, mb = kept_days(4, 300)
     print(
         f"  keep_days=4, 4 whole days then again: {fresh:.1f} steps/s simulated, {replayed:.1f} replayed "
