@@ -228,7 +228,11 @@ def main(argv=None) -> int:
     bare_ms = 1e3 * dec / b_cpu
     print(f"  calling thread (outside MuJoCo): {s_main:.2f} CPU ms per step; bare MuJoCo {bare_ms:.2f} CPU ms per step")
     print("  (target >= 0.7)")
-    gain = [single_rate(a.steps, 500 + r)[0] / single_rate(a.steps, 500 + r, ahead=False)[0] for r in range(a.repeat)]
+    gain = []
+    for r in range(a.repeat):  # paired on one day, the order alternated so that drift cancels
+        order = (True, False) if r % 2 == 0 else (False, True)
+        rates = {ahead: single_rate(a.steps, 500 + r, ahead=ahead)[0] for ahead in order}
+        gain.append(rates[True] / rates[False])
     spread = f" +- {np.std(gain, ddof=1) / np.sqrt(len(gain)):.2f}" if len(gain) > 1 else ""
     print(
         f"  the look-ahead (next block rolling out while the agent steps), paired against none: "

@@ -437,7 +437,7 @@ class AlignTimingEnv(gym.Env):
                 ep = self._new_episode(key, site, run_seed, sc)
         self._days[key] = ep  # the newest
         while len(self._days) > self.keep_days:
-            self._days.popitem(last=False)
+            self._days.popitem(last=False)[1].wait()  # its block rolling out ahead, if any, ended first
         return ep
 
     def _simulated_stretch(self, i: int):
@@ -455,6 +455,7 @@ class AlignTimingEnv(gym.Env):
         not kept, not replayed; ``step()`` is refused until reset."""
         if self._episode is not None:
             self._days.pop(self._episode.key, None)
+            self._episode.wait()  # a block it began rolling out ahead: ended before the day is let go
         self._episode, self._started = None, False
 
     def _new_episode(self, key, site, run_seed, sc) -> Episode:

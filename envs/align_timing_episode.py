@@ -119,8 +119,9 @@ class Episode:
             # the block begun ahead (or this one, begun now), and the next one begun before this one's IMU
             # output, truth and features are computed, so that MuJoCo rolls it out meanwhile
             block = self._pending or pipeline.Ahead(self.vehicle, self._block_outputs(len(self.stretches)))
-            self._pending = None
+            self._pending = block  # until it has ended: what :meth:`wait` waits for if this raises
             block.wait()
+            self._pending = None
             after = len(self.stretches) + block.n_out // self.k
             self.add_block(block.records(then=lambda after=after: self._begin_ahead(after)))
         return self.stretches[i]

@@ -20,15 +20,20 @@ Worker ``w`` holds sub-environments ``start_w .. start_w + n_w - 1`` and is rese
 autoreset ``NEXT_STEP`` included, are those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")``
 for the same seeds, to the last bit (tests): observations, rewards and flags are concatenated in order, and
 each info array and its ``_key`` mask put together from the workers' parts, with the dtypes the sync
-vector env gives them.
+vector env gives them (where a key's values have one type in every sub-environment, as every key of
+``AlignTimingEnv``'s infos has).  ``reset(options={"reset_mask": m})`` resets the masked sub-environments
+only, as sync does.
 
 As with any vector env in processes, a script that makes one must guard its top level with
 ``if __name__ == "__main__":`` (the workers import the main module).
 
 An exception in a worker (an unstable simulation, a bad action) is raised in the caller as it was raised
-there; the worker goes on (its own vector env has forgotten the days that raised).  The workers ignore
-Ctrl-C: the caller's ``KeyboardInterrupt`` ends them through :meth:`close`, which also ends a worker that
-does not answer within ``CLOSE_TIMEOUT_S``.
+there, with the worker's traceback as a note; the worker goes on (its own vector env has forgotten the days
+that raised), but the other workers have stepped, so reset before stepping again (as after an error in any
+vector env).  The workers ignore Ctrl-C: the caller decides.  A call cut short in the caller (Ctrl-C while
+it waits) or a worker that died leaves answers unread in the pipes: from then on every call but
+:meth:`close` is refused, and ``close`` ends the workers without the protocol.  ``close`` ends a worker
+that does not answer within ``CLOSE_TIMEOUT_S`` too.
 """
 
 from __future__ import annotations
@@ -79,15 +84,17 @@ def _worker(conn, num_envs: int, nthread: int, max_episode_steps, kwargs: dict) 
 
 
 def _portable(e: BaseException) -> BaseException:
-    """``e`` itself if it survives pickling, else a RuntimeError with its text and traceback."""
+    """``e`` with the worker's traceback as a note, if it survives pickling; else a RuntimeError with its text
+    and traceback."""
     import pickle
 
+    tb = "".join(traceback.format_exception(type(e), e, e.__traceback__))
     try:
+        e.add_note(f"raised in an environment worker process:\n{tb}")
         pickle.loads(pickle.dumps(e))
         return e
     except Exception:  # noqa: BLE001 - any failure to pickle
-        tb = "".join(traceback.format_exception(type(e), e, e.__traceback__))
-        return RuntimeError(f"{type(e).__name__} in a worker: {e}\n{tb}")
+        return RuntimeError(f"{type(e).__name__} in an environment worker process: {e}\n{tb}")
 
 
 def _merge_into(out: dict, infos: dict, start: int, num_envs: int) -> None:
@@ -154,21 +161,25 @@ class AlignTimingProcessVectorEnv(VectorEnv):
         self.starts = [sum(self.sizes[:w]) for w in range(workers)]
         self._procs, self._conns = [], []
         self.closed = False
+        #: Why the pipes can no longer be trusted (a call cut short, a worker gone), or None.
+        self._broken: str | None = None
         ctx = _context()
         try:
             for n in self.sizes:
                 mine, theirs = ctx.Pipe()
-                proc = ctx.Process(
-                    target=_worker,
-                    args=(theirs, n, 1 if nthread is None else nthread, max_episode_steps, kwargs),
-                    daemon=True,
-                    name="ins-testbed-env-worker",
-                )
-                proc.start()
-                theirs.close()
-                self._procs.append(proc)
                 self._conns.append(mine)
-            spaces = self._gather()
+                try:
+                    proc = ctx.Process(
+                        target=_worker,
+                        args=(theirs, n, 1 if nthread is None else nthread, max_episode_steps, kwargs),
+                        daemon=True,
+                        name="ins-testbed-env-worker",
+                    )
+                    proc.start()
+                finally:
+                    theirs.close()
+                self._procs.append(proc)
+            spaces = self._exchange([None] * workers, expect=True)
         except BaseException:
             self.close()
             raise
@@ -177,22 +188,41 @@ class AlignTimingProcessVectorEnv(VectorEnv):
         from gymnasium.vector.utils import batch_space
 
         self.observation_space = batch_space(obs_space, num_envs)
+        self._obs = np.zeros((num_envs, *obs_space.shape), dtype=obs_space.dtype)  # the last observations
         self.action_space = batch_space(act_space, num_envs)
         self.metadata = {**metadata, "autoreset_mode": AutoresetMode.NEXT_STEP}
         self.render_mode = None
 
     # ------------------------------------------------------------------ the protocol
-    def _gather(self) -> list:
-        """Every worker's answer, in order; the first error raised once all have answered."""
-        answers, error = [], None
-        for conn in self._conns:
-            try:
-                status, value = conn.recv()
-            except EOFError:
-                status, value = "error", RuntimeError("an environment worker process ended unexpectedly")
-            if status == "error" and error is None:
-                error = value
-            answers.append(value)
+    def _exchange(self, messages: list, expect: bool = False) -> list:
+        """Send each worker its message (None: none) and gather the answers of those sent to (``expect``:
+        of every worker, sent to or not: their first message), in order; the first worker error is raised
+        once all have answered.  Anything else that stops the exchange midway marks the pipes broken."""
+        if self._broken is not None:
+            raise RuntimeError(f"the vector environment's workers are out of step ({self._broken}): close it")
+        try:
+            asked = []
+            for conn, msg in zip(self._conns, messages):
+                if msg is not None:
+                    try:
+                        conn.send(msg)
+                    except OSError as e:  # the pipe's other end is gone
+                        raise RuntimeError("an environment worker process ended unexpectedly") from e
+                if msg is not None or expect:
+                    asked.append(conn)
+            answers, error = [], None
+            for conn in asked:
+                try:
+                    status, value = conn.recv()
+                except EOFError:
+                    self._broken = "a worker process ended"
+                    status, value = "error", RuntimeError("an environment worker process ended unexpectedly")
+                if status == "error" and error is None:
+                    error = value
+                answers.append(value)
+        except BaseException as e:
+            self._broken = f"a call was cut short by {type(e).__name__}"
+            raise
         if error is not None:
             raise error
         return answers
@@ -203,7 +233,7 @@ class AlignTimingProcessVectorEnv(VectorEnv):
 
     def reset(self, *, seed=None, options=None):
         """Reset every sub-environment (``seed``: None, an int, giving ``seed + i`` to sub-environment i,
-        or one seed per sub-environment)."""
+        or one seed per sub-environment); ``options={"reset_mask": m}`` resets those where ``m`` is True."""
         self._check_open()
         if seed is None:
             seeds = [None] * self.num_envs
@@ -213,44 +243,68 @@ class AlignTimingProcessVectorEnv(VectorEnv):
             seeds = list(seed)
             if len(seeds) != self.num_envs:
                 raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
-        for conn, s, n in zip(self._conns, self.starts, self.sizes):
-            part = seeds[s : s + n]
-            conn.send(("reset", {"seed": None if all(x is None for x in part) else part, "options": options}))
-        parts = self._gather()
-        obs = np.concatenate([o for o, _ in parts])
-        return obs, self._merge([i for _, i in parts])
+        options = None if options is None else dict(options)
+        mask = None if options is None else options.pop("reset_mask", None)
+        if mask is not None:
+            if not (isinstance(mask, np.ndarray) and mask.dtype == np.bool_ and mask.shape == (self.num_envs,)):
+                raise ValueError(f"options['reset_mask'] must be a bool numpy array of shape ({self.num_envs},)")
+            if not mask.any():
+                raise ValueError("options['reset_mask'] must reset at least one environment")
+        messages = []
+        for s, n in zip(self.starts, self.sizes):
+            part, rows = seeds[s : s + n], slice(s, s + n)
+            opts = options if mask is None else {**(options or {}), "reset_mask": mask[rows]}
+            skip = mask is not None and not mask[rows].any()
+            seed_w = None if all(x is None for x in part) else part
+            messages.append(None if skip else ("reset", {"seed": seed_w, "options": opts}))
+        parts = self._exchange(messages)
+        if mask is None:
+            self._obs = np.concatenate([o for o, _ in parts])
+        else:
+            it = iter(parts)
+            for msg, s, n in zip(messages, self.starts, self.sizes):
+                if msg is not None:
+                    self._obs[s : s + n] = next(it)[0]
+        starts = [s for msg, s in zip(messages, self.starts) if msg is not None]
+        return self._obs.copy(), self._merge([i for _, i in parts], starts)
 
     def step(self, actions):
         self._check_open()
         actions = np.asarray(actions)
         if actions.shape[:1] != (self.num_envs,):
             raise ValueError(f"actions of shape {actions.shape}: one action per environment, {self.num_envs}")
-        for conn, s, n in zip(self._conns, self.starts, self.sizes):
-            conn.send(("step", actions[s : s + n]))
-        parts = self._gather()
+        parts = self._exchange([("step", actions[s : s + n]) for s, n in zip(self.starts, self.sizes)])
         obs, rew, term, trunc = (np.concatenate([p[k] for p in parts]) for k in range(4))
-        return obs, rew, term, trunc, self._merge([p[4] for p in parts])
+        self._obs = obs
+        return obs.copy(), rew, term, trunc, self._merge([p[4] for p in parts], self.starts)
 
-    def _merge(self, infos: list[dict]) -> dict:
-        """The infos of the whole vector env, as ``sync`` builds them (the same keys, dtypes and masks)."""
+    def _merge(self, infos: list[dict], starts: list[int]) -> dict:
+        """The infos of the whole vector env, as ``sync`` builds them (the same keys, dtypes and masks), from
+        those of the workers whose first sub-environments are at ``starts``."""
         merged: dict = {}
-        for info, s in zip(infos, self.starts):
+        for info, s in zip(infos, starts):
             _merge_into(merged, info, s, self.num_envs)
         return merged
 
     def close_extras(self, **kwargs) -> None:
-        """End the workers: ask each to close, then kill any still running after ``CLOSE_TIMEOUT_S``."""
+        """End the workers: ask each to close (or, if the pipes are out of step, terminate it), then kill any
+        still running after ``CLOSE_TIMEOUT_S``."""
+        if self._broken is None:
+            for conn in self._conns:
+                try:
+                    conn.send(("close", None))
+                except (BrokenPipeError, OSError):
+                    pass
+            for conn in self._conns:
+                try:
+                    if conn.poll(CLOSE_TIMEOUT_S):
+                        conn.recv()
+                except (EOFError, OSError):
+                    pass
+        else:
+            for proc in self._procs:
+                proc.terminate()
         for conn in self._conns:
-            try:
-                conn.send(("close", None))
-            except (BrokenPipeError, OSError):
-                pass
-        for conn in self._conns:
-            try:
-                if conn.poll(CLOSE_TIMEOUT_S):
-                    conn.recv()
-            except (EOFError, OSError):
-                pass
             conn.close()
         for proc in self._procs:
             proc.join(timeout=CLOSE_TIMEOUT_S)

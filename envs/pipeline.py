@@ -174,18 +174,22 @@ class Ahead:
         self.vehicle, self.n_out = vehicle, int(n_out)
         self.job = vehicle._begin(vehicle._next_outputs(self.n_out))
         self.future = pool(1).submit(_roll_catching, vehicle, self.job)
+        self._ended = False
 
     def wait(self) -> None:
         """Wait for the rollout (raises :class:`~ins_testbed.envs.sim.SimulationUnstable` if MuJoCo went
         unstable in it)."""
-        self.future.result()
-        self.vehicle._end(self.job)
+        if not self._ended:
+            self.future.result()
+            self._ended = True
+            self.vehicle._end(self.job)
 
     def records(self, then=None) -> list:
         """The intervals' chunks (:class:`~ins_testbed.envs.sim.ImuRecord`, in time order), after
         :meth:`wait`.  ``then``, if given, is called once the vehicle is at the end of the intervals and
         before the first chunk's IMU output and truth are computed (the caller may begin the next
         :class:`Ahead` there, so that its rollout runs under that work)."""
+        self.wait()
         v, left = self.vehicle, self.n_out - self.job.n_out
         if left == 0:
             if then is not None:
@@ -197,6 +201,21 @@ class Ahead:
         if then is not None:
             then()
         return [first, *rest]
+
+
+def _after_fork_in_child() -> None:
+    """A process forked while a rollout ran on a worker thread (an :class:`Ahead` between env steps) copies
+    the parent's catching state, not its threads: start the child clean (no lock held, MuJoCo's handler
+    as it was before)."""
+    global _lock
+    _lock = threading.Lock()
+    if catching_warnings._depth:
+        catching_warnings._depth = 0
+        mujoco.set_mju_user_warning(catching_warnings._previous)
+
+
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(after_in_child=_after_fork_in_child)
 
 
 def _roll_catching(vehicle, job) -> None:

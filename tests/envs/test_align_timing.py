@@ -220,10 +220,24 @@ def test_the_next_block_rolls_out_ahead_in_the_single_env_only_to_the_same_numbe
     ahead.reset(seed=5)
     ahead.step(COLLECT)
     assert ahead._episode.ahead and ahead._episode._pending is not None
-    for seed in (5, 6):
-        a, b = _episode(ahead, seed, lambda o, i: COLLECT), _episode(plain, seed, lambda o, i: COLLECT)
-        assert a[1] == b[1] and a[2] == b[2]
+
+    def played(env, seed):
+        obs, info = env.reset(seed=seed)
+        seen, done, rng = [(obs, info)], False, np.random.default_rng(seed)
+        while not done:
+            obs, r, term, trunc, info = env.step(int(rng.choice(3, p=[0.3, 0.65, 0.05])))
+            seen.append((obs, r, info))
+            done = term or trunc
+        return seen
+
+    for seed in (5, 6, 7):
+        a, b = played(ahead, seed), played(plain, seed)
+        assert len(a) == len(b)
+        for x, y in zip(a, b):
+            np.testing.assert_array_equal(x[0], y[0])
+            assert x[1:] == y[1:]
     ahead.close()
+    plain.close()
     assert ahead._episode is None
     rendered = AlignTimingEnv(**SHORT, render_mode="rgb_array")
     rendered.reset(seed=5)

@@ -61,26 +61,74 @@ def test_workers_equal_the_sync_vector_env_over_autoresets():
 
 
 def test_a_worker_error_is_raised_in_the_caller_and_close_ends_the_workers():
+    import os
+    import signal
+
     vec = make_vector(num_envs=2, workers=2, disturbances="busy", **SHORT)
     procs = list(vec._procs)
     try:
         vec.reset(seed=1)
-        with pytest.raises(ValueError, match=r"action .*7.* is not one of"):
+        with pytest.raises(ValueError, match=r"action .*7.* is not one of") as raised:
             vec.step(np.array([1, 7]))
+        assert any("raised in an environment worker process" in n for n in raised.value.__notes__)
+        os.kill(procs[0].pid, signal.SIGINT)  # Ctrl-C is the caller's to decide: the workers ignore it
         obs, _ = vec.reset(seed=1)  # the workers went on
         assert obs.shape == (2, *vec.single_observation_space.shape)
         with pytest.raises(ValueError, match="one action per environment"):
             vec.step(np.ones(3, dtype=int))
     finally:
         vec.close()
-    assert vec.closed and all(not p.is_alive() for p in procs)
+    assert vec.closed and [p.exitcode for p in procs] == [0, 0]  # each ended by the close protocol
     with pytest.raises(RuntimeError, match="closed"):
         vec.reset(seed=1)
     vec.close()  # a second close does nothing
 
 
+def test_a_worker_that_died_puts_the_env_out_of_step_and_close_still_ends_the_others():
+    vec = make_vector(num_envs=2, workers=2, disturbances="busy", **SHORT)
+    procs = list(vec._procs)
+    try:
+        vec.reset(seed=1)
+        procs[1].kill()
+        procs[1].join()
+        with pytest.raises(RuntimeError, match="ended unexpectedly"):
+            vec.step(np.ones(2, dtype=int))
+        with pytest.raises(RuntimeError, match="out of step"):  # answers may be unread: nothing more is trusted
+            vec.step(np.ones(2, dtype=int))
+    finally:
+        vec.close()
+    assert all(not p.is_alive() for p in procs)
+
+
+def test_reset_mask_resets_only_the_masked_environments_as_sync_does():
+    n = 3
+    kw = dict(num_envs=n, **SHORT)
+    vec = gym.make_vec("InsTestbed/AlignTimingVec-busy-v1", vectorization_mode="vector_entry_point", workers=2, **kw)
+    sync = gym.make_vec("InsTestbed/AlignTiming-busy-v1", vectorization_mode="sync", **kw)
+    try:
+        vec.reset(seed=3), sync.reset(seed=3)
+        for _ in range(3):
+            a, b = vec.step(np.ones(n, dtype=int)), sync.step(np.ones(n, dtype=int))
+        for mask in (np.array([False, True, False]), np.array([True, False, False])):
+            a = vec.reset(seed=[20, 21, 22], options={"reset_mask": mask})
+            b = sync.reset(seed=[20, 21, 22], options={"reset_mask": mask.copy()})
+            np.testing.assert_array_equal(a[0], b[0])
+            _same(a[1], b[1], f"reset mask {mask}")
+            a, b = vec.step(np.ones(n, dtype=int)), sync.step(np.ones(n, dtype=int))
+            for x, y in zip(a[:4], b[:4]):
+                np.testing.assert_array_equal(x, y)
+            _same(a[4], b[4], "step after a masked reset")
+        with pytest.raises(ValueError, match="reset_mask"):
+            vec.reset(options={"reset_mask": np.zeros(n, dtype=bool)})
+    finally:
+        vec.close()
+        sync.close()
+
+
 def test_workers_arguments_are_checked():
-    assert isinstance(make_vector(num_envs=1, **SHORT), AlignTimingVectorEnv)  # workers = 0: in this process
+    here = make_vector(num_envs=1, **SHORT)
+    assert isinstance(here, AlignTimingVectorEnv)  # workers = 0: in this process
+    here.close()
     for bad in (-1, 1.5, True):
         with pytest.raises(ValueError, match="workers"):
             make_vector(num_envs=2, workers=bad)

@@ -51,6 +51,15 @@ def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread, monkeypa
     assert isinstance(vec, AlignTimingVectorEnv) and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert vec.observation_space == sync.observation_space and vec.action_space == sync.action_space
     monkeypatch.setattr(ParkedVehicle, "stream", counted)
+    from ins_testbed.envs import pipeline
+
+    ahead = pipeline.Ahead.__init__
+
+    def counted_ahead(self, *args, **kwargs):  # the single env's look-ahead simulates alone too
+        alone[phase[0]] += 1
+        ahead(self, *args, **kwargs)
+
+    monkeypatch.setattr(pipeline.Ahead, "__init__", counted_ahead)
     a, b = both(lambda: vec.reset(seed=7), lambda: sync.reset(seed=7))
     np.testing.assert_array_equal(a[0], b[0])
     rng = np.random.default_rng(3)

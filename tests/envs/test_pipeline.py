@@ -93,3 +93,27 @@ def test_a_mujoco_warning_on_a_thread_that_catches_none_goes_to_the_handler_befo
     with pipeline.catching_warnings():
         pipeline._warning("to stderr")
     assert "MuJoCo warning: to stderr" in capsys.readouterr().err
+
+
+def test_an_unstable_chunk_rolled_out_ahead_raises_with_mujocos_time_and_the_handler_is_back(capfd):
+    """A slam beyond what the model takes, rolled out by an Ahead while the caller goes on: waiting for it raises
+    SimulationUnstable naming MuJoCo's own time of the warning (caught on the worker thread, nothing printed),
+    and MuJoCo's warning handler is the one from before."""
+    import re
+
+    import mujoco
+    import pytest
+
+    from ins_testbed.envs import pipeline
+    from ins_testbed.envs.disturbances import Slam
+    from ins_testbed.envs.sim import SimulationUnstable
+
+    before = mujoco.get_mju_user_warning()
+    v = ParkedVehicle(Site(), disturbances=[Slam(time_s=0.5, where="door_fl", impulse_n_s=1e9)])
+    block = pipeline.Ahead(v, 400)
+    with pytest.raises(SimulationUnstable) as exc:
+        block.wait()
+    m = re.search(r"at sim time ([0-9.]+) s", str(exc.value))
+    assert m and 0.5 <= float(m.group(1)) <= 2.0, str(exc.value)
+    assert mujoco.get_mju_user_warning() == before
+    assert capfd.readouterr() == ("", "")
