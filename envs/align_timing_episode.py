@@ -68,12 +68,14 @@ class Episode:
     already simulated and simulates on only past them.
     """
 
-    def __init__(self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None, ahead: bool = False):
+    def __init__(
+        self, key, sim: Simulation, env: AlignTimingEnv, recorder=None, settle=None, ahead: bool = False, nthread=1
+    ):
         self.key, self.sim, self.vehicle = key, sim, sim.vehicle
         #: Whether the next block rolls out while this one's features are computed and the agent steps
-        #: through it (:class:`ins_testbed.envs.pipeline.Ahead`): the single env's; not where something else
-        #: drives the vehicle (the vector env's batches) or reads its data between steps (a renderer).
-        self.ahead = bool(ahead)
+        #: through it (:class:`ins_testbed.envs.pipeline.Ahead`, on a pool of ``nthread`` threads): not where
+        #: something reads the vehicle's data between steps (a renderer).
+        self.ahead, self.nthread = bool(ahead), int(nthread)
         self._pending: pipeline.Ahead | None = None
         self.recorder = recorder
         v = sim.vehicle
@@ -113,23 +115,31 @@ class Episode:
 
     def stretch(self, i: int) -> Stretch:
         while len(self.stretches) <= i:
-            if not self.ahead:
+            if self._pending is None and not self.ahead:
                 self.add_block(list(self.vehicle.stream(self.block_s())))
-                continue
-            # the block begun ahead (or this one, begun now), and the next one begun before this one's IMU
-            # output, truth and features are computed, so that MuJoCo rolls it out meanwhile
-            block = self._pending or pipeline.Ahead(self.vehicle, self._block_outputs(len(self.stretches)))
-            self._pending = block  # until it has ended: what :meth:`wait` waits for if this raises
-            block.wait()
-            self._pending = None
-            after = len(self.stretches) + block.n_out // self.k
-            self.add_block(block.records(then=lambda after=after: self._begin_ahead(after)))
+            else:
+                self.add_block(self.next_block())
         return self.stretches[i]
 
-    def _begin_ahead(self, done: int) -> None:
-        """Begin the block after the first ``done`` stretches, if the episode has one."""
+    def next_block(self) -> list:
+        """The chunks of the next block (for :meth:`add_block`): the one begun ahead (or begun now), and, with
+        ``ahead``, the block after it begun before this one's IMU output and truth are computed, so that MuJoCo
+        rolls it out meanwhile (and while its features are computed and the agent steps through it)."""
+        block = self._pending or pipeline.Ahead(self.vehicle, self._block_outputs(len(self.stretches)), self.nthread)
+        self._pending = block  # until it has ended: what :meth:`wait` waits for if this raises
+        block.wait()
+        self._pending = None
+        after = len(self.stretches) + block.n_out // self.k
+        return block.records(then=(lambda: self.begin_ahead(after)) if self.ahead else None)
+
+    def begin_ahead(self, done: int) -> None:
+        """Begin the block after the first ``done`` stretches rolling out, if the episode has one."""
         if done < self.max_stretches:
-            self._pending = pipeline.Ahead(self.vehicle, self._block_outputs(done))
+            self._pending = pipeline.Ahead(self.vehicle, self._block_outputs(done), self.nthread)
+
+    def has_pending(self) -> bool:
+        """Whether the next block is rolling out (or has rolled out) ahead."""
+        return self._pending is not None
 
     def wait(self) -> None:
         """Wait for a block rolling out ahead, if any (it stays pending; errors are raised when it is used)."""

@@ -19,6 +19,12 @@ those of ``gym.make_vec(id, num_envs=N, vectorization_mode="sync")`` for the sam
 Resets are batched too: a new episode's draws are made ahead on a copy of the generator the reset will
 use, its settling and first block simulated with the others, and the episode left for the reset to find
 (as a reset with the same seed replays an episode).  Not batched: a first reset without a seed.
+
+Once a sub-environment's block is in hand, its next block begins rolling out on the ``nthread`` threads
+(:class:`ins_testbed.envs.pipeline.Ahead`, as the single env does), so MuJoCo works while the
+sub-environments step and the features are computed; when the sub-environment reaches it, the vector env
+collects it (the block after it begun at once) and computes its features with the others'.  With
+``nthread = 0`` nothing rolls out ahead.
 """
 
 from __future__ import annotations
@@ -90,16 +96,19 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         draws the reset makes (``AlignTimingEnv._draw_day``), and left in the environment, whose reset
         then finds it under its key and replays it instead of simulating (the replay of
         :class:`Episode`)."""
-        episodes, owners, durations = [], [], []
+        episodes, owners, durations, ahead = [], [], [], []
         if actions is not None:
             for i, env in enumerate(self.envs):
                 base = env.unwrapped
                 if i in resets or int(actions[i]) == FINISH or base._episode is None or base._done:
                     continue
                 if base._episode.needs_block(base._step + 1):
-                    episodes.append(base._episode)
                     owners.append(base)  # its episode in hand is the one advanced
-                    durations.append(base._episode.block_s())
+                    if base._episode.has_pending():
+                        ahead.append(base._episode)  # its block has been rolling out since the last one
+                    else:
+                        episodes.append(base._episode)
+                        durations.append(base._episode.block_s())
         fresh = []
         for i, seed in resets.items():
             base = self.envs[i].unwrapped
@@ -112,21 +121,31 @@ class AlignTimingVectorEnv(SyncVectorEnv):
             sim = base._new_simulation(site, run_seed, sc)
             fresh.append((base, key, sim))
         try:
+            # the blocks rolled out ahead first: the blocks after them begin rolling out on the pool's threads
+            # while the others are simulated and every block's features are computed
+            rolled = [ep.next_block() for ep in ahead]
             settles = self._batch(
                 [sim.vehicle for _, _, sim in fresh] + [ep.vehicle for ep in episodes],
                 [b.settle_s for b, _, _ in fresh] + durations,
             )
-            if episodes:
-                add_blocks(episodes, settles[len(fresh) :])
+            if episodes or ahead:
+                add_blocks(episodes + ahead, settles[len(fresh) :] + rolled)
+            for ep in episodes:
+                ep.begin_ahead(len(ep.stretches))
         except BaseException:
             # a batch that raised (unstable, interrupted) has advanced the running episodes' vehicles part
             # of a block: as in the single env, those days are forgotten and their envs must be reset
             for base in owners:
                 base._forget_episode()
             raise
-        new = [Episode(key, sim, base, None, settle=parts) for (base, key, sim), parts in zip(fresh, settles)]
+        new = [
+            Episode(key, sim, base, None, settle=parts, ahead=self.nthread > 0, nthread=self.nthread)
+            for (base, key, sim), parts in zip(fresh, settles)
+        ]
         if new:
             add_blocks(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new]))
+            for ep in new:
+                ep.begin_ahead(len(ep.stretches))
         for (base, _, _), ep in zip(fresh, new):
             base._episode = ep
 

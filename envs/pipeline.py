@@ -162,18 +162,18 @@ def _inline(fn, *args):
 
 
 class Ahead:
-    """A vehicle's next ``n_out`` output intervals, begun: their first chunk rolling out on the pool's
-    worker thread (``nthread = 1``) while the caller goes on.
+    """A vehicle's next ``n_out`` output intervals, begun: their first chunk rolling out on the pool of
+    ``nthread`` worker threads while the caller goes on (many vehicles' Aheads share the pool's threads).
 
     The chunking, and so every number, is that of ``vehicle.stream`` over the same intervals.  Until
     :meth:`records` the caller must not touch the vehicle; MuJoCo's warnings of the chunk are caught as
     :func:`rounds` catches them.
     """
 
-    def __init__(self, vehicle, n_out: int):
+    def __init__(self, vehicle, n_out: int, nthread: int = 1):
         self.vehicle, self.n_out = vehicle, int(n_out)
         self.job = vehicle._begin(vehicle._next_outputs(self.n_out))
-        self.future = pool(1).submit(_roll_catching, vehicle, self.job)
+        self.future = pool(max(1, int(nthread))).submit(_roll_catching, vehicle, self.job)
         self._ended = False
 
     def wait(self) -> None:

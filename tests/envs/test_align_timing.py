@@ -210,8 +210,8 @@ def test_a_day_whose_simulation_raised_is_not_kept(monkeypatch):
 
 def test_the_next_block_rolls_out_ahead_in_the_single_env_only_to_the_same_numbers():
     """The single env begins the next block before it computes this one's features (MuJoCo rolls it out
-    while the agent steps): the episodes are those of an env that does not, to the bit; a rendered env and
-    the vector env's sub-environments do not look ahead."""
+    while the agent steps): the episodes are those of an env that does not, to the bit; a rendered env does
+    not look ahead, and in the vector env the vector env begins the blocks, not its sub-environments."""
     import gymnasium as gym
 
     ahead = AlignTimingEnv(**SHORT)
@@ -247,7 +247,8 @@ def test_the_next_block_rolls_out_ahead_in_the_single_env_only_to_the_same_numbe
     vec = gym.make_vec("InsTestbed/AlignTimingVec-v1", num_envs=2, vectorization_mode="vector_entry_point", **SHORT)
     vec.reset(seed=5)
     vec.step(np.ones(2, dtype=int))
-    assert all(not e.unwrapped._roll_ahead and not e.unwrapped._episode.ahead for e in vec.envs)
+    # the sub-environments never begin blocks themselves; the vector env begins them (its batches' next ones)
+    assert all(not e.unwrapped._roll_ahead and e.unwrapped._episode.has_pending() for e in vec.envs)
     vec.close()
 
 

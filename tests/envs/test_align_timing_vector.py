@@ -51,15 +51,6 @@ def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread, monkeypa
     assert isinstance(vec, AlignTimingVectorEnv) and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert vec.observation_space == sync.observation_space and vec.action_space == sync.action_space
     monkeypatch.setattr(ParkedVehicle, "stream", counted)
-    from ins_testbed.envs import pipeline
-
-    ahead = pipeline.Ahead.__init__
-
-    def counted_ahead(self, *args, **kwargs):  # the single env's look-ahead simulates alone too
-        alone[phase[0]] += 1
-        ahead(self, *args, **kwargs)
-
-    monkeypatch.setattr(pipeline.Ahead, "__init__", counted_ahead)
     a, b = both(lambda: vec.reset(seed=7), lambda: sync.reset(seed=7))
     np.testing.assert_array_equal(a[0], b[0])
     rng = np.random.default_rng(3)
@@ -108,12 +99,17 @@ def test_vector_env_forgets_the_days_of_a_batch_that_raised(monkeypatch):
     def fails(self, *a, **k):
         raise KeyboardInterrupt
 
+    from ins_testbed.envs.align_timing_episode import Episode
+
+    next_block = Episode.next_block
     monkeypatch.setattr(VehicleBatch, "stream", fails)
+    monkeypatch.setattr(Episode, "next_block", fails)  # the blocks rolled out ahead
     with pytest.raises(KeyboardInterrupt):
         for _ in range(8):  # the first block holds 4 stretches: the fifth step's block raises
             vec.step(np.ones(2, dtype=int))
     assert all(not env.unwrapped._days and env.unwrapped._episode is None for env in vec.envs)
     monkeypatch.setattr(VehicleBatch, "stream", stream)
+    monkeypatch.setattr(Episode, "next_block", next_block)
     np.testing.assert_array_equal(vec.reset(seed=7)[0], first)
     vec.close()
 
