@@ -8,7 +8,9 @@ rolls MuJoCo out on a worker thread while the calling thread computes the IMU an
 before (:mod:`ins_testbed.envs.pipeline`): with a second core free that work is hidden; on one core it is
 not.  The ratio of simulated s per *CPU* s (all the process's threads) is printed beside it: the work the
 run loop adds whatever the load (the wall ratio is the one the target is for).  Best of ``--repeat``
-interleaved trials, so that a busy machine affects both loops alike.
+interleaved trials, so that a busy machine affects both loops alike, and the ratio of each trial's pair
+(mean +- SE, and each; the order within a pair alternates): the host's speed drifts by tens of percent
+from minute to minute, and neighbours share most of it.
 
     python benchmarks/bench_run_loop.py [--sim-seconds 60] [--repeat 3] [--timestep 0.001 0.0025]
                                         [--imu ideal tactical-fog]
@@ -17,6 +19,8 @@ interleaved trials, so that a busy machine affects both loops alike.
 from __future__ import annotations
 
 import argparse
+import math
+import statistics
 import sys
 import time
 
@@ -60,15 +64,22 @@ def main(argv=None) -> int:
             tb = Simulation.of(Experiment(timestep=ts, duration=a.sim_seconds, imu=imu)).vehicle
             bench_bare(tb, 2.0)  # warm-up
             ours, bare = [], []
-            for _ in range(a.repeat):
-                ours.append(bench_testbed(tb, a.sim_seconds))
-                bare.append(bench_bare(tb, a.sim_seconds))
+            for r in range(a.repeat):  # pairs, the order alternated so that the host's drift cancels
+                if r % 2 == 0:
+                    ours.append(bench_testbed(tb, a.sim_seconds))
+                    bare.append(bench_bare(tb, a.sim_seconds))
+                else:
+                    bare.append(bench_bare(tb, a.sim_seconds))
+                    ours.append(bench_testbed(tb, a.sim_seconds))
             o, oc = max(x[0] for x in ours), max(x[1] for x in ours)
             b, bc = max(x[0] for x in bare), max(x[1] for x in bare)
+            paired = [x[0] / y[0] for x, y in zip(ours, bare)]
+            se = f" +- {statistics.stdev(paired) / math.sqrt(len(paired)):.3f}" if len(paired) > 1 else ""
             print(
                 f"timestep {ts:g} s, IMU {imu} at {1 / tb.dt_out:g} Hz, chunk {tb.steps_per_chunk} steps: "
                 f"testbed {o:7.1f}, bare mj_step {b:7.1f} simulated s / wall s, ratio {o / b:.3f} (target >= 0.9); "
-                f"per CPU s (all threads) ratio {oc / bc:.3f}"
+                f"per CPU s (all threads) ratio {oc / bc:.3f}; paired per trial {statistics.mean(paired):.3f}{se} "
+                f"({', '.join(f'{x:.3f}' for x in paired)})"
             )
     return 0
 
