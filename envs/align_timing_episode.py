@@ -133,8 +133,9 @@ class Episode:
         return block.records(then=(lambda: self.begin_ahead(after)) if self.ahead else None)
 
     def begin_ahead(self, done: int) -> None:
-        """Begin the block after the first ``done`` stretches rolling out, if the episode has one."""
-        if done < self.max_stretches:
+        """Begin the block after the first ``done`` stretches rolling out, if the episode has one and looks
+        ahead."""
+        if self.ahead and done < self.max_stretches:
             self._pending = pipeline.Ahead(self.vehicle, self._block_outputs(done), self.nthread)
 
     def has_pending(self) -> bool:

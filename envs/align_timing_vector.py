@@ -144,10 +144,9 @@ class AlignTimingVectorEnv(SyncVectorEnv):
         ]
         if new:
             add_blocks(new, self._batch([ep.vehicle for ep in new], [ep.block_s() for ep in new]))
-            for ep in new:
-                ep.begin_ahead(len(ep.stretches))
         for (base, _, _), ep in zip(fresh, new):
-            base._episode = ep
+            base._episode = ep  # in hand before its next block begins: the env owns (and waits for) it
+            ep.begin_ahead(len(ep.stretches))
 
     def _batch(self, vehicles, durations) -> list[list]:
         """Each vehicle's chunks of its duration, simulated as one :class:`VehicleBatch`."""

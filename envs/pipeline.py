@@ -171,9 +171,11 @@ class Ahead:
     """
 
     def __init__(self, vehicle, n_out: int, nthread: int = 1):
+        if int(nthread) < 1:
+            raise ValueError(f"an Ahead rolls out on worker threads: nthread {nthread!r} must be >= 1")
         self.vehicle, self.n_out = vehicle, int(n_out)
         self.job = vehicle._begin(vehicle._next_outputs(self.n_out))
-        self.future = pool(max(1, int(nthread))).submit(_roll_catching, vehicle, self.job)
+        self.future = pool(int(nthread)).submit(_roll_catching, vehicle, self.job)
         self._ended = False
 
     def wait(self) -> None:
@@ -186,9 +188,10 @@ class Ahead:
 
     def records(self, then=None) -> list:
         """The intervals' chunks (:class:`~ins_testbed.envs.sim.ImuRecord`, in time order), after
-        :meth:`wait`.  ``then``, if given, is called once the vehicle is at the end of the intervals and
-        before the first chunk's IMU output and truth are computed (the caller may begin the next
-        :class:`Ahead` there, so that its rollout runs under that work)."""
+        :meth:`wait`.  ``then``, if given, is called once the vehicle is at the end of the intervals: for
+        intervals in one chunk (the rule) before that chunk's IMU output and truth are computed, so that the
+        caller may begin the next :class:`Ahead` there and its rollout runs under that work; for intervals
+        a model change cut into several chunks, after all of them (the same numbers, less overlap)."""
         self.wait()
         v, left = self.vehicle, self.n_out - self.job.n_out
         if left == 0:

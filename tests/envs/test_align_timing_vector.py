@@ -51,17 +51,30 @@ def test_vector_env_equals_the_sync_vector_env_over_autoresets(nthread, monkeypa
     assert isinstance(vec, AlignTimingVectorEnv) and vec.metadata["autoreset_mode"] == AutoresetMode.NEXT_STEP
     assert vec.observation_space == sync.observation_space and vec.action_space == sync.action_space
     monkeypatch.setattr(ParkedVehicle, "stream", counted)
+    from ins_testbed.envs.align_timing_episode import Episode
+
+    stretch = Episode.stretch
+
+    def counted_stretch(self, i):  # a sub-environment that had to simulate (or collect) a block itself
+        if len(self.stretches) <= i:
+            alone[phase[0]] += 1
+        return stretch(self, i)
+
+    monkeypatch.setattr(Episode, "stretch", counted_stretch)
     a, b = both(lambda: vec.reset(seed=7), lambda: sync.reset(seed=7))
     np.testing.assert_array_equal(a[0], b[0])
     rng = np.random.default_rng(3)
-    ends = 0
+    ends, pending_seen = 0, False
     for t in range(30):  # about three episodes each, some finished early, some truncated
         actions = rng.choice(3, size=n, p=[0.3, 0.62, 0.08])
         sa, sb = both(lambda a=actions: vec.step(a), lambda a=actions: sync.step(a))
         _same_step(sa, sb, t)
+        pending_seen |= any(e.unwrapped._episode is not None and e.unwrapped._episode.has_pending() for e in vec.envs)
         ends += int(np.sum(sa[2] | sa[3]))
     assert ends >= n * 2  # autoreset happened, several times per env
     assert alone["vector"] == 0 and alone["sync"] > 0  # the vector env simulated in batches only
+    # with rollout threads the vector env begins each next block ahead; with none it begins none
+    assert pending_seen == (nthread > 0)
     vec.close()
     sync.close()
 
