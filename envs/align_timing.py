@@ -223,7 +223,7 @@ class AlignTimingEnv(gym.Env):
     metadata = {"render_modes": ["rerun", "rgb_array"], "render_fps": 2}
     #: Whether an episode rolls its next block of simulation out while the agent steps through this one
     #: (:class:`~ins_testbed.envs.align_timing_episode.Episode`'s ``ahead``; never with a ``render_mode``).
-    #: The vector env turns it off in its sub-environments, whose blocks it simulates as batches.
+    #: The vector env turns it off in its sub-environments: it simulates their blocks itself (batched, and ahead).
     _roll_ahead = True
 
     def __init__(
