@@ -227,6 +227,9 @@ def main(argv=None) -> int:
     print(f"  per CPU s: {s_cpu * dec:7.1f} simulated s / CPU s, ratio to bare {s_cpu * dec / b_cpu:.3f}")
     bare_ms = 1e3 * dec / b_cpu
     print(f"  calling thread (outside MuJoCo): {s_main:.2f} CPU ms per step; bare MuJoCo {bare_ms:.2f} CPU ms per step")
+    pairs = [x[0] * dec / y[0] for x, y in zip(single, bare)]  # each trial's single env over the bare loop before it
+    spread = f" +- {np.std(pairs, ddof=1) / np.sqrt(len(pairs)):.3f}" if len(pairs) > 1 else ""
+    print(f"  ratio to bare paired per trial: {np.mean(pairs):.3f}{spread} ({', '.join(f'{x:.3f}' for x in pairs)})")
     print("  (target >= 0.7)")
     gain = []
     for r in range(a.repeat):  # paired on one day, the order alternated so that drift cancels
