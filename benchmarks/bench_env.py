@@ -55,6 +55,12 @@ ENV = "InsTestbed/AlignTiming-v1"
 VEC = "InsTestbed/AlignTimingVec-v1"
 
 
+def _paired(ratios: list[float], digits: int = 2) -> str:
+    """Paired ratios as ``mean +- SE (each, ...)`` (no SE for one)."""
+    spread = f" +- {np.std(ratios, ddof=1) / np.sqrt(len(ratios)):.{digits}f}" if len(ratios) > 1 else ""
+    return f"{np.mean(ratios):.{digits}f}{spread} ({', '.join(f'{x:.{digits}f}' for x in ratios)})"
+
+
 def _clock() -> tuple[float, float]:
     return time.perf_counter(), time.process_time()
 
@@ -228,19 +234,14 @@ def main(argv=None) -> int:
     bare_ms = 1e3 * dec / b_cpu
     print(f"  calling thread (outside MuJoCo): {s_main:.2f} CPU ms per step; bare MuJoCo {bare_ms:.2f} CPU ms per step")
     pairs = [x[0] * dec / y[0] for x, y in zip(single, bare)]  # each trial's single env over the bare loop before it
-    spread = f" +- {np.std(pairs, ddof=1) / np.sqrt(len(pairs)):.3f}" if len(pairs) > 1 else ""
-    print(f"  ratio to bare paired per trial: {np.mean(pairs):.3f}{spread} ({', '.join(f'{x:.3f}' for x in pairs)})")
+    print(f"  ratio to bare paired per trial: {_paired(pairs, 3)}")
     print("  (target >= 0.7)")
     gain = []
     for r in range(a.repeat):  # paired on one day, the order alternated so that drift cancels
         order = (True, False) if r % 2 == 0 else (False, True)
         rates = {ahead: single_rate(a.steps, 500 + r, ahead=ahead)[0] for ahead in order}
         gain.append(rates[True] / rates[False])
-    spread = f" +- {np.std(gain, ddof=1) / np.sqrt(len(gain)):.2f}" if len(gain) > 1 else ""
-    print(
-        f"  the look-ahead (next block rolling out while the agent steps), paired against none: "
-        f"{np.mean(gain):.2f}{spread} x steps/s ({', '.join(f'{g:.2f}' for g in gain)})"
-    )
+    print(f"  the look-ahead (the next block rolling out while the agent steps), x steps/s: {_paired(gain)}")
     fresh, replayed, mb = kept_days(4, 300)
     print(
         f"  keep_days=4, 4 whole days then again: {fresh:.1f} steps/s simulated, {replayed:.1f} replayed "
@@ -261,11 +262,7 @@ def main(argv=None) -> int:
             rate, cpu = max(w for w, _ in trials), max(c for _, c in trials)
             in_process = mode in ("vector", "sync")
             per_cpu = f"{cpu * dec:12.1f} {cpu / s_cpu:10.2f}" if in_process else f"{'-':>12s} {'-':>10s}"
-            spread = f" +- {np.std(paired, ddof=1) / np.sqrt(len(paired)):.2f}" if len(paired) > 1 else ""
-            print(
-                f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}  "
-                f"{np.mean(paired):.2f}{spread} ({', '.join(f'{x:.2f}' for x in paired)})"
-            )
+            print(f"{mode:8s} {n:4d} {rate:9.1f} {rate * dec:9.1f} {rate / s:10.2f} {per_cpu}  {_paired(paired)}")
     print("(target: vector N = 8 on 2 cores >= 1.7 x one env, wall; 'paired': each trial against the single env")
     print(" measured just before it, mean +- SE of the trials)")
     guide = parallel_guide(ts, a.repeat)

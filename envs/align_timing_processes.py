@@ -45,6 +45,8 @@ import traceback
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 
+from .align_timing_vector import AlignTimingVectorEnv, sub_seeds
+
 #: Seconds :meth:`AlignTimingProcessVectorEnv.close` waits for a worker to end before it kills it.
 CLOSE_TIMEOUT_S = 10.0
 
@@ -57,8 +59,6 @@ def _context():
 def _worker(conn, num_envs: int, nthread: int, max_episode_steps, kwargs: dict) -> None:
     """A worker process: one in-process vector env of ``num_envs`` sub-environments, driven by ``conn``."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)  # the caller decides when a worker ends
-    from .align_timing_vector import AlignTimingVectorEnv
-
     try:
         env = AlignTimingVectorEnv(num_envs=num_envs, nthread=nthread, max_episode_steps=max_episode_steps, **kwargs)
     except BaseException as e:  # noqa: BLE001 - reported to the caller, which raises it
@@ -235,14 +235,9 @@ class AlignTimingProcessVectorEnv(VectorEnv):
         """Reset every sub-environment (``seed``: None, an int, giving ``seed + i`` to sub-environment i,
         or one seed per sub-environment); ``options={"reset_mask": m}`` resets those where ``m`` is True."""
         self._check_open()
-        if seed is None:
-            seeds = [None] * self.num_envs
-        elif isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
-            seeds = [int(seed) + i for i in range(self.num_envs)]
-        else:
-            seeds = list(seed)
-            if len(seeds) != self.num_envs:
-                raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
+        seeds = sub_seeds(seed, self.num_envs)
+        if len(seeds) != self.num_envs:
+            raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
         options = None if options is None else dict(options)
         mask = None if options is None else options.pop("reset_mask", None)
         if mask is not None:

@@ -65,19 +65,13 @@ class AlignTimingVectorEnv(SyncVectorEnv):
 
         def make():
             env = AlignTimingEnv(**kwargs)
-            env._roll_ahead = False  # its blocks are simulated here, in batches
+            env._roll_ahead = False  # its blocks are simulated here, batched and ahead
             return ScoreOnTruncation(TimeLimit(OrderEnforcing(env), max_episode_steps or env.max_steps))
 
         super().__init__([make for _ in range(num_envs)], autoreset_mode=AutoresetMode.NEXT_STEP)
 
     def reset(self, *, seed=None, options=None):
-        seeds = (
-            [None] * self.num_envs
-            if seed is None
-            else [seed + i for i in range(self.num_envs)]
-            if isinstance(seed, int)
-            else seed
-        )
+        seeds = sub_seeds(seed, self.num_envs)
         if options is None and len(seeds) == self.num_envs:
             self._simulate_ahead(None, {i: s for i, s in enumerate(seeds) if s is not None})
         return super().reset(seed=seed, options=options)
@@ -157,6 +151,16 @@ class AlignTimingVectorEnv(SyncVectorEnv):
                     if r is not None:
                         p.append(r)
         return parts
+
+
+def sub_seeds(seed, num_envs: int) -> list:
+    """The seed of each sub-environment for a vector reset's ``seed``, as gymnasium's sync vector env deals
+    them: None for every one, ``seed + i`` for sub-environment ``i`` from an integer, or the list itself."""
+    if seed is None:
+        return [None] * num_envs
+    if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
+        return [int(seed) + i for i in range(num_envs)]
+    return list(seed)
 
 
 def make_vector(num_envs: int = 1, workers: int = 0, **kwargs):
