@@ -157,6 +157,9 @@ class ImuRecord:
         return ImuRecord(dt_out=parts[0].dt_out, extras=extras, **arrays)
 
 
+#: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
+_YZX, _ZXY = [1, 2, 0], [2, 0, 1]
+
 _ARRAY_FIELDS = ("t", "dtheta", "dvel", "saturated", "q_ns", "q_nb", "pos_n", "vel_n", "angvel_n")
 
 
@@ -269,6 +272,9 @@ class ParkedVehicle:
         #: The other massive bodies that move (the wheels, loose objects): each gets its own gravity correction.
         others = np.setdiff1d(np.arange(1, m.nbody), self.sprung_bodies)
         self._unsprung = others[(m.body_mocapid[others] < 0) & (m.body_mass[others] > 0)]
+        u = self._unsprung  # as a slice where the bodies are consecutive (the wheels): a faster write
+        consecutive = u.size > 0 and np.array_equal(u, np.arange(u[0], u[0] + u.size))
+        self._unsprung_at = slice(int(u[0]), int(u[0]) + u.size) if consecutive else u
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._mass0, self._inertia0 = m.body_mass.copy(), m.body_inertia.copy()  # payload empty
         self._nstate = mujoco.mj_stateSize(m, _FULL)
@@ -449,17 +455,24 @@ class ParkedVehicle:
         dg = g_k - g_mid
         force = m_sprung * dg
         xfrc[:, self._chassis, :3] = force
-        xfrc[:, self._chassis, 3:] = np.cross(com - self.data.xipos[self._chassis], force)
+        arm = com - self.data.xipos[self._chassis]
+        # arm x force, written out: np.cross's own products and differences, without its overhead
+        xfrc[:, self._chassis, 3:] = arm[_YZX] * force[:, _ZXY] - arm[_ZXY] * force[:, _YZX]
         # Each other massive body at its own centre of mass (where xfrc_applied acts): without it the
         # wheels feel a gravity step at every chunk boundary (issue 15, item 7).
-        xfrc[:, self._unsprung, :3] = self._body_mass[self._unsprung][None, :, None] * dg[:, None, :]
+        xfrc[:, self._unsprung_at, :3] = self._body_mass[self._unsprung][None, :, None] * dg[:, None, :]
         active = np.zeros(n, dtype=bool)
+        r_we = None  # the Earth body's attitude at each step, once per chunk and only if the ground moves
         for dist in self.disturbances:
             dist.apply(t_k, xfrc, self)
             if hasattr(dist, "base_offset_n"):
-                # Ground motion: the Earth body (and the ground) displaced, m, ENU -> world.
+                # Ground motion: the Earth body (and the ground) displaced, m, ENU -> world, at the steps where
+                # it is (a tremor's offset is exactly 0 beyond its envelope: adding 0 would change nothing).
                 off_n = dist.base_offset_n(t_k)
-                mocap_pos[:, self._mocap] += np.einsum("nij,nj->ni", frames.quat_to_dcm(q_earth), off_n)
+                moved = np.flatnonzero(off_n.any(axis=1))
+                if moved.size:
+                    r_we = frames.quat_to_dcm(q_earth) if r_we is None else r_we
+                    mocap_pos[moved, self._mocap] += np.einsum("nij,nj->ni", r_we[moved], off_n[moved])
             if hasattr(dist, "active"):
                 active |= dist.active(t_k)
         return control, active

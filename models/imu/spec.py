@@ -9,6 +9,7 @@ bad file gets one message naming the file and every bad field.  The error model 
 
 from __future__ import annotations
 
+import functools
 import math
 import tomllib
 from dataclasses import dataclass, field, fields
@@ -124,7 +125,11 @@ class GyroSpec:
         _check_sensor(self, "gyro", "bias_instability_deg_h")
 
     def to_si(self) -> SensorSI:
-        """The same figures in SI units (rad, s)."""
+        """The same figures in SI units (rad, s); converted once (the spec is frozen)."""
+        return self._si
+
+    @functools.cached_property
+    def _si(self) -> SensorSI:
         return SensorSI(
             bias=self.bias_deg_h * DEG_PER_H,
             bias_instability=self.bias_instability_deg_h * DEG_PER_H,
@@ -173,7 +178,11 @@ class AccelSpec:
         _check_sensor(self, "accel", "bias_instability_ug")
 
     def to_si(self) -> SensorSI:
-        """The same figures in SI units (m, s)."""
+        """The same figures in SI units (m, s); converted once (the spec is frozen)."""
+        return self._si
+
+    @functools.cached_property
+    def _si(self) -> SensorSI:
         return SensorSI(
             bias=self.bias_ug * MICRO_G,
             bias_instability=self.bias_instability_ug * MICRO_G,
@@ -218,8 +227,15 @@ class SensorSI:
     quant: float
 
     def flicker_terms(self):
-        """Correlation times (s) and common variance (u^2) of the Gauss-Markov terms of ``b_bi``."""
-        return noise.flicker_terms(self.bias_instability, self.bias_corr_time_s)
+        """Correlation times (s, a read-only array) and common variance (u^2) of the Gauss-Markov terms of
+        ``b_bi``; computed once (the figures are frozen)."""
+        return self._flicker
+
+    @functools.cached_property
+    def _flicker(self):
+        tcs, var = noise.flicker_terms(self.bias_instability, self.bias_corr_time_s)
+        tcs.flags.writeable = False
+        return tcs, var
 
     def adev(self, taus):
         """Closed-form Allan deviation of this error model at averaging times ``taus`` (s), in u.

@@ -380,3 +380,14 @@ def test_bad_names_and_files(tmp_path):
         ImuModel("ideal", 0.0)
     with pytest.raises(ValueError, match="shape"):
         ImuModel("ideal", 1e-3).corrupt(np.zeros((4, 2)), np.zeros((4, 2)))
+
+
+def test_si_figures_are_converted_once_and_the_flicker_terms_are_read_only():
+    """The SI figures and the flicker terms of a frozen spec are computed once and shared (the
+    alignment's error model asks for them at every step), so no caller may change them."""
+    spec = load_imu("navigation")
+    assert spec.to_si()[0] is spec.to_si()[0] and spec.accel.to_si() is spec.to_si()[1]
+    tcs, var = spec.gyro.to_si().flicker_terms()
+    assert tcs.size and var > 0 and not tcs.flags.writeable
+    with pytest.raises(ValueError):
+        tcs[0] = 1.0
