@@ -182,12 +182,13 @@ class Simulation:
     vehicle: ParkedVehicle
 
     @classmethod
-    def of(cls, exp: Experiment, scenario: Scenario | None = None, imu=None) -> Simulation:
+    def of(cls, exp: Experiment, scenario: Scenario | None = None, imu=None, also_imus=()) -> Simulation:
         """Load the scenario and build the vehicle of ``exp`` (refusing a bad IMU, scenario, rate).
 
         ``scenario``, if given, is used instead of loading ``exp.scenario`` (e.g. a day drawn by the gym env);
         ``imu`` (an :class:`~ins_testbed.models.imu.ImuSpec`, or ``"ideal"``) instead of loading ``exp.imu``
-        (e.g. a spec read once by a Monte Carlo's driver and sent to its workers).
+        (e.g. a spec read once by a Monte Carlo's driver and sent to its workers); ``also_imus``, further
+        IMUs on the same trajectory (each record's ``others``, see :class:`~ins_testbed.envs.sim.ParkedVehicle`).
         """
         if scenario is None:
             scenario = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)
@@ -199,6 +200,7 @@ class Simulation:
             exp.imu_rate_hz,
             seed=exp.seed,
             disturbances=scenario.disturbances,
+            also_imus=also_imus,
         )
         return cls(exp, scenario, vehicle)
 

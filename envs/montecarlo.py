@@ -110,25 +110,28 @@ class MonteCarlo:
 class _Study:
     """What every run of a Monte Carlo needs, sent to the workers once: the study, its IMU spec (or
     ``"ideal"``) and its scenario file, read here (a file given by path need not exist on a cluster's nodes);
-    for the grade comparison, its averaging times (s)."""
+    for the grade comparison, its averaging times (s) and the further IMUs (specs or ``"ideal"``) that ride
+    on each run's trajectory beside ``mc.imu``."""
 
     mc: MonteCarlo
     imu: object
     scenario: ScenarioFile
     times: tuple | None = None
+    also: tuple = ()
 
     @classmethod
-    def of(cls, mc: MonteCarlo, times: tuple | None = None) -> _Study:
-        """The study's shared data, its IMU and scenario checked here (a scenario whose events fall outside
+    def of(cls, mc: MonteCarlo, times: tuple | None = None, also_imus=()) -> _Study:
+        """The study's shared data, its IMUs and scenario checked here (a scenario whose events fall outside
         the run is refused once, before any run, not reported by every run)."""
-        study = cls(mc, resolve_imu(mc.imu) or "ideal", read_scenario(mc.scenario), times)
+        also = tuple(resolve_imu(x) or "ideal" for x in also_imus)
+        study = cls(mc, resolve_imu(mc.imu) or "ideal", read_scenario(mc.scenario), times, also)
         exp = mc.experiment(0)
         study.scenario.draw(exp.settle + exp.duration, exp.seed)
         return study
 
     def simulation(self, exp: Experiment) -> Simulation:
-        """The simulation of one run's experiment, from the shared spec and scenario file (as ``Simulation.of``)."""
-        return Simulation.of(exp, self.scenario.draw(exp.settle + exp.duration, exp.seed), self.imu)
+        """The simulation of one run's experiment, from the shared specs and scenario file (as ``Simulation.of``)."""
+        return Simulation.of(exp, self.scenario.draw(exp.settle + exp.duration, exp.seed), self.imu, self.also)
 
 
 def _run_one(study: _Study, i: int) -> dict:
@@ -197,12 +200,19 @@ def statistics(results: list[dict]) -> dict:
 # --------------------------------------------------------------------------------------------------
 # Grade comparison: accuracy against averaging time for every preset
 # --------------------------------------------------------------------------------------------------
-def _grade_one(study: _Study, i: int):
-    """Errors of latitude and azimuth for growing averaging windows of one long run."""
-    mc, times = study.mc, GRADE_TIMES_S if study.times is None else study.times
-    exp = mc.experiment(i)  # its duration is the longest of the times
+def _grade_one(study: _Study, i: int) -> list:
+    """Errors of latitude and azimuth for growing averaging windows of one long run, for each of its IMUs
+    (``mc.imu``, then ``also``): one simulated trajectory, every IMU's own output of it."""
+    exp = study.mc.experiment(i)  # its duration is the longest of the times
     rec = study.simulation(exp).run()
     az_t = truth_attitude(rec)[0]
+    times = GRADE_TIMES_S if study.times is None else study.times
+    return [_grade_record(r, exp, az_t, times) for r in (rec, *rec.others)]
+
+
+def _grade_record(rec, exp: Experiment, az_t: float, times) -> list:
+    """``[(latitude error, azimuth error), ...]`` (rad) of one IMU's record averaged over each of ``times``
+    (s) from its start; the azimuth error NaN where the estimate is undefined."""
     out = []
     for t in times:
         n = int(round(t / rec.dt_out))
@@ -218,12 +228,14 @@ def _grade_one(study: _Study, i: int):
     return out
 
 
-def _grade_errors(mc: MonteCarlo, times, executor, progress=None) -> np.ndarray:
-    """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, shape
-    (runs, len(times), 2); NaN where the azimuth is undefined."""
-    study = _Study.of(mc, tuple(times))
+def _grade_errors(mc: MonteCarlo, times, executor, progress=None, also_imus=()) -> np.ndarray:
+    """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, for ``mc.imu`` and
+    then each of ``also_imus`` on the same trajectories, shape (runs, 1 + len(also_imus), len(times), 2); NaN
+    where the azimuth is undefined.  ``progress`` is called with the IMUs of each run finished."""
+    study = _Study.of(mc, tuple(times), also_imus)
     outcomes: dict = {}
-    _collect(executor, _grade_one, study, range(mc.runs), outcomes, progress)
+    each = None if progress is None else (lambda n: progress(n * (1 + len(also_imus))))
+    _collect(executor, _grade_one, study, range(mc.runs), outcomes, each)
     return np.array(in_order(outcomes, mc.runs, lambda i: mc.experiment(i).seed), dtype=float)
 
 
@@ -272,20 +284,29 @@ def grade_comparison(
     than 1 deg"``, ``"worse than 1 deg"`` or ``"not at all"`` (RMS beyond 20 deg, where the
     estimate carries no information about the place).  ``executor`` is where the runs execute
     (default ``LocalProcesses(jobs)``, see :func:`run_monte_carlo`).
+
+    Every preset rides on the same ``runs`` simulated trajectories (run ``i`` of each is the run ``i`` a
+    Monte Carlo of that preset alone would simulate, to the bit: the physics does not depend on the IMU),
+    so the physics is simulated once per run, not once per preset, and the grades differ by their IMUs
+    only.  ``progress`` is called with the presets of each run finished.
     """
     executor = executor if executor is not None else LocalProcesses(jobs)
+    presets = list(presets)
+    if not presets:
+        return {}
+    mc = MonteCarlo(
+        imu=presets[0],
+        runs=runs,
+        duration=max(times),
+        timestep=timestep,
+        seed=seed,
+        lat_range_deg=(lat_deg, lat_deg),
+        max_slope_deg=0.0,
+    )
+    every = _grade_errors(mc, times, executor, progress, also_imus=presets[1:])
     out = {}
-    for name in presets:
-        mc = MonteCarlo(
-            imu=name,
-            runs=runs,
-            duration=max(times),
-            timestep=timestep,
-            seed=seed,
-            lat_range_deg=(lat_deg, lat_deg),
-            max_slope_deg=0.0,
-        )
-        errs = _grade_errors(mc, times, executor, progress)
+    for j, name in enumerate(presets):
+        errs = every[:, j]
         lat_rms = np.sqrt(np.nanmean(errs[..., 0] ** 2, axis=0)) * ARCSEC_PER_RAD
         az_rms = np.sqrt(np.nanmean(errs[..., 1] ** 2, axis=0)) * ARCSEC_PER_RAD
         lat_sig, az_sig = _grade_sigmas(name, lat_deg, times)

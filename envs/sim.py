@@ -36,7 +36,7 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterator, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import mujoco
 import numpy as np
@@ -115,6 +115,12 @@ class ImuRecord:
         Earth body, but MuJoCo gives a mocap body no velocity, so only its axes count: at rest
         ``angvel_n`` is the Earth rate ``OMEGA_IE * axis_n`` and ``vel_n`` that rate crossed with the
         chassis origin's position from the Earth body's origin (``_stillness_truth`` removes both).
+    extras : dict
+        Stillness truth per sample (``energy_j``, ``disturbed``, ``still``: see ``_stillness_truth``).
+    others : tuple of ImuRecord
+        The same intervals seen by the vehicle's further IMUs (``ParkedVehicle(also_imus=...)``), in their
+        order: each the record that vehicle would give with that IMU alone, to the bit, sharing this one's
+        truth arrays (empty for one IMU).
     """
 
     t: np.ndarray
@@ -128,6 +134,7 @@ class ImuRecord:
     vel_n: np.ndarray
     angvel_n: np.ndarray
     extras: dict = field(default_factory=dict)
+    others: tuple = ()
 
     @property
     def rate(self) -> np.ndarray:
@@ -145,7 +152,8 @@ class ImuRecord:
     def slice(self, sl: slice | np.ndarray) -> ImuRecord:
         """A sub-record of the samples selected by ``sl``."""
         arrays = {k: getattr(self, k)[sl] for k in _ARRAY_FIELDS}
-        return ImuRecord(dt_out=self.dt_out, extras={k: v[sl] for k, v in self.extras.items()}, **arrays)
+        extras = {k: v[sl] for k, v in self.extras.items()}
+        return ImuRecord(dt_out=self.dt_out, extras=extras, others=tuple(o.slice(sl) for o in self.others), **arrays)
 
     @staticmethod
     def concatenate(parts: Sequence[ImuRecord]) -> ImuRecord:
@@ -154,7 +162,8 @@ class ImuRecord:
             raise ValueError("no IMU samples to join (the run produced none)")
         arrays = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _ARRAY_FIELDS}
         extras = {k: np.concatenate([p.extras[k] for p in parts]) for k in parts[0].extras}
-        return ImuRecord(dt_out=parts[0].dt_out, extras=extras, **arrays)
+        others = tuple(ImuRecord.concatenate([p.others[j] for p in parts]) for j in range(len(parts[0].others)))
+        return ImuRecord(dt_out=parts[0].dt_out, extras=extras, others=others, **arrays)
 
 
 #: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
@@ -178,6 +187,38 @@ class _Chunk:
     sensordata: np.ndarray  # (1, n, nsensordata), filled by the rollout
     m_sprung: float  # sprung mass during the chunk, kg
     caught: list = field(default_factory=list)  # MuJoCo's warning text
+
+
+class ImuChain:
+    """One strapdown IMU on the vehicle's mount: its error model, seeded from the run's seed, and its output
+    stage (increments, quantised).  The vehicle senses the ideal per-step readings once; every IMU it
+    carries turns them into its own output, so several IMUs on one run see the same trajectory.
+
+    Parameters
+    ----------
+    spec : ImuSpec or None
+        The IMU (None: ideal, MuJoCo's readings as they are).
+    dt : float
+        Physics step, s.
+    steps_per_output : int
+        Physics steps per output interval.
+    seed : int
+        The run's seed (its IMU stream, :data:`seeds.IMU`): an IMU's errors do not depend on what else rides
+        along.
+    """
+
+    def __init__(self, spec, dt: float, steps_per_output: int, seed: int):
+        self.spec = spec
+        self.model = None if spec is None else ImuModel(spec, dt, seeds.stream(seed, seeds.IMU))
+        self.increments = OutputIncrements(steps_per_output, dt, self.model)
+
+    def __call__(self, w: np.ndarray, f: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(dtheta, dvel, saturated)`` of the ideal per-step rate ``w`` (rad/s) and specific force ``f``
+        (m/s^2), (n, 3), IMU axes (not changed)."""
+        saturated = np.zeros(w.shape[0], dtype=bool)
+        if self.model is not None:
+            w, f, saturated = self.model.corrupt(w, f)
+        return self.increments(w, f, saturated)
 
 
 class ParkedVehicle:
@@ -208,6 +249,10 @@ class ParkedVehicle:
         changes, and optionally ``next_break(t)`` (the next model change after t, s),
         ``active(t_steps)`` (bool, for the stillness truth), ``base_offset_n(t_steps)`` (ground
         displacement, m, ENU) and ``reset(testbed, rng)`` (see :mod:`ins_testbed.envs.disturbances`).
+    also_imus : sequence, optional
+        Further IMUs on the same mount (each as ``imu``): the physics is simulated once and each record's
+        ``others`` holds what they output, each equal to a run with that IMU alone (the grade comparison
+        runs every grade on one trajectory).
     """
 
     def __init__(
@@ -220,6 +265,7 @@ class ParkedVehicle:
         chunk_s: float = 2.0,
         seed: int = 0,
         disturbances: Sequence = (),
+        also_imus: Sequence = (),
     ):
         self.scene: Scene = build_scene(site, mount, timestep)
         self.model = self.scene.model
@@ -249,6 +295,8 @@ class ParkedVehicle:
         self.steps_per_chunk = self.outputs_per_chunk * self.steps_per_output
         self.seed = int(seed)
         self.imu_spec = resolve_imu(imu)
+        #: The specs of the further IMUs (None: ideal), see ``also_imus``.
+        self.also_specs = tuple(resolve_imu(x) for x in also_imus)
         self.disturbances = list(disturbances)
 
         m = self.model
@@ -290,11 +338,9 @@ class ParkedVehicle:
         self.scene.initial_state(self.data)
         self.data.warning.number[:] = 0
         self._park_pos = self.data.sensordata[self._sl["chassis_pos_n"]].copy()
-        self.imu_model = None
-        if self.imu_spec is not None:
-            self.imu_model = ImuModel(self.imu_spec, self.dt, seeds.stream(self.seed, seeds.IMU))
-        # the IMU's output stage: increments, quantised with residual carry as real IMUs do
-        self._increments = OutputIncrements(self.steps_per_output, self.dt, self.imu_model)
+        # each IMU's error model and output stage (increments, quantised with residual carry as real IMUs do)
+        self._imus = [ImuChain(s, self.dt, self.steps_per_output, self.seed) for s in (self.imu_spec, *self.also_specs)]
+        self.imu_model = self._imus[0].model
         for d in self.disturbances:
             if hasattr(d, "reset"):
                 d.reset(self, seeds.stream(self.seed, seeds.DISTURBANCES))
@@ -423,11 +469,11 @@ class ParkedVehicle:
         may be rolling out meanwhile): only ``job`` and the IMU's own state."""
         sd = job.sensordata[0]
         w, f = self._sensed(sd, job.t_k, job.t_mid)
-        saturated = np.zeros(sd.shape[0], dtype=bool)
-        if self.imu_model is not None:
-            w, f, saturated = self.imu_model.corrupt(w, f)
-        dtheta, dvel, sat = self._increments(w, f, saturated)
-        return self._record(sd, job.t0, job.active, dtheta, dvel, sat, job.m_sprung)
+        first, *more = (imu(w, f) for imu in self._imus)
+        rec = self._record(sd, job.t0, job.active, *first, job.m_sprung)
+        if more:
+            rec.others = tuple(replace(rec, dtheta=d, dvel=v, saturated=s) for d, v, s in more)
+        return rec
 
     def _controls(self, t_k: np.ndarray, g_mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Rollout's per-step controls for the physics steps starting at ``t_k`` (s), and whether any

@@ -1,12 +1,15 @@
 """The batched testbed: vehicle k of a batch is the vehicle run alone, to the last bit."""
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
+from ins_testbed.envs import disturbances as D
 from ins_testbed.envs.batch import VehicleBatch
 from ins_testbed.envs.experiment import Experiment, Simulation
 from ins_testbed.envs.random_scenarios import LEVELS
-from ins_testbed.envs.sim import ImuRecord, SimulationUnstable
+from ins_testbed.envs.sim import ImuRecord, ParkedVehicle, SimulationUnstable
 from ins_testbed.models.scene import Site
 
 _FIELDS = ("t", "dtheta", "dvel", "saturated", "q_ns", "q_nb", "pos_n", "vel_n", "angvel_n")
@@ -100,3 +103,36 @@ def test_the_warning_handler_is_mujocos_own_between_chunks_and_restored():
         assert mujoco.get_mju_user_warning() == mine.append
     finally:
         mujoco.set_mju_user_warning(None)
+
+
+def test_every_imu_on_one_trajectory_outputs_what_it_outputs_alone():
+    """One simulated trajectory, several IMUs (``also_imus``): each record's ``others`` are what the same
+    vehicle gives with each IMU alone, to the bit, on a disturbed run (a person boarding: the masses change
+    mid-run; a door slam that a gyro of 0.5 deg/s range clips; wind), through slicing and joining; the
+    primary IMU's record is unchanged."""
+    tiny = str(Path(__file__).parents[1] / "data" / "tiny_range_imu.toml")
+    imus = ("navigation", "tactical-fog", "ideal", tiny, "consumer-mems")
+
+    def run(imu, also=()):
+        disturbances = [D.Boarding(time_s=1.0, leave_s=4.0), D.Slam(time_s=2.5), D.Wind(mean_speed_m_s=8.0)]
+        tb = ParkedVehicle(
+            Site(35.0, 30.0, 200.0, 2.0, -1.0),
+            imu=imu,
+            timestep=2.5e-3,
+            seed=5,
+            disturbances=disturbances,
+            also_imus=also,
+        )
+        return tb.run(DURATION)
+
+    shared = run(imus[0], imus[1:])
+    assert len(shared.others) == len(imus) - 1 and all(o.others == () for o in shared.others)
+    for got, imu in zip((shared, *shared.others), imus):
+        _same(got, run(imu))
+    assert shared.others[2].saturated.any(), "the test must reach the tiny gyro's range"
+    assert not np.array_equal(shared.dtheta, shared.others[0].dtheta)
+    part = shared.slice(slice(100, 300))
+    _same(part.others[1], shared.others[1].slice(slice(100, 300)))
+    joined = ImuRecord.concatenate([shared.slice(slice(0, 500)), shared.slice(slice(500, None))])
+    for a, b in zip(joined.others, shared.others):
+        _same(a, b)

@@ -13,6 +13,7 @@ import dataclasses
 import json
 import math
 
+import numpy as np
 import pytest
 
 from ins_testbed.envs.cli import main
@@ -122,6 +123,39 @@ def test_grade_table_shows_the_papers_conclusion():
     assert g["consumer-mems"]["verdict"] == "not at all"
     # Longer averaging never hurts the navigation grade much: its error falls with time.
     assert g["navigation"]["lat_rms"][-1] < g["navigation"]["lat_rms"][0]
+
+
+def test_every_grade_rides_on_the_run_it_would_simulate_alone():
+    """The grade comparison simulates each run once for all its IMUs: each IMU's errors are those of the
+    Monte Carlo of that IMU alone, to the bit (the physics does not depend on the IMU)."""
+    from ins_testbed.envs.montecarlo import _grade_one, _Study
+
+    presets, times = ("navigation", "tactical-fog", "ideal", "consumer-mems"), (5.0, 20.0)
+
+    def mc(imu):
+        return MonteCarlo(imu=imu, runs=2, duration=20.0, settle=2.0, timestep=5e-3, lat_range_deg=(50.0, 50.0))
+
+    together = _Study.of(mc(presets[0]), times, presets[1:])
+    for i in range(2):
+        every = _grade_one(together, i)
+        assert len(every) == len(presets)
+        for got, imu in zip(every, presets):
+            alone = _grade_one(_Study.of(mc(imu), times), i)
+            assert len(alone) == 1 and np.array_equal(np.array(got), np.array(alone[0]), equal_nan=True), (i, imu)
+    assert every[0] != every[1]  # the IMUs differ
+
+
+def test_grades_cli_writes_the_table_of_every_preset(tmp_path, capsys):
+    """``--imu all``: every preset on one run's trajectory, the CSV and the figure written, the JSON strict."""
+    from ins_testbed.models.imu import list_presets
+
+    rc = main(["montecarlo", "--imu", "all", "--runs", "1", "--jobs", "1", "--out", str(tmp_path), "--json"])
+    assert rc == 0
+    out = strict_json.loads(capsys.readouterr().out)
+    assert out["imu"] == "all" and out["runs"] == 1 and sorted(out["grades"]) == sorted(list_presets())
+    assert out["grades"]["navigation"]["lat_rms"] != out["grades"]["tactical-fog"]["lat_rms"]
+    for name in ("grades.csv", "grades.png"):
+        assert (tmp_path / name).stat().st_size > 0
 
 
 @pytest.mark.parametrize(
