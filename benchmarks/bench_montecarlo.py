@@ -15,22 +15,58 @@ Prints, from one run:
   the Monte Carlo, whose minutes may see the host at another speed (hence the floor on both sides).
   The issue's target is 2.
 
+With ``--grades RUNS`` it also times the grade comparison (``ins-testbed montecarlo --imu all``, every preset,
+``RUNS`` runs) two ways in each trial, the order alternated: every preset on each run's one simulated
+trajectory (:func:`grade_comparison` as it runs) against each preset alone in turn (each simulating its own
+physics, as the comparison did before it shared the runs), checks that the two give the same table to the
+bit, and prints the ratio of their wall times.
+
 Per trial (``--repeat``), the floor is measured just before and just after the Monte Carlo, and the ratio
 is taken against their mean, so that the host's speed, which drifts from minute to minute here, is paired.
 
-    python benchmarks/bench_montecarlo.py [--imu navigation] [--runs 200] [--repeat 1]
+    python benchmarks/bench_montecarlo.py [--imu navigation] [--runs 200] [--repeat 1] [--grades RUNS]
 """
 
 from __future__ import annotations
 
 import argparse
+import json
 import multiprocessing as mp
+import statistics
 import time
 
 from bench_env import _bare_processes
 
 from ins_testbed.envs.batch import default_threads
-from ins_testbed.envs.montecarlo import MonteCarlo, run_monte_carlo
+from ins_testbed.envs.montecarlo import MonteCarlo, grade_comparison, run_monte_carlo
+from ins_testbed.models.imu import list_presets
+
+
+def grades(runs: int, repeat: int, jobs: int) -> None:
+    """The grade comparison of every preset: shared trajectories against each preset alone, paired per trial."""
+    presets = list_presets()
+    print(f"grade comparison: {len(presets)} presets ({', '.join(presets)}), {runs} runs, {jobs} worker processes")
+    ratios = []
+    for k in range(repeat):
+        walls = {}
+        for way in ("together", "alone") if k % 2 == 0 else ("alone", "together"):
+            t0 = time.perf_counter()
+            if way == "together":
+                table = grade_comparison(presets, runs, jobs=jobs)
+            else:
+                each = {}
+                for name in presets:
+                    each.update(grade_comparison([name], runs, jobs=jobs))
+            walls[way] = time.perf_counter() - t0
+        if json.dumps(table, sort_keys=True) != json.dumps(each, sort_keys=True):  # NaN-safe
+            raise SystemExit("grade comparison: the shared runs and the presets alone differ")
+        ratios.append(walls["together"] / walls["alone"])
+        print(
+            f"trial {k}: together {walls['together']:.1f} s, each preset alone {walls['alone']:.1f} s, "
+            f"ratio {ratios[-1]:.3f} (the same table to the bit)"
+        )
+    se = f" +- {statistics.stdev(ratios) / len(ratios) ** 0.5:.3f}" if len(ratios) > 1 else ""
+    print(f"grade comparison together / alone: {statistics.mean(ratios):.3f}{se} (paired per trial)")
 
 
 def main(argv=None) -> int:
@@ -39,7 +75,13 @@ def main(argv=None) -> int:
     p.add_argument("--runs", type=int, default=200)
     p.add_argument("--repeat", type=int, default=1)
     p.add_argument("--floor-s", type=float, default=5.0, help="wall seconds of each floor measurement")
+    p.add_argument("--grades", type=int, metavar="RUNS", help="also time the grade comparison of every preset")
+    p.add_argument("--skip-montecarlo", action="store_true", help="with --grades: time only the grade comparison")
     a = p.parse_args(argv)
+    if a.grades:
+        grades(a.grades, a.repeat, default_threads())
+        if a.skip_montecarlo:
+            return 0
     mc = MonteCarlo(imu=a.imu, runs=a.runs)
     cores = default_threads()
     ctx = mp.get_context("spawn")
