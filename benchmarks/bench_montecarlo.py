@@ -78,6 +78,10 @@ def main(argv=None) -> int:
     p.add_argument("--grades", type=int, metavar="RUNS", help="also time the grade comparison of every preset")
     p.add_argument("--skip-montecarlo", action="store_true", help="with --grades: time only the grade comparison")
     a = p.parse_args(argv)
+    if a.grades is not None and a.grades < 1:
+        p.error(f"--grades {a.grades}: the grade comparison needs at least 1 run")
+    if a.skip_montecarlo and a.grades is None:
+        p.error("--skip-montecarlo goes with --grades RUNS (else nothing is timed)")
     if a.grades:
         grades(a.grades, a.repeat, default_threads())
         if a.skip_montecarlo:

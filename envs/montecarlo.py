@@ -231,11 +231,10 @@ def _grade_record(rec, exp: Experiment, az_t: float, times) -> list:
 def _grade_errors(mc: MonteCarlo, times, executor, progress=None, also_imus=()) -> np.ndarray:
     """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, for ``mc.imu`` and
     then each of ``also_imus`` on the same trajectories, shape (runs, 1 + len(also_imus), len(times), 2); NaN
-    where the azimuth is undefined.  ``progress`` is called with the IMUs of each run finished."""
+    where the azimuth is undefined.  ``progress(1)`` is called after each run (all its IMUs)."""
     study = _Study.of(mc, tuple(times), also_imus)
     outcomes: dict = {}
-    each = None if progress is None else (lambda n: progress(n * (1 + len(also_imus))))
-    _collect(executor, _grade_one, study, range(mc.runs), outcomes, each)
+    _collect(executor, _grade_one, study, range(mc.runs), outcomes, progress)
     return np.array(in_order(outcomes, mc.runs, lambda i: mc.experiment(i).seed), dtype=float)
 
 
@@ -288,7 +287,8 @@ def grade_comparison(
     Every preset rides on the same ``runs`` simulated trajectories (run ``i`` of each is the run ``i`` a
     Monte Carlo of that preset alone would simulate, to the bit: the physics does not depend on the IMU),
     so the physics is simulated once per run, not once per preset, and the grades differ by their IMUs
-    only.  ``progress`` is called with the presets of each run finished.
+    only (and one IMU's alignment that raises fails its run for every preset).  ``progress(1)`` is called
+    after each run, all its presets done.
     """
     executor = executor if executor is not None else LocalProcesses(jobs)
     presets = list(presets)

@@ -119,8 +119,9 @@ class ImuRecord:
         Stillness truth per sample (``energy_j``, ``disturbed``, ``still``: see ``_stillness_truth``).
     others : tuple of ImuRecord
         The same intervals seen by the vehicle's further IMUs (``ParkedVehicle(also_imus=...)``), in their
-        order: each the record that vehicle would give with that IMU alone, to the bit, sharing this one's
-        truth arrays (empty for one IMU).
+        order: each the record that vehicle would give with that IMU alone, to the bit (empty for one IMU).
+        They differ from this one only in :data:`_IMU_FIELDS` and share its truth arrays and ``extras``
+        (sliced and joined once, for all of them).
     """
 
     t: np.ndarray
@@ -152,24 +153,40 @@ class ImuRecord:
     def slice(self, sl: slice | np.ndarray) -> ImuRecord:
         """A sub-record of the samples selected by ``sl``."""
         arrays = {k: getattr(self, k)[sl] for k in _ARRAY_FIELDS}
-        extras = {k: v[sl] for k, v in self.extras.items()}
-        return ImuRecord(dt_out=self.dt_out, extras=extras, others=tuple(o.slice(sl) for o in self.others), **arrays)
+        out = ImuRecord(dt_out=self.dt_out, extras={k: v[sl] for k, v in self.extras.items()}, **arrays)
+        out.others = tuple(out.with_imu(*(getattr(o, k)[sl] for k in _IMU_FIELDS)) for o in self.others)
+        return out
 
     @staticmethod
     def concatenate(parts: Sequence[ImuRecord]) -> ImuRecord:
-        """Join chunks in time order."""
+        """Join chunks in time order (each with the same number of ``others``)."""
         if not parts:
             raise ValueError("no IMU samples to join (the run produced none)")
+        if len({len(p.others) for p in parts}) > 1:
+            raise ValueError(
+                f"chunks with different numbers of further IMUs cannot be joined: {[len(p.others) for p in parts]}"
+            )
         arrays = {k: np.concatenate([getattr(p, k) for p in parts]) for k in _ARRAY_FIELDS}
         extras = {k: np.concatenate([p.extras[k] for p in parts]) for k in parts[0].extras}
-        others = tuple(ImuRecord.concatenate([p.others[j] for p in parts]) for j in range(len(parts[0].others)))
-        return ImuRecord(dt_out=parts[0].dt_out, extras=extras, others=others, **arrays)
+        out = ImuRecord(dt_out=parts[0].dt_out, extras=extras, **arrays)
+        out.others = tuple(
+            out.with_imu(*(np.concatenate([getattr(p.others[j], k) for p in parts]) for k in _IMU_FIELDS))
+            for j in range(len(parts[0].others))
+        )
+        return out
+
+    def with_imu(self, dtheta: np.ndarray, dvel: np.ndarray, saturated: np.ndarray) -> ImuRecord:
+        """This record's truth (its arrays and ``extras`` shared, not copied) with another IMU's output of the
+        same intervals, and no ``others``."""
+        return replace(self, dtheta=dtheta, dvel=dvel, saturated=saturated, others=())
 
 
 #: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
 _YZX, _ZXY = [1, 2, 0], [2, 0, 1]
 
 _ARRAY_FIELDS = ("t", "dtheta", "dvel", "saturated", "q_ns", "q_nb", "pos_n", "vel_n", "angvel_n")
+#: The fields in which an IMU's record of a trajectory differs from another IMU's (the rest is truth).
+_IMU_FIELDS = ("dtheta", "dvel", "saturated")
 
 
 @dataclass
@@ -295,6 +312,8 @@ class ParkedVehicle:
         self.steps_per_chunk = self.outputs_per_chunk * self.steps_per_output
         self.seed = int(seed)
         self.imu_spec = resolve_imu(imu)
+        if isinstance(also_imus, (str, bytes)) or not isinstance(also_imus, Sequence):
+            raise ValueError(f"also_imus {also_imus!r} must be a sequence of IMUs (a list or tuple), not one IMU")
         #: The specs of the further IMUs (None: ideal), see ``also_imus``.
         self.also_specs = tuple(resolve_imu(x) for x in also_imus)
         self.disturbances = list(disturbances)
@@ -338,12 +357,18 @@ class ParkedVehicle:
         self.scene.initial_state(self.data)
         self.data.warning.number[:] = 0
         self._park_pos = self.data.sensordata[self._sl["chassis_pos_n"]].copy()
-        # each IMU's error model and output stage (increments, quantised with residual carry as real IMUs do)
-        self._imus = [ImuChain(s, self.dt, self.steps_per_output, self.seed) for s in (self.imu_spec, *self.also_specs)]
-        self.imu_model = self._imus[0].model
+        #: Each IMU's error model and output stage (increments, quantised with residual carry as real IMUs do),
+        #: the primary one first: :class:`ImuChain`, fresh at every reset.
+        self.imus = [ImuChain(s, self.dt, self.steps_per_output, self.seed) for s in (self.imu_spec, *self.also_specs)]
         for d in self.disturbances:
             if hasattr(d, "reset"):
                 d.reset(self, seeds.stream(self.seed, seeds.DISTURBANCES))
+
+    @property
+    def imu_model(self):
+        """The primary IMU's error model (:class:`~ins_testbed.models.imu.ImuModel`: its drawn errors), None
+        for the ideal IMU."""
+        return self.imus[0].model
 
     @property
     def time(self) -> float:
@@ -469,10 +494,10 @@ class ParkedVehicle:
         may be rolling out meanwhile): only ``job`` and the IMU's own state."""
         sd = job.sensordata[0]
         w, f = self._sensed(sd, job.t_k, job.t_mid)
-        first, *more = (imu(w, f) for imu in self._imus)
+        first, *more = (imu(w, f) for imu in self.imus)
         rec = self._record(sd, job.t0, job.active, *first, job.m_sprung)
         if more:
-            rec.others = tuple(replace(rec, dtheta=d, dvel=v, saturated=s) for d, v, s in more)
+            rec.others = tuple(rec.with_imu(*out) for out in more)
         return rec
 
     def _controls(self, t_k: np.ndarray, g_mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -513,7 +538,9 @@ class ParkedVehicle:
             dist.apply(t_k, xfrc, self)
             if hasattr(dist, "base_offset_n"):
                 # Ground motion: the Earth body (and the ground) displaced, m, ENU -> world, at the steps where
-                # it is (a tremor's offset is exactly 0 beyond its envelope: adding 0 would change nothing).
+                # it is (a tremor's offset underflows to exactly 0 beyond 38.6 sigma of its envelope, 6.4 times its
+                # duration away; adding 0 to the position, which starts at +0.0, would change nothing, not even
+                # a zero's sign).
                 off_n = dist.base_offset_n(t_k)
                 moved = np.flatnonzero(off_n.any(axis=1))
                 if moved.size:

@@ -240,7 +240,8 @@ def _grades(args, out: Path, where) -> int:
     lat = args.lat_range[0] if args.lat_range else 50.0
     finished = [0]
     try:
-        with progress_bar(runs * len(presets), "runs", disable=args.json, unit="run") as bar:
+        # a run is one simulated trajectory, which every preset rides on
+        with progress_bar(runs, f"runs ({len(presets)} presets each)", disable=args.json, unit="run") as bar:
 
             def advance(n):
                 finished[0] += n
@@ -249,8 +250,8 @@ def _grades(args, out: Path, where) -> int:
             grades = grade_comparison(presets, runs, lat_deg=lat, seed=args.seed, progress=advance, executor=where)
     except KeyboardInterrupt:
         print(
-            f"ins-testbed montecarlo: {finished[0]} of {runs * len(presets)} runs finished: nothing written "
-            "(the grade table needs every run)",
+            f"ins-testbed montecarlo: {finished[0]} of {runs} runs (each for all {len(presets)} presets) finished: "
+            "nothing written (the grade table needs every run)",
             file=sys.stderr,
         )
         raise

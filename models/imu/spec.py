@@ -229,13 +229,13 @@ class SensorSI:
     def flicker_terms(self):
         """Correlation times (s, a read-only array) and common variance (u^2) of the Gauss-Markov terms of
         ``b_bi``; computed once (the figures are frozen)."""
-        return self._flicker
+        tcs, var = self._flicker
+        tcs.flags.writeable = False  # here, not once: a spec unpickled in a worker brings its arrays back writable
+        return tcs, var
 
     @functools.cached_property
     def _flicker(self):
-        tcs, var = noise.flicker_terms(self.bias_instability, self.bias_corr_time_s)
-        tcs.flags.writeable = False
-        return tcs, var
+        return noise.flicker_terms(self.bias_instability, self.bias_corr_time_s)
 
     def adev(self, taus):
         """Closed-form Allan deviation of this error model at averaging times ``taus`` (s), in u.

@@ -35,12 +35,17 @@ def _vehicles():
     return out
 
 
+def _bits(x: np.ndarray, y: np.ndarray, what: str) -> None:
+    """The same array to the bit (the sign of a zero and a NaN's payload included)."""
+    assert x.dtype == y.dtype and x.shape == y.shape and x.tobytes() == y.tobytes(), what
+
+
 def _same(a: ImuRecord, b: ImuRecord) -> None:
     for k in _FIELDS:
-        np.testing.assert_array_equal(getattr(a, k), getattr(b, k), err_msg=k)
+        _bits(getattr(a, k), getattr(b, k), k)
     assert a.extras.keys() == b.extras.keys()
     for k in a.extras:
-        np.testing.assert_array_equal(a.extras[k], b.extras[k], err_msg=k)
+        _bits(a.extras[k], b.extras[k], k)
 
 
 def test_vehicle_k_of_a_batch_equals_it_alone():
@@ -136,3 +141,8 @@ def test_every_imu_on_one_trajectory_outputs_what_it_outputs_alone():
     joined = ImuRecord.concatenate([shared.slice(slice(0, 500)), shared.slice(slice(500, None))])
     for a, b in zip(joined.others, shared.others):
         _same(a, b)
+        assert a.q_ns is joined.q_ns and a.extras is joined.extras  # the truth joined once, for every IMU
+    with pytest.raises(ValueError, match="different numbers of further IMUs"):
+        ImuRecord.concatenate([shared.slice(slice(0, 10)), run(imus[0]).slice(slice(10, 20))])
+    with pytest.raises(ValueError, match="sequence of IMUs"):
+        ParkedVehicle(imu="navigation", also_imus="tactical-fog")

@@ -122,22 +122,27 @@ def test_slam_and_tremor_labels():
 
 def test_ground_motion_moves_the_earth_body_by_its_pose_times_each_steps_offset_bit_for_bit():
     """The run loop turns a tremor's offsets into the Earth body's position only at the steps where they
-    are not 0 (its Gaussian envelope underflows to exactly 0 a few seconds away): the controls must be
-    the pose times every step's offset, to the bit, before, across, inside and long after the tremor,
-    and with two tremors overlapping."""
-    tremors = [D.Tremor(time_s=3.0, duration_s=2.0), D.Tremor(time_s=4.0, duration_s=6.0, ppv_mm_s=2.0)]
+    are not 0 (its Gaussian envelope, of 1-sigma ``duration_s / 6``, underflows to exactly 0 beyond 38.6
+    sigma, 6.4 ``duration_s`` from its time): the controls must be the pose times every step's offset, to the
+    bit, in chunks before two tremors, across the start of the longer one's non-zero envelope, across the
+    shorter one's start, inside both, across the longer one's end and after both."""
+    tremors = [D.Tremor(time_s=20.0, duration_s=2.0), D.Tremor(time_s=22.0, duration_s=1.0, ppv_mm_s=2.0)]
     tb = ParkedVehicle(Site(lat_deg=10), timestep=2.5e-3, disturbances=tremors)
     nbody, i = tb.model.nbody, tb.scene.earth_mocap_id
-    for t0 in (0.0, 1.0, 2.9, 3.5, 40.0):
+    partly = 0
+    for t0 in (0.0, 6.5, 15.0, 21.0, 32.0, 60.0):
         t_k = t0 + tb.dt * np.arange(800)
         control, _ = tb._controls(t_k, tb.scene.gravity_world(t0 + 1.0))
         got = control[0, :, 6 * nbody : 6 * nbody + 3 * tb.model.nmocap].reshape(800, -1, 3)[:, i]
         r_we = frames.quat_to_dcm(tb.scene.earth_quat(t_k))
         want = np.zeros((800, 3))
         for d in tremors:
-            want += np.einsum("nij,nj->ni", r_we, d.base_offset_n(t_k))
-        assert np.array_equal(got, want), t0
-    assert not np.any(tremors[0].base_offset_n(np.array([40.0]))), "the envelope is exactly 0 far away"
+            off = d.base_offset_n(t_k)
+            want += np.einsum("nij,nj->ni", r_we, off)
+            partly += 0 < off.any(axis=1).sum() < 800
+        assert got.tobytes() == want.tobytes(), t0  # to the bit: the sign of every zero too
+    assert partly >= 3, "chunks where a tremor's envelope starts or ends (or its sine crosses 0 on a step)"
+    assert not np.any(tremors[0].base_offset_n(np.array([20.0 - 6.5 * 2.0, 20.0 + 6.5 * 2.0])))
 
 
 def test_disturbed_runs_are_deterministic():

@@ -142,7 +142,7 @@ def test_every_grade_rides_on_the_run_it_would_simulate_alone():
         for got, imu in zip(every, presets):
             alone = _grade_one(_Study.of(mc(imu), times), i)
             assert len(alone) == 1 and np.array_equal(np.array(got), np.array(alone[0]), equal_nan=True), (i, imu)
-    assert every[0] != every[1]  # the IMUs differ
+    assert all(np.isfinite(e[0][0]) for e in every[:2]) and every[0][0][0] != every[1][0][0]  # the IMUs differ
 
 
 def test_grades_cli_writes_the_table_of_every_preset(tmp_path, capsys):
@@ -156,6 +156,22 @@ def test_grades_cli_writes_the_table_of_every_preset(tmp_path, capsys):
     assert out["grades"]["navigation"]["lat_rms"] != out["grades"]["tactical-fog"]["lat_rms"]
     for name in ("grades.csv", "grades.png"):
         assert (tmp_path / name).stat().st_size > 0
+
+
+def test_an_interrupted_grade_comparison_counts_its_runs_for_every_preset(tmp_path, capsys, monkeypatch):
+    """Ctrl-C after one run of three: the count is of runs (trajectories), each done for every preset."""
+    from ins_testbed.envs import montecarlo
+    from ins_testbed.models.imu import list_presets
+
+    def one_run_then_ctrl_c(presets, runs, progress=None, **kwargs):
+        progress(1)
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(montecarlo, "grade_comparison", one_run_then_ctrl_c)
+    assert main(["montecarlo", "--imu", "all", "--runs", "3", "--out", str(tmp_path / "o")]) == 130
+    err = capsys.readouterr().err
+    assert f"1 of 3 runs (each for all {len(list_presets())} presets) finished: nothing written" in err
+    assert not (tmp_path / "o").exists()
 
 
 @pytest.mark.parametrize(

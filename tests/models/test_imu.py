@@ -7,6 +7,7 @@ Every statistical tolerance below is at least 4 standard deviations of the estim
 from __future__ import annotations
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -391,3 +392,7 @@ def test_si_figures_are_converted_once_and_the_flicker_terms_are_read_only():
     assert tcs.size and var > 0 and not tcs.flags.writeable
     with pytest.raises(ValueError):
         tcs[0] = 1.0
+    # also in a worker process, which gets the spec (and what it cached) pickled
+    for protocol in range(2, pickle.HIGHEST_PROTOCOL + 1):
+        there = pickle.loads(pickle.dumps(spec, protocol=protocol)).gyro.to_si().flicker_terms()[0]
+        assert np.array_equal(there, tcs) and not there.flags.writeable, protocol
