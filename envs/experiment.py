@@ -13,7 +13,7 @@ detectors set up for the IMU) and :mod:`.error_spec` (the IMU spec as the alignm
 from __future__ import annotations
 
 import math
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict, dataclass, field, replace
 
 from ins_testbed import align
 from ins_testbed.align.methods import METHODS as ALIGN_METHODS
@@ -175,11 +175,16 @@ class Simulation:
     vehicle : ParkedVehicle
         The parked vehicle at the experiment's site, with its mount, IMU, timestep, output rate and
         seed, disturbed by the scenario.
+    also_imus : tuple of str
+        The further IMUs on the vehicle's trajectory, named as an :class:`Experiment`'s ``imu`` is (the names
+        or files given to :meth:`of`; a spec given as an object by its ``name``): what their results are
+        called.
     """
 
     experiment: Experiment
     scenario: Scenario
     vehicle: ParkedVehicle
+    also_imus: tuple = ()
 
     @classmethod
     def of(cls, exp: Experiment, scenario: Scenario | None = None, imu=None, also_imus=()) -> Simulation:
@@ -202,7 +207,8 @@ class Simulation:
             disturbances=scenario.disturbances,
             also_imus=also_imus,
         )
-        return cls(exp, scenario, vehicle)
+        names = tuple(x if isinstance(x, str) else getattr(x, "name", "ideal") for x in also_imus)
+        return cls(exp, scenario, vehicle, names)
 
     def run(self, progress=None, on_chunk=None) -> ImuRecord:
         """Settle for ``settle`` s, then simulate ``duration`` s; the record of the ``duration`` part.
@@ -244,14 +250,26 @@ def run_experiment(exp: Experiment, progress=None, on_chunk=None, keep_record: b
 
 
 def align_simulation(sim: Simulation, progress=None, on_chunk=None, keep_record: bool = True):
-    """:func:`run_experiment` on a :class:`Simulation` already built (e.g. to record its scene first)."""
-    exp, spec = sim.experiment, sim.vehicle.imu_spec
-    sums = WindowSums(exp.window, spec, sim.vehicle.dt_out, exp.method, exp.window_samples)
+    """:func:`run_experiment` on a :class:`Simulation` already built (e.g. to record its scene first).
+
+    A simulation with further IMUs (``Simulation.of(..., also_imus=...)``) aligns each on its own output of
+    the trajectory: ``result["others"]`` holds their results in order, each the one the experiment with that
+    IMU alone gives (its ``scenario`` names that IMU as ``sim.also_imus`` does).
+    """
+    exp, v = sim.experiment, sim.vehicle
+    specs = (v.imu_spec, *v.also_specs)
+    sums = [WindowSums(exp.window, spec, v.dt_out, exp.method, exp.window_samples) for spec in specs]
     parts = []
     for chunk in sim.stream(progress, on_chunk):
-        sums.add(chunk)
+        for s, rec in zip(sums, (chunk, *chunk.others)):
+            s.add(rec)
         if keep_record:
             parts.append(chunk)
     result = {"scenario": exp.describe()}
-    result.update(align_window(sums, exp, spec))
+    result.update(align_window(sums[0], exp, specs[0]))
+    if sim.also_imus:
+        result["others"] = []
+        for imu, s, spec in zip(sim.also_imus, sums[1:], specs[1:]):
+            exp_j = replace(exp, imu=imu)
+            result["others"].append({"scenario": exp_j.describe(), **align_window(s, exp_j, spec)})
     return result, (ImuRecord.concatenate(parts) if keep_record else None)

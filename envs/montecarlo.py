@@ -110,28 +110,34 @@ class MonteCarlo:
 class _Study:
     """What every run of a Monte Carlo needs, sent to the workers once: the study, its IMU spec (or
     ``"ideal"``) and its scenario file, read here (a file given by path need not exist on a cluster's nodes);
-    for the grade comparison, its averaging times (s) and the further IMUs (specs or ``"ideal"``) that ride
-    on each run's trajectory beside ``mc.imu``."""
+    for the grade comparison, its averaging times (s); the further IMUs (specs or ``"ideal"``) that ride on
+    each run's trajectory beside ``mc.imu``, and their names (as ``mc.imu`` names its IMU)."""
 
     mc: MonteCarlo
     imu: object
     scenario: ScenarioFile
     times: tuple | None = None
     also: tuple = ()
+    also_names: tuple = ()
 
     @classmethod
     def of(cls, mc: MonteCarlo, times: tuple | None = None, also_imus=()) -> _Study:
         """The study's shared data, its IMUs and scenario checked here (a scenario whose events fall outside
         the run is refused once, before any run, not reported by every run)."""
+        if isinstance(also_imus, str) or not all(isinstance(x, str) for x in also_imus):
+            raise ValueError(f"also_imus {also_imus!r} must be a sequence of IMU names or files")
         also = tuple(resolve_imu(x) or "ideal" for x in also_imus)
-        study = cls(mc, resolve_imu(mc.imu) or "ideal", read_scenario(mc.scenario), times, also)
+        study = cls(mc, resolve_imu(mc.imu) or "ideal", read_scenario(mc.scenario), times, also, tuple(also_imus))
         exp = mc.experiment(0)
         study.scenario.draw(exp.settle + exp.duration, exp.seed)
         return study
 
     def simulation(self, exp: Experiment) -> Simulation:
-        """The simulation of one run's experiment, from the shared specs and scenario file (as ``Simulation.of``)."""
-        return Simulation.of(exp, self.scenario.draw(exp.settle + exp.duration, exp.seed), self.imu, self.also)
+        """The simulation of one run's experiment, from the shared specs and scenario file (as ``Simulation.of``),
+        its further IMUs named as given."""
+        sim = Simulation.of(exp, self.scenario.draw(exp.settle + exp.duration, exp.seed), self.imu, self.also)
+        sim.also_imus = self.also_names
+        return sim
 
 
 def _run_one(study: _Study, i: int) -> dict:
@@ -139,7 +145,9 @@ def _run_one(study: _Study, i: int) -> dict:
     return result
 
 
-def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None, executor=None, outcomes=None) -> list[dict]:
+def run_monte_carlo(
+    mc: MonteCarlo, jobs: int = 1, progress=None, executor=None, outcomes=None, also_imus=()
+) -> list[dict]:
     """All runs' ``ins-testbed align --json`` objects, in run order.
 
     Parameters
@@ -153,6 +161,10 @@ def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None, executor=None,
     outcomes : dict, optional
         Filled with ``{run: result or RunFailure}`` as runs finish, so that a caller interrupted
         (Ctrl-C, SIGTERM) keeps what was computed.
+    also_imus : sequence of str, optional
+        Further IMUs (preset names or TOML files) on each run's trajectory: each result's ``others`` then
+        holds their results in order, each the one their own Monte Carlo gives for that run, to the bit (the
+        physics does not depend on the IMU, so it is simulated once per run for all of them).
 
     Raises
     ------
@@ -161,7 +173,7 @@ def run_monte_carlo(mc: MonteCarlo, jobs: int = 1, progress=None, executor=None,
     """
     executor = executor if executor is not None else LocalProcesses(jobs)
     outcomes = {} if outcomes is None else outcomes
-    _collect(executor, _run_one, _Study.of(mc), range(mc.runs), outcomes, progress)
+    _collect(executor, _run_one, _Study.of(mc, also_imus=also_imus), range(mc.runs), outcomes, progress)
     return in_order(outcomes, mc.runs, lambda i: mc.experiment(i).seed)
 
 

@@ -12,6 +12,7 @@ its own sampling error is wider and it gets 20%.
 import dataclasses
 import json
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -24,13 +25,31 @@ from tests.cli import strict_json
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize("imu", ["navigation", "tactical-fog"])
-def test_error_statistics_match_the_error_models(imu):
-    stats = statistics(run_monte_carlo(MonteCarlo(imu=imu, runs=200, seed=11), jobs=2))
-    for key, s in stats.items():
-        assert s["normalized_std"] == pytest.approx(1.0, rel=0.15), (imu, key, s)
-        rel = 0.2 if key == "longitude_arcsec" else 0.15
-        assert s["std"] == pytest.approx(s["predicted_sigma"], rel=rel), (imu, key, s)
+def test_error_statistics_match_the_error_models():
+    """Both presets on the same 200 runs (simulated once: the tests of each preset alone, with the same seed,
+    had the same runs, and ``also_imus`` gives each preset's results to the bit)."""
+    results = run_monte_carlo(MonteCarlo(imu="navigation", runs=200, seed=11), jobs=2, also_imus=("tactical-fog",))
+    for imu, runs in (("navigation", results), ("tactical-fog", [r["others"][0] for r in results])):
+        for key, s in statistics(runs).items():
+            assert s["normalized_std"] == pytest.approx(1.0, rel=0.15), (imu, key, s)
+            rel = 0.2 if key == "longitude_arcsec" else 0.15
+            assert s["std"] == pytest.approx(s["predicted_sigma"], rel=rel), (imu, key, s)
+
+
+def test_further_imus_on_a_monte_carlos_runs_give_their_own_monte_carlos():
+    """``also_imus``: each run's ``others`` are the results of each IMU's own Monte Carlo, to the bit (the
+    JSON objects compared as text), on a busy scenario; refused as a single string."""
+    kw = {"runs": 2, "duration": 40.0, "settle": 5.0, "scenario": "busy", "timestep": 5e-3, "seed": 3}
+    imus = ("navigation", "tactical-fog", "ideal", str(Path(__file__).parents[1] / "data" / "tiny_range_imu.toml"))
+    shared = run_monte_carlo(MonteCarlo(imu=imus[0], **kw), also_imus=imus[1:])
+    assert all(len(r["others"]) == len(imus) - 1 for r in shared)
+    for j, imu in enumerate(imus):
+        got = [{k: v for k, v in r.items() if k != "others"} if j == 0 else r["others"][j - 1] for r in shared]
+        alone = run_monte_carlo(MonteCarlo(imu=imu, **kw))
+        assert json.dumps(got, sort_keys=True) == json.dumps(alone, sort_keys=True), imu
+    assert shared[0]["error"] != shared[0]["others"][0]["error"]
+    with pytest.raises(ValueError, match="sequence of IMU names"):
+        run_monte_carlo(MonteCarlo(imu="navigation", **kw), also_imus="tactical-fog")
 
 
 @pytest.mark.slow
