@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from dataclasses import replace
 from pathlib import Path
 
 from ..windows import WINDOWS
@@ -32,7 +33,14 @@ def add_parser(sub) -> None:
         "longitude with the predictions of the error models.  With --imu all, compare the IMU grades: "
         "latitude and azimuth accuracy against averaging time.",
     )
-    p.add_argument("--imu", default="navigation", help="IMU preset, TOML file, or 'all' for the grade comparison")
+    p.add_argument(
+        "--imu",
+        nargs="+",
+        default=["navigation"],
+        metavar="IMU",
+        help="IMU preset or TOML file; several: each on the same runs (simulated once), its files in OUT/NAME/; "
+        "or 'all' for the grade comparison",
+    )
     p.add_argument("--runs", type=run_count, default=100, help="number of runs (default 100; 20 per grade with all)")
     p.add_argument("--duration", type=duration_s, default=60.0, help="averaging time per run, s (default 60)")
     p.add_argument("--settle", type=settle_s, default=10.0, help="settling time, s (default 10)")
@@ -73,7 +81,8 @@ def add_parser(sub) -> None:
         default=None,
         metavar="PATH",
         help="after the Monte Carlo, run one of its runs again alone and write its Rerun recording "
-        "(as `align --rrd`); the Monte Carlo's results are the same with or without it",
+        "(as `align --rrd`; with several IMUs, with the first); the Monte Carlo's results are the same with or "
+        "without it",
     )
     p.add_argument(
         "--rrd-run", type=int, default=None, metavar="K", help="which run --rrd records, 0 .. runs-1 (default 0)"
@@ -84,9 +93,16 @@ def add_parser(sub) -> None:
 def run(args) -> int:
     out = _check(args)
     with executor(args) as where:  # a Ray instance it starts is shut down after the runs, or at an interruption
-        if args.imu == "all":
+        if args.imu == ["all"]:
             return _grades(args, out, where)
         return _monte_carlo_runs(args, out, where)
+
+
+def _folders(out: Path, imus: list) -> list[Path]:
+    """Where each IMU's files go: ``out`` for one IMU; ``out/NAME`` for several (a file's stem)."""
+    if len(imus) == 1:
+        return [out]
+    return [out / (Path(imu).stem if imu.lower().endswith(".toml") else imu) for imu in imus]
 
 
 def _monte_carlo_runs(args, out: Path, where) -> int:
@@ -96,33 +112,42 @@ def _monte_carlo_runs(args, out: Path, where) -> int:
     from ..report.tables import monte_carlo_table
 
     mc = _monte_carlo(args)
+    imus, folders = args.imu, _folders(out, args.imu)
     outcomes: dict = {}
     failures: list = []
     try:
         with progress_bar(mc.runs, "runs", disable=args.json, unit="run") as bar:
-            results = run_monte_carlo(mc, progress=bar, executor=where, outcomes=outcomes)
+            results = run_monte_carlo(mc, progress=bar, executor=where, outcomes=outcomes, also_imus=imus[1:])
         runs = list(range(mc.runs))
     except RunsFailed as exc:  # the other runs finished: their results are written, the failures named
         failures, runs, results = exc.failures, list(exc.finished), list(exc.finished.values())
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep what was computed, then end as interrupted
-        _write_partial(out, mc, outcomes)
+        _write_partial(folders, mc, imus, outcomes)
         raise
     for failure, run_seed in failures:
         print(f"ins-testbed montecarlo: {failure.describe(run_seed)}", file=sys.stderr)
     if not results:
         raise ValueError(f"all {mc.runs} runs failed")
-    stats = statistics(results)
-    written = _write_files(out, mc, results, stats, runs)
+    per_imu = _per_imu(results, len(imus))
+    stats = [statistics(r) for r in per_imu]
+    written = [
+        p
+        for f, imu, r, st in zip(folders, imus, per_imu, stats)
+        for p in _write_files(f, replace(mc, imu=imu), r, st, runs)
+    ]
     if args.rrd is not None:
         _record_run(args, mc)
     if args.json:
-        obj = {"imu": mc.imu, "runs": mc.runs, "stats": stats}
+        obj = {"imu": mc.imu, "runs": mc.runs, "stats": stats[0]}
+        if len(imus) > 1:  # several IMUs on the same runs: the statistics of each
+            obj = {"imu": list(imus), "runs": mc.runs, "stats": dict(zip(imus, stats))}
         if failures:
             obj["finished"] = len(results)
             obj["failed"] = [{"run": f.index, "seed": s, "error": f.error} for f, s in failures]
         print(dumps(obj))
         return 1 if failures else 0
-    print(monte_carlo_table(mc, stats, failed=tuple(f.index for f, _ in failures)))
+    failed = tuple(f.index for f, _ in failures)
+    print("\n\n".join(monte_carlo_table(replace(mc, imu=imu), st, failed=failed) for imu, st in zip(imus, stats)))
     print("\n".join(f"wrote {path}" for path in written))
     if args.rrd is not None:
         print(f"wrote {args.rrd} (run {_rrd_run(args)})")
@@ -131,7 +156,13 @@ def _monte_carlo_runs(args, out: Path, where) -> int:
     return 1 if failures else 0
 
 
-def _write_partial(out: Path, mc, outcomes: dict) -> None:
+def _per_imu(results: list[dict], n: int) -> list[list[dict]]:
+    """The runs' results of each of ``n`` IMUs (the first IMU's results hold the others' in ``others``)."""
+    first = [{k: v for k, v in r.items() if k != "others"} for r in results]
+    return [first] + [[r["others"][j] for r in results] for j in range(n - 1)]
+
+
+def _write_partial(folders: list, mc, imus: list, outcomes: dict) -> None:
     """After an interruption: the files of the runs that finished, and a line saying how many did."""
     from ..executors import RunFailure
     from ..montecarlo import statistics
@@ -141,7 +172,11 @@ def _write_partial(out: Path, mc, outcomes: dict) -> None:
         print(f"ins-testbed montecarlo: 0 of {mc.runs} runs finished: nothing written", file=sys.stderr)
         return
     results = list(finished.values())
-    written = _write_files(out, mc, results, statistics(results), list(finished))
+    written = [
+        p
+        for f, imu, r in zip(folders, imus, _per_imu(results, len(imus)))
+        for p in _write_files(f, replace(mc, imu=imu), r, statistics(r), list(finished))
+    ]
     print(
         f"ins-testbed montecarlo: {len(results)} of {mc.runs} runs finished: wrote {', '.join(map(str, written))}",
         file=sys.stderr,
@@ -160,8 +195,18 @@ def _check(args) -> Path:
     out = out_folder("--out", args.out)
     if args.rrd_run is not None and args.rrd is None:
         raise ValueError(f"--rrd-run {args.rrd_run} chooses the run --rrd records: give --rrd PATH as well")
+    imus = args.imu
+    if "all" in imus and len(imus) > 1:
+        raise ValueError(f"--imu {' '.join(imus)}: 'all' is the grade comparison of every preset: give it alone")
+    twice = sorted({imu for imu in imus if imus.count(imu) > 1})
+    if twice:
+        raise ValueError(f"--imu {twice[0]} is given twice")
+    if len(imus) > 1:
+        folders = _folders(out, imus)
+        if len(set(folders)) < len(folders):
+            raise ValueError(f"--imu {' '.join(imus)}: two IMUs would write to the same folder (the same name)")
     if args.rrd is not None:
-        if args.imu == "all":
+        if imus == ["all"]:
             raise ValueError(
                 "--rrd records one run of a Monte Carlo and cannot be combined with --imu all (the grade comparison)"
             )
@@ -186,7 +231,7 @@ def _monte_carlo(args):
     from ..montecarlo import MonteCarlo
 
     mc = MonteCarlo(
-        imu=args.imu,
+        imu=args.imu[0],
         runs=args.runs,
         duration=args.duration,
         settle=args.settle,
@@ -199,7 +244,8 @@ def _monte_carlo(args):
         window=args.window,
     )
     mc.experiment(0)  # validates the IMU, scenario and window before any worker starts
-    resolve_imu(args.imu)
+    for imu in args.imu:
+        resolve_imu(imu)
     return mc
 
 

@@ -164,6 +164,28 @@ def test_every_grade_rides_on_the_run_it_would_simulate_alone():
     assert all(np.isfinite(e[0][0]) for e in every[:2]) and every[0][0][0] != every[1][0][0]  # the IMUs differ
 
 
+def test_several_imus_on_the_same_runs_from_the_command_line(tmp_path, capsys):
+    """``--imu navigation tactical-fog``: both on the same runs, each IMU's statistics those of its own
+    Monte Carlo (the JSON compared as text), its files in its own folder, both tables printed."""
+    common = ["--runs", "3", "--duration", "5", "--settle", "1", "--jobs", "1"]
+    assert (
+        main(["montecarlo", "--imu", "navigation", "tactical-fog", *common, "--out", str(tmp_path / "both"), "--json"])
+        == 0
+    )
+    both = strict_json.loads(capsys.readouterr().out)
+    assert both["imu"] == ["navigation", "tactical-fog"] and both["runs"] == 3
+    for imu in ("navigation", "tactical-fog"):
+        assert main(["montecarlo", "--imu", imu, *common, "--out", str(tmp_path / imu), "--json"]) == 0
+        alone = strict_json.loads(capsys.readouterr().out)
+        assert json.dumps(both["stats"][imu], sort_keys=True) == json.dumps(alone["stats"], sort_keys=True), imu
+        for name in ("runs.csv", "stats.csv"):
+            assert (tmp_path / "both" / imu / name).read_text() == (tmp_path / imu / name).read_text(), (imu, name)
+        assert (tmp_path / "both" / imu / "errors.png").stat().st_size > 0
+    assert main(["montecarlo", "--imu", "navigation", "tactical-fog", *common, "--out", str(tmp_path / "t")]) == 0
+    table = capsys.readouterr().out
+    assert "IMU navigation: 3 runs" in table and "IMU tactical-fog: 3 runs" in table
+
+
 def test_grades_cli_writes_the_table_of_every_preset(tmp_path, capsys):
     """``--imu all``: every preset on one run's trajectory, the CSV and the figure written, the JSON strict."""
     from ins_testbed.models.imu import list_presets
@@ -200,6 +222,9 @@ def test_an_interrupted_grade_comparison_counts_its_runs_for_every_preset(tmp_pa
         (["montecarlo", "--jobs", "-1"], "--jobs -1"),
         (["montecarlo", "--imu", "bogus"], "bogus"),
         (["montecarlo", "--lat-range", "-95", "10"], "latitude range"),
+        (["montecarlo", "--imu", "all", "navigation"], "give it alone"),
+        (["montecarlo", "--imu", "navigation", "tactical-fog", "navigation"], "--imu navigation is given twice"),
+        (["montecarlo", "--imu", "navigation", "bogus"], "bogus"),
     ],
 )
 def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
