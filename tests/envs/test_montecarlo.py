@@ -186,6 +186,22 @@ def test_several_imus_on_the_same_runs_from_the_command_line(tmp_path, capsys):
     assert "IMU navigation: 3 runs" in table and "IMU tactical-fog: 3 runs" in table
 
 
+def test_an_interrupted_monte_carlo_of_two_imus_writes_each_imus_finished_runs(tmp_path, capsys):
+    """After Ctrl-C with one of two runs finished: each IMU's folder gets that run's files."""
+    from ins_testbed.envs.cli.montecarlo_cmd import _folders, _write_partial
+    from ins_testbed.envs.executors import RunFailure
+
+    mc = MonteCarlo(imu="navigation", runs=2, duration=5.0, settle=1.0)
+    imus = ["navigation", "tactical-fog"]
+    first = run_monte_carlo(mc, also_imus=imus[1:])[0]
+    _write_partial(_folders(tmp_path, imus), mc, imus, {0: first, 1: RunFailure(1, "KeyboardInterrupt", 1)})
+    assert "1 of 2 runs finished: wrote" in capsys.readouterr().err
+    for imu in imus:
+        rows = (tmp_path / imu / "runs.csv").read_text().strip().splitlines()
+        assert len(rows) == 2, imu  # the header and the one run
+    assert (tmp_path / "navigation" / "runs.csv").read_text() != (tmp_path / "tactical-fog" / "runs.csv").read_text()
+
+
 def test_grades_cli_writes_the_table_of_every_preset(tmp_path, capsys):
     """``--imu all``: every preset on one run's trajectory, the CSV and the figure written, the JSON strict."""
     from ins_testbed.models.imu import list_presets
