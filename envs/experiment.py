@@ -254,7 +254,8 @@ def align_simulation(sim: Simulation, progress=None, on_chunk=None, keep_record:
 
     A simulation with further IMUs (``Simulation.of(..., also_imus=...)``) aligns each on its own output of
     the trajectory: ``result["others"]`` holds their results in order, each the one the experiment with that
-    IMU alone gives (its ``scenario`` names that IMU as ``sim.also_imus`` does).
+    IMU alone gives (its ``scenario`` names that IMU as ``sim.also_imus`` does).  One IMU that cannot align
+    (a ``ValueError``, e.g. an estimate past the pole) fails the run for all of them, the message naming it.
     """
     exp, v = sim.experiment, sim.vehicle
     specs = (v.imu_spec, *v.also_specs)
@@ -267,9 +268,14 @@ def align_simulation(sim: Simulation, progress=None, on_chunk=None, keep_record:
             parts.append(chunk)
     result = {"scenario": exp.describe()}
     result.update(align_window(sums[0], exp, specs[0]))
+    if len(sim.also_imus) != len(v.also_specs):
+        raise ValueError(f"the simulation names {len(sim.also_imus)} further IMUs, its vehicle has {len(v.also_specs)}")
     if sim.also_imus:
         result["others"] = []
         for imu, s, spec in zip(sim.also_imus, sums[1:], specs[1:]):
             exp_j = replace(exp, imu=imu)
-            result["others"].append({"scenario": exp_j.describe(), **align_window(s, exp_j, spec)})
+            try:
+                result["others"].append({"scenario": exp_j.describe(), **align_window(s, exp_j, spec)})
+            except ValueError as exc:  # the run fails for every IMU: say which one could not align
+                raise ValueError(f"IMU {imu}: {exc}") from exc
     return result, (ImuRecord.concatenate(parts) if keep_record else None)

@@ -99,10 +99,11 @@ def run(args) -> int:
 
 
 def _folders(out: Path, imus: list) -> list[Path]:
-    """Where each IMU's files go: ``out`` for one IMU; ``out/NAME`` for several (a file's stem)."""
+    """Where each IMU's files go: ``out`` for one IMU; ``out/NAME`` for several: a preset's name, a file's
+    stem (``cfg/fog.toml``: ``out/fog``), never outside ``out``."""
     if len(imus) == 1:
         return [out]
-    return [out / (Path(imu).stem if imu.lower().endswith(".toml") else imu) for imu in imus]
+    return [out / (Path(imu).stem if Path(imu).name != imu or Path(imu).suffix else imu) for imu in imus]
 
 
 def _monte_carlo_runs(args, out: Path, where) -> int:
@@ -203,8 +204,10 @@ def _check(args) -> Path:
         raise ValueError(f"--imu {twice[0]} is given twice")
     if len(imus) > 1:
         folders = _folders(out, imus)
-        if len(set(folders)) < len(folders):
-            raise ValueError(f"--imu {' '.join(imus)}: two IMUs would write to the same folder (the same name)")
+        for imu, folder in zip(imus, folders):
+            if folders.count(folder) > 1:
+                raise ValueError(f"--imu {imu}: its files would go to {folder}, as another IMU's (the same name)")
+            out_folder(f"--imu {imu}: its folder", str(folder))
     if args.rrd is not None:
         if imus == ["all"]:
             raise ValueError(
@@ -243,7 +246,7 @@ def _monte_carlo(args):
         scenario=args.scenario,
         window=args.window,
     )
-    mc.experiment(0)  # validates the IMU, scenario and window before any worker starts
+    mc.experiment(0)  # validates the scenario and window before any worker starts, and the IMUs here:
     for imu in args.imu:
         resolve_imu(imu)
     return mc

@@ -241,6 +241,7 @@ def test_an_interrupted_grade_comparison_counts_its_runs_for_every_preset(tmp_pa
         (["montecarlo", "--imu", "all", "navigation"], "give it alone"),
         (["montecarlo", "--imu", "navigation", "tactical-fog", "navigation"], "--imu navigation is given twice"),
         (["montecarlo", "--imu", "navigation", "bogus"], "bogus"),
+        (["montecarlo", "--imu", "navigation", "x/navigation.toml"], "as another IMU's"),
     ],
 )
 def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
