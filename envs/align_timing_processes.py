@@ -22,7 +22,8 @@ for the same seeds, to the last bit (tests): observations, rewards and flags are
 each info array and its ``_key`` mask put together from the workers' parts, with the dtypes the sync
 vector env gives them (where a key's values have one type in every sub-environment, as every key of
 ``AlignTimingEnv``'s infos has).  ``reset(options={"reset_mask": m})`` resets the masked sub-environments
-only, as sync does.
+only, as sync does, and :meth:`~AlignTimingProcessVectorEnv.call`, ``get_attr`` and ``set_attr`` reach the
+sub-environments in their workers as sync's reach its own (their arguments and answers must pickle).
 
 As with any vector env in processes, a script that makes one must guard its top level with
 ``if __name__ == "__main__":`` (the workers import the main module).
@@ -75,11 +76,23 @@ def _worker(conn, num_envs: int, nthread: int, max_episode_steps, kwargs: dict) 
             conn.send(("ok", None))
             break
         try:
-            out = env.reset(**arg) if cmd == "reset" else env.step(arg)
+            if cmd == "reset":
+                out = env.reset(**arg)
+            elif cmd == "step":
+                out = env.step(arg)
+            elif cmd == "call":
+                name, args, kwargs = arg
+                out = env.call(name, *args, **kwargs)
+            else:  # "set_attr"
+                env.set_attr(*arg)
+                out = None
         except BaseException as e:  # noqa: BLE001 - reported to the caller, which raises it
             conn.send(("error", _portable(e)))
             continue
-        conn.send(("ok", out))
+        try:
+            conn.send(("ok", out))
+        except Exception as e:  # noqa: BLE001 - an answer that does not pickle (pickled before any byte is sent)
+            conn.send(("error", TypeError(f"the answer to {cmd!r} cannot be sent from the worker: {e}")))
     conn.close()
 
 
@@ -95,6 +108,19 @@ def _portable(e: BaseException) -> BaseException:
         return e
     except Exception:  # noqa: BLE001 - any failure to pickle
         return RuntimeError(f"{type(e).__name__} in an environment worker process: {e}\n{tb}")
+
+
+def _sendable(messages: list, what: str) -> list:
+    """``messages``, once each is known to pickle: a TypeError naming ``what`` before any is sent, so that a
+    value that cannot cross the pipes leaves the workers in step."""
+    import pickle
+
+    for msg in messages:
+        try:
+            pickle.dumps(msg)
+        except Exception as e:  # noqa: BLE001 - any failure to pickle
+            raise TypeError(f"the arguments of {what} cannot be sent to the workers: {e}") from None
+    return messages
 
 
 def _merge_into(out: dict, infos: dict, start: int, num_envs: int) -> None:
@@ -272,6 +298,31 @@ class AlignTimingProcessVectorEnv(VectorEnv):
         obs, rew, term, trunc = (np.concatenate([p[k] for p in parts]) for k in range(4))
         self._obs = obs
         return obs.copy(), rew, term, trunc, self._merge([p[4] for p in parts], self.starts)
+
+    def call(self, name: str, *args, **kwargs) -> tuple:
+        """Call the method ``name`` of every sub-environment with ``args`` and ``kwargs`` (or read the
+        attribute ``name``, if it is not callable), as ``sync`` does: a tuple of the answers, in order.  The
+        arguments and answers cross the pipes, so they must pickle."""
+        self._check_open()
+        parts = self._exchange(_sendable([("call", (name, args, kwargs))] * len(self._conns), f"call({name!r})"))
+        return tuple(x for part in parts for x in part)
+
+    def get_attr(self, name: str) -> tuple:
+        """The attribute ``name`` of every sub-environment, as a tuple in order (``sync``'s
+        :meth:`~gymnasium.vector.SyncVectorEnv.get_attr`: a method is called)."""
+        return self.call(name)
+
+    def set_attr(self, name: str, values) -> None:
+        """Set the attribute ``name`` of every sub-environment: ``values`` a list or tuple of one value per
+        sub-environment, anything else the one value for all (as ``sync``)."""
+        self._check_open()
+        if not isinstance(values, (list, tuple)):
+            values = [values] * self.num_envs
+        if len(values) != self.num_envs:
+            raise ValueError(f"{len(values)} values for {self.num_envs} environments: one per environment")
+        values = list(values)
+        messages = [("set_attr", (name, values[s : s + n])) for s, n in zip(self.starts, self.sizes)]
+        self._exchange(_sendable(messages, f"set_attr({name!r})"))
 
     def _merge(self, infos: list[dict], starts: list[int]) -> dict:
         """The infos of the whole vector env, as ``sync`` builds them (the same keys, dtypes and masks), from

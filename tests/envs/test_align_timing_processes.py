@@ -171,3 +171,39 @@ def test_worker_infos_merge_as_the_sync_vector_env_builds_them():
     _merge_into(merged, vector_infos(infos[:3]), 0, 5)
     _merge_into(merged, vector_infos(infos[3:]), 3, 5)
     _same(merged, vector_infos(infos), "merged")
+
+
+def test_call_get_attr_and_set_attr_reach_the_workers_environments_as_sync_does():
+    """Three sub-environments in two workers: ``get_attr``, ``set_attr`` (one value for all, or one each)
+    and ``call`` give what the sync vector env gives, and a reward set through ``set_attr`` is the reward
+    stepped; what cannot cross the pipes, a missing attribute and a wrong number of values are errors in
+    the caller that leave the workers in step."""
+    n = 3
+    vec = make_vector(num_envs=n, workers=2, disturbances="busy", **SHORT)
+    sync = gym.make_vec("InsTestbed/AlignTiming-busy-v1", num_envs=n, vectorization_mode="sync", **SHORT)
+    try:
+        vec.reset(seed=5), sync.reset(seed=5)
+        assert vec.get_attr("time_cost") == sync.get_attr("time_cost") == (0.005,) * n
+        for values in ([0.1, 0.2, 0.3], (0.4, 0.5, 0.6), 0.25):
+            vec.set_attr("time_cost", values), sync.set_attr("time_cost", values)
+            assert vec.get_attr("time_cost") == sync.get_attr("time_cost")
+        vec.set_attr("time_cost", [0.1, 0.2, 0.3]), sync.set_attr("time_cost", [0.1, 0.2, 0.3])
+        a, b = vec.step(np.ones(n, dtype=int)), sync.step(np.ones(n, dtype=int))
+        np.testing.assert_array_equal(a[1], b[1])
+        np.testing.assert_allclose(a[1], [-0.05, -0.1, -0.15])  # -time_cost * decision_s
+        assert vec.call("score_if_finished") == sync.call("score_if_finished")
+        assert vec.call("_sigma_now", 1.0)[2].tolist() == sync.call("_sigma_now", 1.0)[2].tolist()
+        with pytest.raises(AttributeError, match="nonexistent"):
+            vec.get_attr("nonexistent")
+        with pytest.raises(TypeError, match="cannot be sent from the worker"):
+            vec.get_attr("unwrapped")  # a MuJoCo spec does not pickle
+        with pytest.raises(TypeError, match=r"arguments of set_attr\('f'\) cannot be sent"):
+            vec.set_attr("f", lambda: 0)
+        with pytest.raises(ValueError, match="2 values for 3 environments"):
+            vec.set_attr("time_cost", [0.1, 0.2])
+        a, b = vec.step(np.ones(n, dtype=int)), sync.step(np.ones(n, dtype=int))  # still in step
+        for x, y in zip(a[:4], b[:4]):
+            np.testing.assert_array_equal(x, y)
+    finally:
+        vec.close()
+        sync.close()

@@ -6,7 +6,8 @@ longitude through formula (11)), both pooled (sample std against the RMS predict
 by run (the std of error / predicted sigma against 1).  The relative standard error of a
 200-sample standard deviation of normal errors is 5%, so 15% is a 3-sigma band for the run-by-run
 check; the pooled std of longitude mixes runs whose sigma differs tenfold (sec^2 of latitude), so
-its own sampling error is wider and it gets 20%.
+its own sampling error is wider and it gets 20%.  A white-noise-only IMU rides on the same runs for the
+closed form of the azimuth's white-noise bound.
 """
 
 import dataclasses
@@ -25,15 +26,27 @@ from tests.cli import strict_json
 
 
 @pytest.mark.slow
-def test_error_statistics_match_the_error_models():
+def test_error_statistics_match_the_error_models(tmp_path):
     """Both presets on the same 200 runs (simulated once: the tests of each preset alone, with the same seed,
-    had the same runs, and ``also_imus`` gives each preset's results to the bit)."""
-    results = run_monte_carlo(MonteCarlo(imu="navigation", runs=200, seed=11), jobs=2, also_imus=("tactical-fog",))
+    had the same runs, and ``also_imus`` gives each preset's results to the bit).  A third IMU on the same
+    runs, the navigation grade with every error but white noise off, checks the closed form of the
+    azimuth's white-noise bound, ``N / (Omega cos(lat) sqrt(T))``, run by run: the azimuth errors over
+    each run's bound have a standard deviation of 1."""
+    white = tmp_path / "white.toml"
+    white.write_text(_toml(_white_noise_only(load_imu("navigation"))))
+    mc = MonteCarlo(imu="navigation", runs=200, seed=11)
+    results = run_monte_carlo(mc, jobs=2, also_imus=("tactical-fog", str(white)))
     for imu, runs in (("navigation", results), ("tactical-fog", [r["others"][0] for r in results])):
         for key, s in statistics(runs).items():
             assert s["normalized_std"] == pytest.approx(1.0, rel=0.15), (imu, key, s)
             rel = 0.2 if key == "longitude_arcsec" else 0.15
             assert s["std"] == pytest.approx(s["predicted_sigma"], rel=rel), (imu, key, s)
+    n = load_imu("navigation").gyro.arw_deg_rth * math.radians(1) / 60.0  # deg/sqrt(h) -> rad/sqrt(s)
+    lat = np.radians([r["truth"]["latitude_deg"] for r in results])
+    bound = np.degrees(n / (earth.OMEGA_IE * np.cos(lat) * math.sqrt(mc.duration))) * 3600  # arcsec
+    az = np.array([r["others"][1]["error"]["azimuth_arcsec"] for r in results])
+    assert np.ptp(lat) > np.radians(100)  # latitudes spread over +-70 deg: the bound's sec(lat) is tested
+    assert np.std(az / bound) == pytest.approx(1.0, rel=0.15)
 
 
 def test_further_imus_on_a_monte_carlos_runs_give_their_own_monte_carlos():
@@ -52,10 +65,9 @@ def test_further_imus_on_a_monte_carlos_runs_give_their_own_monte_carlos():
         run_monte_carlo(MonteCarlo(imu="navigation", **kw), also_imus="tactical-fog")
 
 
-@pytest.mark.slow
-def test_white_noise_azimuth_bound(tmp_path):
-    """Biases, scale and misalignment off: the azimuth spread is N / (Omega cos(lat) sqrt(T))."""
-    nav = load_imu("navigation")
+def _white_noise_only(spec):
+    """``spec`` with biases, bias instability, random walks, scale factors, misalignments, g-sensitivity
+    and quantisation off: white noise (ARW and VRW) only."""
     zero = {
         "bias_instability_deg_h": 0.0,
         "bias_deg_h": 0.0,
@@ -65,9 +77,9 @@ def test_white_noise_azimuth_bound(tmp_path):
         "g_sens_deg_h_per_g": 0.0,
         "quant_rad": 0.0,
     }
-    gyro = dataclasses.replace(nav.gyro, **zero)
+    gyro = dataclasses.replace(spec.gyro, **zero)
     accel = dataclasses.replace(
-        nav.accel,
+        spec.accel,
         bias_ug=0.0,
         bias_instability_ug=0.0,
         rrw_ug_rts=0.0,
@@ -75,15 +87,7 @@ def test_white_noise_azimuth_bound(tmp_path):
         misalign_arcsec=0.0,
         quant_m_s=0.0,
     )
-    spec = dataclasses.replace(nav, name="white", gyro=gyro, accel=accel)
-    path = tmp_path / "white.toml"
-    path.write_text(_toml(spec))
-    lat, T = 50.0, 60.0
-    mc = MonteCarlo(imu=str(path), runs=200, duration=T, lat_range_deg=(lat, lat), max_slope_deg=0.0, seed=5)
-    stats = statistics(run_monte_carlo(mc, jobs=2))
-    n = gyro.arw_deg_rth * math.radians(1) / 60.0  # deg/sqrt(h) -> rad/sqrt(s)
-    bound = n / (earth.OMEGA_IE * math.cos(math.radians(lat)) * math.sqrt(T)) * 180 / math.pi * 3600
-    assert stats["azimuth_arcsec"]["std"] == pytest.approx(bound, rel=0.15)
+    return dataclasses.replace(spec, name="white", gyro=gyro, accel=accel)
 
 
 def _toml(spec) -> str:
