@@ -40,8 +40,10 @@ that does not answer within ``CLOSE_TIMEOUT_S`` too.
 from __future__ import annotations
 
 import multiprocessing as mp
+import pickle
 import signal
 import traceback
+from multiprocessing.reduction import ForkingPickler
 
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
@@ -68,9 +70,14 @@ def _worker(conn, num_envs: int, nthread: int, max_episode_steps, kwargs: dict) 
     conn.send(("ok", (env.single_observation_space, env.single_action_space, dict(env.metadata))))
     while True:
         try:
-            cmd, arg = conn.recv()
+            buf = conn.recv_bytes()
         except EOFError:  # the caller is gone
             break
+        try:
+            cmd, arg = pickle.loads(buf)
+        except Exception as e:  # noqa: BLE001 - e.g. a class defined under the caller's __main__ guard
+            conn.send(("error", TypeError(f"a message to an environment worker cannot be read there: {e}")))
+            continue
         if cmd == "close":
             env.close()
             conn.send(("ok", None))
@@ -99,7 +106,6 @@ def _worker(conn, num_envs: int, nthread: int, max_episode_steps, kwargs: dict) 
 def _portable(e: BaseException) -> BaseException:
     """``e`` with the worker's traceback as a note, if it survives pickling; else a RuntimeError with its text
     and traceback."""
-    import pickle
 
     tb = "".join(traceback.format_exception(type(e), e, e.__traceback__))
     try:
@@ -110,17 +116,13 @@ def _portable(e: BaseException) -> BaseException:
         return RuntimeError(f"{type(e).__name__} in an environment worker process: {e}\n{tb}")
 
 
-def _sendable(messages: list, what: str) -> list:
-    """``messages``, once each is known to pickle: a TypeError naming ``what`` before any is sent, so that a
-    value that cannot cross the pipes leaves the workers in step."""
-    import pickle
-
-    for msg in messages:
-        try:
-            pickle.dumps(msg)
-        except Exception as e:  # noqa: BLE001 - any failure to pickle
-            raise TypeError(f"the arguments of {what} cannot be sent to the workers: {e}") from None
-    return messages
+def _loads(buf: bytes) -> tuple:
+    """A worker's answer ``(status, value)``; one that cannot be unpickled here (a class the worker has and
+    this process has not) is an error answer."""
+    try:
+        return pickle.loads(buf)
+    except Exception as e:  # noqa: BLE001 - any failure to unpickle
+        return "error", TypeError(f"an environment worker's answer cannot be read here: {e}")
 
 
 def _merge_into(out: dict, infos: dict, start: int, num_envs: int) -> None:
@@ -223,23 +225,33 @@ class AlignTimingProcessVectorEnv(VectorEnv):
     def _exchange(self, messages: list, expect: bool = False) -> list:
         """Send each worker its message (None: none) and gather the answers of those sent to (``expect``:
         of every worker, sent to or not: their first message), in order; the first worker error is raised
-        once all have answered.  Anything else that stops the exchange midway marks the pipes broken."""
+        once all have answered.  Every message is pickled before any is sent (one that cannot be is a
+        TypeError, and nothing was sent); an answer that cannot be unpickled here is that worker's error.
+        Anything else that stops the exchange midway marks the pipes broken."""
         if self._broken is not None:
             raise RuntimeError(f"the vector environment's workers are out of step ({self._broken}): close it")
+        bufs, done = [], {}
+        for msg in messages:
+            if msg is not None and id(msg) not in done:  # the same message to every worker: pickled once
+                try:
+                    done[id(msg)] = bytes(ForkingPickler.dumps(msg))
+                except Exception as e:  # noqa: BLE001 - any failure to pickle
+                    raise TypeError(f"{msg[0]}: the arguments cannot be sent to the workers: {e}") from None
+            bufs.append(None if msg is None else done[id(msg)])
         try:
             asked = []
-            for conn, msg in zip(self._conns, messages):
-                if msg is not None:
+            for conn, buf in zip(self._conns, bufs):
+                if buf is not None:
                     try:
-                        conn.send(msg)
+                        conn.send_bytes(buf)
                     except OSError as e:  # the pipe's other end is gone
                         raise RuntimeError("an environment worker process ended unexpectedly") from e
-                if msg is not None or expect:
+                if buf is not None or expect:
                     asked.append(conn)
             answers, error = [], None
             for conn in asked:
                 try:
-                    status, value = conn.recv()
+                    status, value = _loads(conn.recv_bytes())
                 except EOFError:
                     self._broken = "a worker process ended"
                     status, value = "error", RuntimeError("an environment worker process ended unexpectedly")
@@ -302,9 +314,10 @@ class AlignTimingProcessVectorEnv(VectorEnv):
     def call(self, name: str, *args, **kwargs) -> tuple:
         """Call the method ``name`` of every sub-environment with ``args`` and ``kwargs`` (or read the
         attribute ``name``, if it is not callable), as ``sync`` does: a tuple of the answers, in order.  The
-        arguments and answers cross the pipes, so they must pickle."""
+        arguments and answers cross the pipes, so they must pickle, and the answers are copies (changing one
+        changes nothing in its worker)."""
         self._check_open()
-        parts = self._exchange(_sendable([("call", (name, args, kwargs))] * len(self._conns), f"call({name!r})"))
+        parts = self._exchange([("call", (name, args, kwargs))] * len(self._conns))
         return tuple(x for part in parts for x in part)
 
     def get_attr(self, name: str) -> tuple:
@@ -319,10 +332,12 @@ class AlignTimingProcessVectorEnv(VectorEnv):
         if not isinstance(values, (list, tuple)):
             values = [values] * self.num_envs
         if len(values) != self.num_envs:
-            raise ValueError(f"{len(values)} values for {self.num_envs} environments: one per environment")
+            raise ValueError(
+                "Values must be a list or tuple with length equal to the number of environments. "
+                f"Got `{len(values)}` values for {self.num_envs} environments."
+            )
         values = list(values)
-        messages = [("set_attr", (name, values[s : s + n])) for s, n in zip(self.starts, self.sizes)]
-        self._exchange(_sendable(messages, f"set_attr({name!r})"))
+        self._exchange([("set_attr", (name, values[s : s + n])) for s, n in zip(self.starts, self.sizes)])
 
     def _merge(self, infos: list[dict], starts: list[int]) -> dict:
         """The infos of the whole vector env, as ``sync`` builds them (the same keys, dtypes and masks), from

@@ -1,6 +1,8 @@
 """The vector AlignTiming env across worker processes: the sync vector env's trajectories, to the last bit,
 with autoreset; errors raised in the caller; the workers ended by close()."""
 
+import threading
+
 import gymnasium as gym
 import numpy as np
 import pytest
@@ -173,15 +175,36 @@ def test_worker_infos_merge_as_the_sync_vector_env_builds_them():
     _same(merged, vector_infos(infos), "merged")
 
 
+class _Unreadable:
+    """Pickles, but cannot be unpickled (as a class defined under the caller's ``__main__`` guard, which a
+    worker does not import)."""
+
+    def __reduce__(self):
+        return (_refuse, ())
+
+
+def _refuse():
+    raise RuntimeError("not here")
+
+
+class _Lock:
+    """Pickles, and becomes a lock when unpickled: a value that then cannot be sent back."""
+
+    def __reduce__(self):
+        return (threading.Lock, ())
+
+
 def test_call_get_attr_and_set_attr_reach_the_workers_environments_as_sync_does():
-    """Three sub-environments in two workers: ``get_attr``, ``set_attr`` (one value for all, or one each)
-    and ``call`` give what the sync vector env gives, and a reward set through ``set_attr`` is the reward
-    stepped; what cannot cross the pipes, a missing attribute and a wrong number of values are errors in
-    the caller that leave the workers in step."""
+    """Three sub-environments in two workers (2 + 1): ``get_attr``, ``set_attr`` (one value for all, or one
+    each) and ``call`` (positional and keyword arguments) give what the sync vector env gives, and a reward
+    set through ``set_attr`` is the reward stepped.  What cannot be pickled here, unpickled there or sent
+    back, a missing attribute and a wrong number of values are errors in the caller, also where one worker
+    fails and the other does not, and the workers stay in step."""
     n = 3
     vec = make_vector(num_envs=n, workers=2, disturbances="busy", **SHORT)
     sync = gym.make_vec("InsTestbed/AlignTiming-busy-v1", num_envs=n, vectorization_mode="sync", **SHORT)
     try:
+        assert vec.sizes == [2, 1]
         vec.reset(seed=5), sync.reset(seed=5)
         assert vec.get_attr("time_cost") == sync.get_attr("time_cost") == (0.005,) * n
         for values in ([0.1, 0.2, 0.3], (0.4, 0.5, 0.6), 0.25):
@@ -192,14 +215,23 @@ def test_call_get_attr_and_set_attr_reach_the_workers_environments_as_sync_does(
         np.testing.assert_array_equal(a[1], b[1])
         np.testing.assert_allclose(a[1], [-0.05, -0.1, -0.15])  # -time_cost * decision_s
         assert vec.call("score_if_finished") == sync.call("score_if_finished")
-        assert vec.call("_sigma_now", 1.0)[2].tolist() == sync.call("_sigma_now", 1.0)[2].tolist()
+        for args, kwargs in (((1.0,), {}), ((), {"t_s": 2.0})):
+            got, want = vec.call("_sigma_now", *args, **kwargs), sync.call("_sigma_now", *args, **kwargs)
+            assert len(got) == n and all(np.array_equal(x, y) for x, y in zip(got, want)), (args, kwargs)
         with pytest.raises(AttributeError, match="nonexistent"):
             vec.get_attr("nonexistent")
-        with pytest.raises(TypeError, match="cannot be sent from the worker"):
-            vec.get_attr("unwrapped")  # a MuJoCo spec does not pickle
-        with pytest.raises(TypeError, match=r"arguments of set_attr\('f'\) cannot be sent"):
+        with pytest.raises(TypeError, match="set_attr: the arguments cannot be sent"):
             vec.set_attr("f", lambda: 0)
-        with pytest.raises(ValueError, match="2 values for 3 environments"):
+        with pytest.raises(TypeError, match="cannot be read there"):
+            vec.set_attr("probe", _Unreadable())
+        vec.set_attr("probe", 0)
+        with pytest.raises(TypeError, match="cannot be read there"):  # only the second worker cannot read its part
+            vec.set_attr("probe", [1, 2, _Unreadable()])
+        assert vec.get_attr("probe") == (1, 2, 0)  # the first worker set its part
+        vec.set_attr("probe", [_Lock(), 2, 3])  # only the first worker's answer cannot be sent back
+        with pytest.raises(TypeError, match="cannot be sent from the worker"):
+            vec.get_attr("probe")
+        with pytest.raises(ValueError, match="Got `2` values for 3 environments"):
             vec.set_attr("time_cost", [0.1, 0.2])
         a, b = vec.step(np.ones(n, dtype=int)), sync.step(np.ones(n, dtype=int))  # still in step
         for x, y in zip(a[:4], b[:4]):

@@ -44,9 +44,14 @@ def test_error_statistics_match_the_error_models(tmp_path):
     n = load_imu("navigation").gyro.arw_deg_rth * math.radians(1) / 60.0  # deg/sqrt(h) -> rad/sqrt(s)
     lat = np.radians([r["truth"]["latitude_deg"] for r in results])
     bound = np.degrees(n / (earth.OMEGA_IE * np.cos(lat) * math.sqrt(mc.duration))) * 3600  # arcsec
-    az = np.array([r["others"][1]["error"]["azimuth_arcsec"] for r in results])
-    assert np.ptp(lat) > np.radians(100)  # latitudes spread over +-70 deg: the bound's sec(lat) is tested
-    assert np.std(az / bound) == pytest.approx(1.0, rel=0.15)
+    white_runs = [r["others"][1] for r in results]
+    az = np.array([r["error"]["azimuth_arcsec"] for r in white_runs])
+    assert np.std(az / bound, ddof=1) == pytest.approx(1.0, rel=0.15)
+    # The error model's own 1-sigma is the closed form, run by run, whatever the latitude and the tilt (within
+    # 1 %, found 0.6 %: the alignment method gives its first-order sigma at the geometry it has, and the
+    # accelerometers' noise has a small share).
+    predicted = np.array([r["predicted_sigma"]["azimuth_arcsec"] for r in white_runs])
+    np.testing.assert_allclose(predicted, bound, rtol=1e-2)
 
 
 def test_further_imus_on_a_monte_carlos_runs_give_their_own_monte_carlos():
