@@ -274,8 +274,6 @@ class AlignTimingProcessVectorEnv(VectorEnv):
         or one seed per sub-environment); ``options={"reset_mask": m}`` resets those where ``m`` is True."""
         self._check_open()
         seeds = sub_seeds(seed, self.num_envs)
-        if len(seeds) != self.num_envs:
-            raise ValueError(f"{len(seeds)} seeds for {self.num_envs} environments")
         options = None if options is None else dict(options)
         mask = None if options is None else options.pop("reset_mask", None)
         if mask is not None:

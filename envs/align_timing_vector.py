@@ -72,7 +72,7 @@ class AlignTimingVectorEnv(SyncVectorEnv):
 
     def reset(self, *, seed=None, options=None):
         seeds = sub_seeds(seed, self.num_envs)
-        if options is None and len(seeds) == self.num_envs:
+        if options is None:
             self._simulate_ahead(None, {i: s for i, s in enumerate(seeds) if s is not None})
         return super().reset(seed=seed, options=options)
 
@@ -155,12 +155,16 @@ class AlignTimingVectorEnv(SyncVectorEnv):
 
 def sub_seeds(seed, num_envs: int) -> list:
     """The seed of each sub-environment for a vector reset's ``seed``, as gymnasium's sync vector env deals
-    them: None for every one, ``seed + i`` for sub-environment ``i`` from an integer, or the list itself."""
+    them: None for every one, ``seed + i`` for sub-environment ``i`` from an integer, or the list itself (a
+    ValueError unless it has one seed per sub-environment)."""
     if seed is None:
         return [None] * num_envs
     if isinstance(seed, (int, np.integer)) and not isinstance(seed, bool):
         return [int(seed) + i for i in range(num_envs)]
-    return list(seed)
+    seeds = list(seed)
+    if len(seeds) != num_envs:
+        raise ValueError(f"{len(seeds)} seeds for {num_envs} environments: one per environment")
+    return seeds
 
 
 def make_vector(num_envs: int = 1, workers: int = 0, **kwargs):

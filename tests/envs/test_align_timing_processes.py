@@ -78,6 +78,8 @@ def test_a_worker_error_is_raised_in_the_caller_and_close_ends_the_workers():
         assert obs.shape == (2, *vec.single_observation_space.shape)
         with pytest.raises(ValueError, match="one action per environment"):
             vec.step(np.ones(3, dtype=int))
+        with pytest.raises(ValueError, match="3 seeds for 2 environments"):
+            vec.reset(seed=[1, 2, 3])
     finally:
         vec.close()
     assert vec.closed and [p.exitcode for p in procs] == [0, 0]  # each ended by the close protocol
@@ -128,8 +130,11 @@ def test_reset_mask_resets_only_the_masked_environments_as_sync_does():
 
 
 def test_workers_arguments_are_checked():
-    here = make_vector(num_envs=1, **SHORT)
+    here = make_vector(num_envs=2, **SHORT)
     assert isinstance(here, AlignTimingVectorEnv)  # workers = 0: in this process
+    for seeds in ([1, 2, 3], [1]):  # a ValueError, not the sync vector env's assert (gone under -O)
+        with pytest.raises(ValueError, match=f"{len(seeds)} seeds for 2 environments"):
+            here.reset(seed=seeds)
     here.close()
     for bad in (-1, 1.5, True):
         with pytest.raises(ValueError, match="workers"):
