@@ -36,6 +36,7 @@ def test_still_ideal_converges_within_2_arcsec():
     e = euler_errors(a.dcm, rec.dcm(a.duration)) / ARCSEC
     print(f"\nkf, still ideal IMU, 600 s: {e} arcsec (sigma {a.sigma['azimuth'] / ARCSEC:.1f} azimuth)")
     assert np.max(np.abs(e)) < 2.0
+    assert np.max(np.abs(e[1:])) < 0.1  # the tilt (found 0.047 and 0.011 arcsec)
     assert isinstance(a, KalmanAlignment) and a.method == "kf" and a.latitude == lat
     assert a.duration == pytest.approx(600.0) and a.n_samples == rec.n and a.history.time.shape == (600,)
     assert np.allclose(a.velocity_n, 0.0, atol=1e-5)

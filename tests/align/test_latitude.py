@@ -103,6 +103,8 @@ def test_science_md_gyro_bias_figures():
         w_b = np.array([0.0, PAPER_OMEGA, bias_deg_h * DEG_PER_H])
         err = np.rad2deg(latitude(f_b, w_b)) / unit
         assert round(err, digits) == expect
+        # and to the last digits, the closed form: at the equator the rate leans up by atan(bias / Omega)
+        assert err == pytest.approx(np.rad2deg(np.arctan(bias_deg_h * DEG_PER_H / PAPER_OMEGA)) / unit, rel=1e-9)
 
 
 @pytest.mark.parametrize(

@@ -47,7 +47,8 @@ def test_auto_on_a_calm_ideal_run_is_coarse_and_on_settling_a_sway_method(capsys
     m = out["method"]
     assert m["ran"] in ("i0", "i0-nolat") and m["reason"].startswith("auto: swaying window")
     assert m["attitude_epoch"] == "window end" and m["attitude_epoch_s"] == pytest.approx(40.0)
-    assert out["predicted_sigma"]["azimuth_arcsec"] > 0 and abs(out["error"]["azimuth_arcsec"]) < 4 * 3600
+    sigma = out["predicted_sigma"]["azimuth_arcsec"]  # the sway method's own 1-sigma (found 616", error -862")
+    assert sigma > 0 and abs(out["error"]["azimuth_arcsec"]) < 3 * sigma
     assert main(argv) == 0
     text = capsys.readouterr().out
     assert f"method {m['ran']} (asked auto): attitude at the window end (40 s)" in text

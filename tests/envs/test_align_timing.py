@@ -287,14 +287,7 @@ def test_truth_is_only_in_info_under_truth_keys():
 def test_reward_is_the_log_of_the_error_in_units_of_the_white_noise_bound(tmp_path):
     """With white noise only, the reference sigmas are the closed forms N / (Omega cos(lat) sqrt(T))
     (azimuth) and N / (Omega sqrt(T)) (latitude): the reward follows from the reported errors."""
-    keep = ("name", "description", "source", "arw_deg_rth", "vrw_ug_rthz", "range_", "corr_time")
-    lines = [
-        ln if ln.startswith("[") or ln.startswith(keep) or "=" not in ln else ln.split("=")[0] + "= 0.0"
-        for ln in (PRESET_DIR / "navigation.toml").read_text(encoding="utf-8").splitlines()
-    ]
-    toml = tmp_path / "white.toml"
-    toml.write_text("\n".join(lines) + "\n", encoding="utf-8")
-    env = AlignTimingEnv(imu=str(toml), disturbances="calm", reference_s=30.0, time_cost=0.01, **SHORT)
+    env = AlignTimingEnv(imu=_white_toml(tmp_path), disturbances="calm", reference_s=30.0, time_cost=0.01, **SHORT)
     _, info, rewards = _episode(env, 2, lambda o, i: COLLECT)
     n = math.radians(0.002) / 60.0  # rad/sqrt(s)
     lat = math.radians(info["truth_latitude_deg"])
@@ -304,6 +297,46 @@ def test_reward_is_the_log_of_the_error_in_units_of_the_white_noise_bound(tmp_pa
     assert info["truth_z2"] == pytest.approx(z2, rel=2e-3)  # the accelerometer's share is tiny
     assert info["reward_accuracy"] == pytest.approx(-0.5 * math.log1p(z2), rel=2e-3)
     assert rewards[0] == pytest.approx(-0.01 * 0.5)
+
+
+def _white_toml(tmp_path) -> str:
+    """The navigation preset with every error but the white noise (ARW, VRW) set to 0, as a TOML file."""
+    keep = ("name", "description", "source", "arw_deg_rth", "vrw_ug_rthz", "range_", "corr_time")
+    lines = [
+        ln if ln.startswith("[") or ln.startswith(keep) or "=" not in ln else ln.split("=")[0] + "= 0.0"
+        for ln in (PRESET_DIR / "navigation.toml").read_text(encoding="utf-8").splitlines()
+    ]
+    toml = tmp_path / "white.toml"
+    toml.write_text("\n".join(lines) + "\n", encoding="utf-8")
+    return str(toml)
+
+
+def test_expected_z2_is_the_closed_form_and_the_mean_of_the_realised_z2(tmp_path):
+    """The oracle's and the truth shaping's ``truth_expected_z2``, against an independent source twice.
+    With white noise only every sigma scales as 1 / sqrt(T), so on a still day the expected z2 after
+    collecting T s is ``reference_s / T`` (closed form).  The realised ``truth_z2`` (from the alignment's
+    true errors) is then half a chi-square of two degrees of freedom scaled by it: exponential, with that
+    mean and a standard error of mean / sqrt(n); over 60 days its mean must be within 3 of those."""
+    env = AlignTimingEnv(
+        imu=_white_toml(tmp_path), disturbances="calm", reference_s=30.0, max_time_s=3.0, settle_s=10.0
+    )
+    want = 30.0 / 3.0
+    expected, realised = [], []
+    for seed in range(60):
+        env.reset(seed=seed)
+        done = False
+        while not done:
+            _, _, term, trunc, info = env.step(COLLECT)
+            done = term or trunc
+        assert info["collected_s"] == pytest.approx(3.0)
+        expected.append(info["truth_expected_z2"])
+        realised.append(info["truth_z2"])
+    expected, realised = np.array(expected), np.array(realised)
+    still = np.abs(expected / want - 1) < 1e-3  # the days with no motion to speak of (found: 59 of 60)
+    assert still.sum() >= 55
+    assert np.all(expected >= want * (1 - 1e-9))  # motion only adds
+    n = int(still.sum())
+    assert abs(realised[still].mean() - want) < 3 * want / math.sqrt(n)  # found 11.1 (+- 1.3)
 
 
 def test_finishing_at_once_is_the_worst_there_is():

@@ -45,6 +45,15 @@ def test_engine_idle_spectra_show_firing_order_and_harmonic():
         assert abs(_peak(x, fs, 45, 95) - 2 * eng.firing_hz) < 0.5
     # Idle vibration is real motion, but small: tens of mg at most, no net rotation.
     assert np.std(rec.specific_force[:, 2]) < 0.2
+    k = int(round(1.0 / rec.dt_out))
+
+    def attitude(rows):  # the chassis's mean Euler angles over a second, arcsec
+        return np.array(frames.euler_from_dcm(frames.quat_to_dcm(rec.q_nb[rows]).mean(axis=0))) * 206264.806
+
+    shake = np.ptp([attitude(slice(i, i + 1)) for i in range(0, len(rec), 25)], axis=0)  # found 0.4-0.7 arcsec
+    assert np.max(shake) > 0.1  # the body does shake...
+    net = attitude(slice(-k, None)) - attitude(slice(0, k))  # found 0.002 arcsec
+    assert np.max(np.abs(net)) < 0.05  # ...but ends where it began
 
 
 def test_boarding_tilt_matches_suspension_closed_form_and_persists():

@@ -254,16 +254,12 @@ def test_an_interrupted_grade_comparison_counts_its_runs_for_every_preset(tmp_pa
     ],
 )
 def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
-    with pytest.raises(SystemExit) if "--runs" in argv else _nullcontext():
+    if "--runs" in argv:  # refused by the parser, which exits
+        with pytest.raises(SystemExit) as stop:
+            main(argv + ["--out", str(tmp_path / "o")])
+        rc = stop.value.code
+    else:
         rc = main(argv + ["--out", str(tmp_path / "o")])
-        assert rc == 2
+    assert rc == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
-
-
-class _nullcontext:
-    def __enter__(self):
-        return self
-
-    def __exit__(self, *a):
-        return False
