@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import pytest
+
 from ins_testbed.envs.cli import main
 from ins_testbed.models.imu import list_presets, load_imu
 
@@ -20,6 +22,14 @@ def test_allan_writes_plot_and_table(tmp_path, capsys):
     assert main(["allan", "--imu", "navigation", "--duration", "20", "--out", str(out_dir), "--seed", "3"]) == 0
     text = capsys.readouterr().out
     assert "ARW [deg/rt-h]" in text and "VRW [ug/rt-Hz]" in text and "configured" in text
+    # the fitted white-noise terms (xyz pooled) against the preset's TOML, in the units printed: 20 s at
+    # 200 Hz is 12000 samples, so a few per cent (found -0.4 % and +0.9 %); a unit slip would be a factor
+    spec = load_imu("navigation")
+    for term, configured in (("ARW [deg/rt-h]", spec.gyro.arw_deg_rth), ("VRW [ug/rt-Hz]", spec.accel.vrw_ug_rthz)):
+        row = next(line for line in text.splitlines() if line.strip().startswith(term))
+        fields = row.split()
+        assert float(fields[-6]) == configured
+        assert float(fields[-2]) == pytest.approx(configured, rel=0.05), row
     png, csv = out_dir / "allan_navigation.png", out_dir / "allan_navigation.csv"
     assert png.stat().st_size > 10_000
     assert csv.read_text().splitlines()[0].startswith("tau_s,gyro_x_deg_h")

@@ -80,20 +80,64 @@ def test_clock_and_detector_policies_follow_their_rules():
         make_policy("ppo2")
 
 
+class _NoTruth(dict):
+    """A step's info as a policy that does not read the truth may see it: without the ``truth_`` keys, and
+    any attempt to read one (indexing, ``get``, ``in``) fails the test instead of quietly missing."""
+
+    def __init__(self, info):
+        super().__init__({k: v for k, v in info.items() if not k.startswith("truth_")})
+
+    @staticmethod
+    def _refuse(key):
+        if str(key).startswith("truth_"):
+            raise AssertionError(f"a policy that does not read the truth read info[{key!r}]")
+
+    def __missing__(self, key):
+        self._refuse(key)
+        raise KeyError(key)
+
+    def get(self, key, default=None):
+        self._refuse(key)
+        return super().get(key, default)
+
+    def __contains__(self, key):
+        self._refuse(key)
+        return super().__contains__(key)
+
+
+class _PublicSettings:
+    """The environment as such a policy may see it: its public settings (``decision_s``, ...), not its
+    episode, its score or anything private."""
+
+    def __init__(self, env):
+        self._env = env
+
+    def __getattr__(self, name):
+        if name.startswith("_") or name in ("score_if_finished", "unwrapped", "np_random"):
+            raise AssertionError(f"a policy that does not read the truth read env.{name}")
+        return getattr(self._env, name)
+
+
 def test_only_the_oracle_reads_the_truth():
-    """Every baseline but the oracle plays with the truth_ keys removed from info."""
-    env = AlignTimingEnv(max_time_s=2.0, settle_s=1.0)
+    """Every baseline but the oracle plays a busy episode seeing no truth: its info has no ``truth_`` key
+    and reading one fails, and its environment shows only public settings.  The oracle does read it."""
+    env = AlignTimingEnv(max_time_s=4.0, settle_s=1.0, disturbances="busy")
     for name in BASELINES:
         policy = make_policy(name)
         obs, info = env.reset(seed=3)
-        policy.reset(env, 3)
+        honest = not policy.reads_truth
+        policy.reset(_PublicSettings(env) if honest else env, 3)
         done = False
         while not done:
-            if not policy.reads_truth:
-                info = {k: v for k, v in info.items() if not k.startswith("truth_")}
-            obs, _, term, trunc, info = env.step(policy.act(obs, info))
+            obs, _, term, trunc, info = env.step(policy.act(obs, _NoTruth(info) if honest else info))
             done = term or trunc
         assert policy.reads_truth == (name == "oracle")
+    oracle = make_policy("oracle")
+    obs, info = env.reset(seed=3)
+    oracle.reset(_PublicSettings(env), 3)
+    with pytest.raises(AssertionError, match="does not read the truth"):  # the guard can fail
+        for _ in range(8):
+            obs, *_, info = env.step(oracle.act(obs, _NoTruth(info)))
 
 
 def test_summary_statistics_match_a_hand_computation():

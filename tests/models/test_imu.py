@@ -283,9 +283,27 @@ def test_errors_for_alignment_in_si_units():
     assert e["arw"] == pytest.approx(np.deg2rad(0.1) / 60.0)
     assert e["vrw"] == pytest.approx(50e-6 * 9.80665)
     assert e["gyro_bias_sigma"] > 1.0 * DEG_PER_H  # turn-on bias plus bias instability
-    # no averaging time: turn-on bias and the whole stationary spread of the bias instability
-    gm_var = sum(FULL.gyro.to_si().flicker_terms()[1] for _ in range(9))
-    assert e["gyro_bias_sigma"] == pytest.approx(math.sqrt((1.0 * DEG_PER_H) ** 2 + gm_var))
+    # No averaging time: the turn-on bias and the whole stationary spread of the bias instability, against
+    # a Monte Carlo of the error model itself: the first reading of 1000 IMUs with only those two terms
+    # (3000 samples: the standard error of their spread is 1.3 %; found 0.993 with 3000 IMUs).
+    g, a = FULL.gyro, FULL.accel
+    biased = ImuSpec(
+        "b",
+        "bias only",
+        "test",
+        GyroSpec(
+            bias_deg_h=g.bias_deg_h,
+            bias_instability_deg_h=g.bias_instability_deg_h,
+            bias_corr_time_s=g.bias_corr_time_s,
+        ),
+        AccelSpec(bias_ug=a.bias_ug, bias_instability_ug=a.bias_instability_ug, bias_corr_time_s=a.bias_corr_time_s),
+    )
+    assert biased.errors_for_alignment()["gyro_bias_sigma"] == e["gyro_bias_sigma"]
+    first = [
+        ImuModel(biased, 1e-3, s).corrupt(np.zeros((1, 3)), np.array([[0.0, 0.0, G_N]]))[0][0] for s in range(1000)
+    ]
+    assert np.std(first) == pytest.approx(e["gyro_bias_sigma"], rel=0.05)
+    assert e["gyro_bias_sigma"] > 1.2 * g.bias_deg_h * DEG_PER_H  # the bias instability's share is in it
     tiny, short, long_ = (FULL.errors_for_alignment(t) for t in (1e-9, 10.0, 1e6))
     assert tiny["gyro_bias_sigma"] == pytest.approx(e["gyro_bias_sigma"], rel=1e-6)
     assert short["gyro_bias_sigma"] < e["gyro_bias_sigma"]  # the fast terms average out
