@@ -58,8 +58,24 @@ def test_fig3_error_grows_with_distance_from_the_reference_point():
 
 
 def test_sphere_vs_ellipsoid_for_the_table1_case():
+    """The gap between the sphere's and WGS-84's rhumb longitudes for Table 1's case, against a Gauss-Legendre
+    quadrature of each one's ODE, dlon/dlat = tan(az) / cos(lat) and tan(az) (1 - e^2) / ((1 - e^2 sin^2
+    lat) cos(lat)) (the WGS-84 constants typed in as NIMA TR8350.2 prints them)."""
     s = paper.sphere_vs_ellipsoid()
     assert s["diff_arcmin"] == pytest.approx((s["sphere_deg"] - s["ellipsoid_deg"]) * 60.0, rel=1e-12)
+    c = paper.PAPER_TABLE1_CASE
+    lat0, lat, az = (np.deg2rad(c[k]) for k in ("lat0_deg", "lat_deg", "azimuth_deg"))
+    nodes, weights = np.polynomial.legendre.leggauss(64)
+    p = 0.5 * (lat - lat0) * nodes + 0.5 * (lat + lat0)
+    e2 = 0.00669437999013
+
+    def integral(f):
+        return 0.5 * (lat - lat0) * np.sum(weights * f)
+
+    sphere = np.tan(az) * integral(1.0 / np.cos(p))
+    ellipsoid = np.tan(az) * integral((1 - e2) / ((1 - e2 * np.sin(p) ** 2) * np.cos(p)))
+    assert np.rad2deg(sphere) == pytest.approx(s["sphere_deg"], abs=1e-12)
+    assert s["diff_arcmin"] == pytest.approx((sphere - ellipsoid) / ARCMIN, abs=1e-6)
     assert s["diff_arcmin"] == pytest.approx(0.847, abs=0.001)  # the figure quoted in align.rhumb
 
 
