@@ -189,7 +189,12 @@ def _where(path) -> str:
 def _number(path, table, key, value, *, allow_inf=False) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)):
         raise ValueError(f"{_where(path)}: [{table}] {key} = {value!r} is not a number")
-    v = float(value)
+    try:
+        v = float(value)
+    except OverflowError:  # an integer of hundreds of digits
+        raise ValueError(
+            f"{_where(path)}: [{table}] {key} is an integer of {value.bit_length()} bits, beyond any physical range"
+        ) from None
     if math.isnan(v) or (math.isinf(v) and not allow_inf):
         raise ValueError(f"{_where(path)}: [{table}] {key} = {value!r} is not finite")
     if v < 0 and key != "from_deg":
@@ -260,6 +265,8 @@ def _random_events(path, spec: dict, duration: float, rng: np.random.Generator) 
     t1 = _number(path, "random", "end_s", spec.get("end_s", duration))
     _time_in_run(path, "random", "start_s", t0, duration)
     _time_in_run(path, "random", "end_s", t1, duration)
+    if t1 < t0:
+        raise ValueError(f"{_where(path)}: [random] end_s = {t1:g} s must not come before start_s = {t0:g} s")
     out = []
     for kind in sorted(set(spec) & set(_RANDOM_KEYS)):
         entry = spec[kind]
@@ -361,7 +368,7 @@ def read_scenario(name_or_path: str) -> ScenarioFile:
         raise ValueError(f"scenario file {path} does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"cannot read scenario file {path}: {exc}") from None
-    except tomllib.TOMLDecodeError as exc:
+    except ValueError as exc:  # TOMLDecodeError, or an integer of thousands of digits
         raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
     return ScenarioFile(path, data)
 
@@ -398,12 +405,16 @@ def _draw(path: Path, data: dict, duration: float, seed: int) -> Scenario:
             if not isinstance(entries, dict):
                 raise ValueError(f"{_where(path)}: [{table}] must be a single table")
             entries = [entries]
-        elif not isinstance(entries, list):
+        elif not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
             raise ValueError(f"{_where(path)}: {table} must be an array of tables ([[{table}]])")
         dist += [_build(path, table, e, duration) for e in entries]
     if "shift" in data and isinstance(data.get("random"), dict) and "board" in data["random"]:
         raise ValueError(f"{_where(path)}: [shift] and [random.board] together: a random boarding could take its seats")
+    if not isinstance(data.get("description", ""), str):
+        raise ValueError(f"{_where(path)}: description = {data['description']!r} must be a string")
     if "random" in data:
+        if not isinstance(data["random"], dict):
+            raise ValueError(f"{_where(path)}: random = {data['random']!r} must be a table ([random])")
         rng = seeds.stream(seed, seeds.SCENARIO)
         dist += _random_events(path, data["random"], duration, rng)
     _check_shift_seats(path, dist)

@@ -190,6 +190,13 @@ def test_presets_load():
         ("[[load]]\ntime_s = 5\nmass_kg = 1e5\n", r"mass_kg = 100000.0 is outside the physical range"),
         ("[[engine]]\nrpm = 0\n", r"rpm = 0 is outside the physical range \[300, 8000\] rpm"),
         ("[random.tremor]\nrate_per_min = 1\nfreq_hz = [0, 10]\n", r"freq_hz = 0 is outside the physical range"),
+        # Each of these raised a TypeError or an OverflowError with a traceback before.
+        ("random = 5\n", r"random = 5 must be a table"),
+        ("board = [1, 2]\n", r"board must be an array of tables"),
+        ("[wind]\nmean_speed_m_s = 1" + "0" * 400 + "\n", "mean_speed_m_s is an integer of 1329 bits, beyond any"),
+        ("[wind]\nmean_speed_m_s = 1" + "0" * 5000 + "\n", "not valid TOML"),
+        ("description = 5\n", "description = 5 must be a string"),
+        ("[random]\nstart_s = 2\nend_s = 1\n[random.slam]\nrate_per_min = 1\n", "end_s = 1 s must not come before"),
     ],
 )
 def test_bad_scenario_files_refused(tmp_path, text, message):
