@@ -21,8 +21,10 @@ MAX_PHYSICS_STEPS = 200_000_000
 MAX_CHUNK_STEPS = 100_000
 #: Most disturbance events one scenario may schedule (fixed and random together).
 MAX_SCENARIO_EVENTS = 10_000
-#: Most runs of one Monte Carlo.
+#: Most runs of one Monte Carlo, and episodes per policy of one evaluation or tuning.
 MAX_RUNS = 100_000
+#: Most days one training keeps in memory (``rl train --days`` and ``--eval-episodes``), at about 8 MB each.
+MAX_KEPT_DAYS = 2_000
 #: Highest sample rate, Hz, of the IMU and of a log: the physics rate at the shortest timestep (an IMU rate
 #: must divide the physics rate), far above any IMU's output rate.
 MAX_RATE_HZ = 100_000.0  # 1 / MIN_TIMESTEP_S

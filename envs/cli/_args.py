@@ -17,6 +17,7 @@ import math
 
 from ..limits import (
     MAX_JOBS,
+    MAX_KEPT_DAYS,
     MAX_PHYSICS_STEPS,
     MAX_RATE_HZ,
     MAX_RUN_S,
@@ -138,6 +139,22 @@ def nonnegative_int(text: str) -> int:
 def run_count(text: str) -> int:
     """A number of runs: 1 to :data:`~ins_testbed.envs.limits.MAX_RUNS`."""
     return _at_most(text, positive_int(text), MAX_RUNS, "runs")
+
+
+def episode_count(text: str) -> int:
+    """Episodes per policy: 1 to :data:`~ins_testbed.envs.limits.MAX_RUNS`."""
+    return _at_most(text, positive_int(text), MAX_RUNS, "episodes")
+
+
+def kept_days(text: str) -> int:
+    """Days a training keeps in memory (``--days``): 1 to :data:`~ins_testbed.envs.limits.MAX_KEPT_DAYS`."""
+    return _at_most(text, positive_int(text), MAX_KEPT_DAYS, "days", " kept in memory (about 8 MB each)")
+
+
+def validation_days(text: str) -> int:
+    """Validation days a training keeps in memory (``--eval-episodes``): 0 to
+    :data:`~ins_testbed.envs.limits.MAX_KEPT_DAYS`."""
+    return _at_most(text, nonnegative_int(text), MAX_KEPT_DAYS, "days", " kept in memory (about 8 MB each)")
 
 
 def job_count(text: str) -> int:

@@ -89,7 +89,7 @@ def add_parser(sub) -> None:
         help="settling time before it, s (default 10; with --log, the seconds skipped at its start, default 0)",
     )
     g.add_argument(
-        "--timestep", type=timestep_s, default=1e-3, help="physics timestep, s, 1e-05 to 0.05 (default 0.001)"
+        "--timestep", type=timestep_s, default=1e-3, help="physics timestep, s, 1e-05 to 0.02 (default 0.001)"
     )
     g.add_argument("--imu-rate", type=rate_hz, default=200.0, help="IMU output rate, Hz (default 200)")
     g.add_argument(

@@ -40,7 +40,7 @@ def add_parser(sub) -> None:
     p.add_argument("--duration", type=duration_s, default=300.0, help="alignment window, s (default 300)")
     p.add_argument("--settle", type=settle_s, default=10.0, help="settling time before it, s (default 10)")
     p.add_argument(
-        "--timestep", type=timestep_s, default=2.5e-3, help="physics timestep, s, 1e-05 to 0.05 (default 0.0025)"
+        "--timestep", type=timestep_s, default=2.5e-3, help="physics timestep, s, 1e-05 to 0.02 (default 0.0025)"
     )
     p.add_argument("--imu-rate", type=rate_hz, default=200.0, help="IMU output rate, Hz (default 200)")
     p.add_argument(

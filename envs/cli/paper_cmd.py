@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 
+from ._paths import out_folder
+
 
 def add_parser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
@@ -26,6 +28,7 @@ def run(args) -> int:
     from ..report.files import write_paper_outputs
     from ..report.tables import paper_table
 
+    out_folder("--out", args.out)  # before the figures, not after them
     fig3_max = {method: paper.fig3_max_error(method) for method in paper.FIG3_FORMULAS}
     print(paper_table(paper.table1(), paper.sphere_vs_ellipsoid(), fig3_max))
     for path in write_paper_outputs(args.out):

@@ -15,9 +15,19 @@ from pathlib import Path
 
 from ..report.files import write_text_atomic
 from ..report.leaderboard import merged_leaderboard, read_leaderboard
-from ._args import job_count, nonnegative_int, positive_float, positive_int, seed
+from ._args import (
+    episode_count,
+    job_count,
+    kept_days,
+    nonnegative_int,
+    positive_float,
+    positive_int,
+    seed,
+    validation_days,
+)
 from ._cluster import add_ray_option, executor
 from ._json import dumps as strict_json
+from ._paths import out_file, out_folder
 
 #: ``--policy all``: every baseline, in the order the table lists them.
 ALL = "all"
@@ -50,7 +60,7 @@ def add_parser(sub) -> None:
         "'all' of them, or a saved model .zip; repeat for several (default all)",
     )
     e.add_argument("--reference", default="collect-everything", help="policy the paired differences are against")
-    e.add_argument("--episodes", type=positive_int, default=100, help="episodes per policy (default 100)")
+    e.add_argument("--episodes", type=episode_count, default=100, help="episodes per policy (default 100)")
     e.add_argument("--seed-start", type=seed, default=1_000_000, help="first seed, >= 1000000 (default 1000000)")
     e.add_argument("--json", action="store_true", help="print one JSON object instead of the table")
     e.add_argument("--out", default=None, metavar="DIR", help="write episodes.csv, summary.json and returns.png there")
@@ -68,7 +78,7 @@ def add_parser(sub) -> None:
         help="record one evaluated episode of each policy for Rerun (FILE, or FILE-POLICY.rrd for several)",
     )
     e.add_argument(
-        "--rrd-episode", type=nonnegative_int, default=0, help="which episode --rrd records, from 0 (default 0)"
+        "--rrd-episode", type=nonnegative_int, default=None, help="which episode --rrd records, from 0 (default 0)"
     )
     e.add_argument(
         "--jobs", type=job_count, default=1, help="worker processes playing whole seeds (default 1; 0: one per core)"
@@ -84,7 +94,7 @@ def add_parser(sub) -> None:
     )
     _common(t)
     t.add_argument("--policy", action="append", metavar="NAME", help="baselines to tune (default all tunable)")
-    t.add_argument("--episodes", type=positive_int, default=16, help="training episodes (default 16)")
+    t.add_argument("--episodes", type=episode_count, default=16, help="training episodes (default 16)")
     t.add_argument("--seed-start", type=seed, default=0, help="first seed, < 1000000 (default 0)")
     t.add_argument("--out", default=None, metavar="FILE", help="write the result as JSON there")
     t.set_defaults(func=run_tune)
@@ -118,7 +128,7 @@ def add_parser(sub) -> None:
     r.add_argument("--eval-every", type=positive_int, default=9_600, help="steps between validations (default 9600)")
     r.add_argument(
         "--eval-episodes",
-        type=nonnegative_int,
+        type=validation_days,
         default=24,
         help="validation seeds 900000.. (training split) per validation, kept in memory and replayed after the "
         "first (about 8 MB each); the best is model_best.zip (default 24)",
@@ -144,7 +154,7 @@ def add_parser(sub) -> None:
     )
     r.add_argument(
         "--days",
-        type=positive_int,
+        type=kept_days,
         default=None,
         metavar="D",
         help="train on a bank of D training days revisited in turn, their simulations kept in memory (about "
@@ -222,8 +232,15 @@ def run_evaluate(args) -> int:
     )
 
     seeds = check_seeds(args.seed_start, args.episodes, "eval")
-    if args.rrd is not None and args.rrd_episode >= args.episodes:
+    if args.rrd_episode is not None and args.rrd is None:
+        raise ValueError(f"--rrd-episode {args.rrd_episode} chooses the episode --rrd records: give --rrd FILE as well")
+    if args.rrd is not None and (args.rrd_episode or 0) >= args.episodes:
         raise ValueError(f"--rrd-episode {args.rrd_episode} is not below --episodes {args.episodes}")
+    # every path before any episode, not after them all
+    out = out_folder("--out", args.out) if args.out is not None else None
+    board = out_file("--leaderboard", args.leaderboard, "leaderboard") if args.leaderboard is not None else None
+    if args.rrd is not None:
+        out_file("--rrd", args.rrd, "recording")
     names = []
     for n in args.policy or [ALL]:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []
@@ -234,10 +251,6 @@ def run_evaluate(args) -> int:
     keys = policy_keys(names)
     policies = {keys[n]: make_named_policy(n, args.env) for n in names}  # refuses a bad one before any episode
     ref_name = keys[args.reference]
-    out = Path(args.out) if args.out else None
-    if out is not None and out.exists() and not out.is_dir():
-        raise ValueError(f"--out {out} exists and is not a folder")
-    board = Path(args.leaderboard) if args.leaderboard else None
     entries = read_leaderboard(board) if board is not None else []
     if args.ray is not None:
         from ..executors import require_ray
@@ -260,10 +273,13 @@ def run_evaluate(args) -> int:
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the seeds that finished, then end as interrupted
         finished = [r for _, r in sorted(outcomes.items()) if isinstance(r, dict)]
         said = f"ins-testbed rl evaluate: {len(finished)} of {len(seeds)} seeds finished"
-        if finished and out is not None:
+        if finished:  # the table of the seeds that finished, and their files
             rows = rows_by_policy(ev, finished)
-            _write_evaluation(out, rows, _summary(args, kwargs, seeds, ref_name, policies, rows))
-            said += f": wrote {out / 'episodes.csv'}, {out / 'summary.json'}"
+            summary = _summary(args, kwargs, seeds, ref_name, policies, rows)
+            print(strict_json(summary) if args.json else format_table(summary))
+            if out is not None:
+                _write_evaluation(out, rows, summary)
+                said += f": wrote {out / 'episodes.csv'}, {out / 'summary.json'}"
         print(said, file=sys.stderr)
         raise
     for failure, seed_of_run in failures:
@@ -278,7 +294,7 @@ def run_evaluate(args) -> int:
 
         write_text_atomic(board, strict_json(merged_leaderboard(entries, summary, ins_testbed.version())) + "\n")
     if args.rrd is not None and not failures:
-        _record_episodes(args, policies, rows, seeds.start + args.rrd_episode)
+        _record_episodes(args, policies, rows, seeds.start + (args.rrd_episode or 0))
     if args.json:
         print(strict_json(summary))
     else:
@@ -367,6 +383,8 @@ def run_tune(args) -> int:
     from ..rl_evaluation import check_seeds, tune
 
     seeds = check_seeds(args.seed_start, args.episodes, "train")
+    if args.out is not None:
+        out_file("--out", args.out, "result")  # before the tuning, not after it
     names = args.policy or ["clock", "shoe", "mv", "mag", "are", "oracle"]
     for n in names:
         if parameter_grid(n) == [{}]:
@@ -379,8 +397,8 @@ def run_tune(args) -> int:
     env.close()
     result = {args.env: {"env_kwargs": kwargs, **best}}
     text = strict_json(result)
-    if args.out:
-        Path(args.out).write_text(text + "\n", encoding="utf-8")
+    if args.out is not None:
+        write_text_atomic(Path(args.out), text + "\n")
     print(text)
     return 0
 
@@ -391,6 +409,7 @@ def run_train(args) -> int:
     from ..rl_training import TrainingJob, require_sb3, train, train_seeds
 
     require_sb3()
+    out_folder("--out", args.out)  # before the training, not after it
     env, kwargs = _make_env(args)  # refuse a bad id or argument before training starts
     env.close()
     seeds = tuple(dict.fromkeys(args.seed))

@@ -50,6 +50,15 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
         (["rl", "tune", "--seed-start", "999999", "--episodes", "2"], "reach the evaluation seeds"),
         (["rl", "tune", "--policy", "random"], "no parameters to tune"),
         (["rl", "train", "--env-arg", "keep_days=3", "--steps", "10"], "keep_days is set by training"),
+        # every output path is refused before any episode or training step, not after them
+        (["rl", "evaluate", "--episodes", "1", "--leaderboard", "/proc/x.json"], "--leaderboard /proc/x.json"),
+        (["rl", "evaluate", "--episodes", "1", "--out", "/proc/x"], "--out /proc/x: cannot create"),
+        (["rl", "evaluate", "--episodes", "1", "--out", ""], "--out is empty"),
+        (["rl", "evaluate", "--episodes", "1", "--rrd", ""], "--rrd is empty"),
+        (["rl", "evaluate", "--episodes", "2", "--rrd-episode", "1"], "give --rrd FILE as well"),
+        (["rl", "tune", "--episodes", "1", "--out", "/proc/x.json"], "--out /proc/x.json: cannot write"),
+        (["rl", "train", "--steps", "10", "--out", "/proc/x"], "--out /proc/x: cannot create"),
+        (["paper", "--out", "/proc/x"], "--out /proc/x: cannot create"),
     ],
 )
 def test_errors_are_one_line_and_exit_2(argv, message, capsys):
@@ -201,3 +210,41 @@ def test_an_interrupted_multi_seed_training_says_how_many_seeds_finished(tmp_pat
     assert main(["rl", "train", *SHORT, "--steps", "10", "--seed", "3", "4", "--out", str(out)]) == 130
     err = capsys.readouterr().err
     assert f"1 of 2 seeds finished (seed 3); the others' checkpoints and learning curves so far are in {out}" in err
+
+
+@pytest.mark.parametrize(
+    "argv, message",
+    [
+        (["rl", "evaluate", "--episodes", "1e9"], "'1e9' episodes is beyond the limit of 100000 episodes"),
+        (["rl", "tune", "--episodes", "100001"], "beyond the limit of 100000 episodes"),
+        (["rl", "train", "--days", "100000"], "beyond the limit of 2000 days kept in memory"),
+        (["rl", "train", "--eval-episodes", "5000"], "beyond the limit of 2000 days kept in memory"),
+    ],
+)
+def test_counts_that_would_fill_the_memory_are_refused_at_once(argv, message, capsys):
+    """``--episodes 1e9`` grew by 130 MB/s before its first episode."""
+    with pytest.raises(SystemExit) as stop:
+        main(argv)
+    assert stop.value.code == 2
+    err = capsys.readouterr().err
+    assert message in err and "Traceback" not in err
+
+
+def test_an_interrupted_evaluation_prints_the_table_of_the_seeds_that_finished(monkeypatch, capsys):
+    """Without --out, Ctrl-C after one of three seeds still shows that seed's table (it printed nothing)."""
+    from ins_testbed.envs import rl_evaluation
+
+    real = rl_evaluation.evaluate_on
+
+    def interrupted(where, ev, outcomes, progress=None):
+        def after_one(n):
+            raise KeyboardInterrupt
+
+        return real(where, ev, outcomes, progress=after_one)
+
+    monkeypatch.setattr(rl_evaluation, "evaluate_on", interrupted)
+    argv = ["rl", "evaluate", *SHORT, "--policy", "finish-immediately", "--episodes", "3", "--jobs", "1"]
+    assert main(argv) == 130
+    captured = capsys.readouterr()
+    assert "1 of 3 seeds finished" in captured.err
+    assert "finish-immediately" in captured.out
