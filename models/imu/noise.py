@@ -208,7 +208,9 @@ class GaussMarkovStep:
         var2 = 2.0 * vm * bracket / rm**2
         cov = vm * om**2 / rm
         self.beta = om / rm
-        self.c21 = cov / self.s1[self.mean]
+        s1m = self.s1[self.mean]
+        # a variance that underflows to 0 (a bias instability of 1e-300) is no process: 0, not 0 / 0
+        self.c21 = np.divide(cov, s1m, out=np.zeros_like(cov), where=s1m > 0)
         self.s2 = np.sqrt(np.clip(var2 - self.c21**2, 0.0, None))
 
     def __call__(self, rng, n, x_prev):

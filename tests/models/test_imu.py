@@ -414,3 +414,22 @@ def test_si_figures_are_converted_once_and_the_flicker_terms_are_read_only():
     for protocol in range(2, pickle.HIGHEST_PROTOCOL + 1):
         there = pickle.loads(pickle.dumps(spec, protocol=protocol)).gyro.to_si().flicker_terms()[0]
         assert np.array_equal(there, tcs) and not there.flags.writeable, protocol
+
+
+@pytest.mark.parametrize("dt", [1e-3, 2.5e-3, 5e-3])
+def test_a_bias_instability_that_underflows_is_none_not_nan(dt):
+    """1e-300 deg/h is inside the allowed range; its variance underflows to 0, and the Gauss-Markov bank's
+    output coupling was 0 / 0: NaN readings at some timesteps (5 ms).  Now it is the IMU without the term."""
+    g = FULL.gyro
+    spec = ImuSpec("tiny", "tiny bias instability", "test", GyroSpec(arw_deg_rth=g.arw_deg_rth, bias_deg_h=1.0))
+    tiny = ImuSpec(
+        "tiny",
+        "tiny bias instability",
+        "test",
+        GyroSpec(arw_deg_rth=g.arw_deg_rth, bias_deg_h=1.0, bias_instability_deg_h=1e-300, bias_corr_time_s=100.0),
+    )
+    w, f = np.zeros((400, 3)), np.tile([0.0, 0.0, G_N], (400, 1))
+    a = ImuModel(tiny, dt, 5).corrupt(w, f)
+    b = ImuModel(spec, dt, 5).corrupt(w, f)
+    assert np.all(np.isfinite(a[0])) and np.all(np.isfinite(a[1]))
+    np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-18)
