@@ -63,7 +63,7 @@ import numpy as np
 
 from ._text import check_time, fail, numeric_rows
 from .headers import header_attitude, header_float, header_position, read_comment
-from .record import ImuLog, check_bounds
+from .record import MAX_LOG_RATE_HZ, ImuLog, check_bounds
 from .units import column_units
 
 #: Column names of the two CSV variants, without the optional ``t``.
@@ -194,6 +194,8 @@ def _sample_times(path, col, linenos, headers, rate_opt):
     if rate is None:
         rate = header_float(path, headers, "rate_hz", lambda v: v > 0, "must be a number > 0 (Hz)")
         rate_where = f"line {headers['rate_hz'][0]}: header rate_hz" if rate is not None else ""
+    if rate is not None and not rate <= MAX_LOG_RATE_HZ:
+        fail(path, f"{rate_where} {rate:g} Hz is beyond the limit of {MAX_LOG_RATE_HZ:g} Hz")
     if "t" not in col:
         if rate is None:
             fail(
@@ -212,6 +214,8 @@ def _sample_times(path, col, linenos, headers, rate_opt):
             "(--log-rate) to know its interval",
         )
     dt = float(np.median(np.diff(t))) if len(t) >= 2 else 1.0 / rate
+    if not dt * MAX_LOG_RATE_HZ >= 1.0:
+        fail(path, f"the t column's median spacing {dt:.6g} s is beyond the limit of {MAX_LOG_RATE_HZ:g} Hz")
     if rate is not None and abs(dt * rate - 1.0) > _RATE_TOLERANCE:
         fail(
             path,

@@ -16,6 +16,9 @@ MAX_RATE_RAD_S = 1e4
 #: Largest specific force a log may hold, m/s^2 (about 10 000 g): beyond the range of the accelerometers
 #: of navigation IMUs (tens of g), and of shock-rated ones (a few thousand g).
 MAX_SPECIFIC_FORCE_MPS2 = 1e5
+#: Highest sample rate a log may have, Hz: far above any IMU's output rate (a few kHz at most), and the
+#: rate of the testbed's shortest physics step.
+MAX_LOG_RATE_HZ = 1e5
 
 
 def check_bounds(path, linenos, names, raw, w_b, f_b) -> None:

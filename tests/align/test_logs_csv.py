@@ -133,6 +133,28 @@ ERRORS = [
         {},
         r"line 6: t = 0.03 s does not increase \(previous row t = 0.03 s\)",
     ),
+    # a rate of 1e308 Hz overflowed an integer deep in the alignment (a traceback)
+    (
+        "rate beyond the limit",
+        "e.csv",
+        ["# rate_hz: 1e308", "wx,wy,wz,fx,fy,fz", "1e-5,2e-5,5e-5,0.1,0.2,9.8"],
+        {},
+        r"line 1: header rate_hz 1e\+308 Hz is beyond the limit of 100000 Hz",
+    ),
+    (
+        "rate option beyond the limit",
+        "e.csv",
+        CSV[1:],
+        {"rate_hz": 1e6},
+        r"rate_hz option 1e\+06 Hz is beyond the limit",
+    ),
+    (
+        "t spacing beyond the limit",
+        "e.csv",
+        [CSV[1], "1e-7,1e-5,2e-5,5e-5,0.1,0.2,9.8", "2e-7,1e-5,2e-5,5e-5,0.1,0.2,9.8"],
+        {},
+        r"median spacing 1e-07 s is beyond the limit of 100000 Hz",
+    ),
 ]
 
 
