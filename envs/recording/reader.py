@@ -16,6 +16,14 @@ import numpy as np
 from .entities import TIMELINE
 
 
+class MissingInRecording(KeyError, ValueError):
+    """What a recording does not hold (an entity's rows or a static component): a KeyError to code that looks
+    things up, and a ValueError (one line, not a traceback) to the command line."""
+
+    def __str__(self) -> str:
+        return str(self.args[0]) if self.args else ""
+
+
 @dataclass
 class Recording:
     """A ``.rrd`` file read back with :class:`rerun.chunk.RrdReader`: record batches by entity path."""
@@ -42,7 +50,7 @@ class Recording:
             if s and component in rb.schema.names
         ]
         if not vals:
-            raise KeyError(f"{self.path}: no static {component} on {entity}")
+            raise MissingInRecording(f"{self.path}: no static {component} on {entity}")
         v = vals[-1]
         return v[0] if isinstance(v, list) and len(v) == 1 else v
 
@@ -88,7 +96,7 @@ class Recording:
             if not s and timeline in rb.schema.names
         ]
         if not ts:
-            raise KeyError(f"{self.path}: no rows on {entity} over {timeline}")
+            raise MissingInRecording(f"{self.path}: no rows on {entity} over {timeline}")
         return np.sort(np.concatenate(ts))
 
 

@@ -145,3 +145,18 @@ def test_montecarlo_table_counts_the_runs_that_finished_when_some_failed(tmp_pat
     assert expected[0].startswith("IMU tactical-mems: 5 runs, 2 s averaging")
     assert lines[1 : len(expected)] == expected[1:]
     assert f"ins-testbed montecarlo: run 1 (seed {mc.experiment(1).seed}) failed" in err
+
+
+def test_review_of_a_rerun_file_missing_what_it_needs_is_one_line(tmp_path, capsys):
+    """A Rerun file that has ``/imu/rate_deg_h`` only as static data (no rows over sim_time) was a KeyError
+    with a traceback; now the one line says what is missing."""
+    import rerun as rr
+
+    path = tmp_path / "forged.rrd"
+    rec = rr.RecordingStream("ins_testbed")
+    rec.save(str(path))
+    rec.log("imu/rate_deg_h", rr.Scalars([1.0, 2.0, 3.0]), static=True)
+    rec.flush()
+    assert main(["review", str(path)]) == 2
+    err = capsys.readouterr().err
+    assert f"{path}: no rows on /imu/rate_deg_h over sim_time" in err and err.count("\n") == 1
