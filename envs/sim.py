@@ -238,6 +238,27 @@ class ImuChain:
         return self.increments(w, f, saturated)
 
 
+def steps_per_output(timestep_s: float, imu_rate_hz: float) -> int:
+    """Physics steps per IMU output at this timestep (s) and IMU rate (Hz); a ValueError naming both unless
+    the rate is at most the physics rate, at least one output per ``MAX_CHUNK_STEPS`` physics steps, and
+    divides the physics rate a whole number of times (checked before a study's runs, not in each)."""
+    dt, rate = float(timestep_s), float(imu_rate_hz)
+    lo, hi = 1.0 / (dt * MAX_CHUNK_STEPS), 1.0 / dt
+    if not lo * (1 - 1e-9) <= rate <= hi * (1 + 1e-9):  # NaN fails too
+        raise ValueError(
+            f"IMU rate {rate:g} Hz is outside [{lo:g}, {hi:g}] Hz: at most the physics rate, at least one "
+            f"output per {MAX_CHUNK_STEPS} physics steps (timestep {dt:g} s)"
+        )
+    ratio = 1.0 / (dt * rate)
+    n = int(round(ratio))
+    if n < 1 or abs(ratio - n) > 1e-9 * ratio:
+        raise ValueError(
+            f"IMU rate {rate:g} Hz must divide the physics rate {1 / dt:g} Hz (timestep {dt:g} s) "
+            "an integer number of times"
+        )
+    return n
+
+
 class ParkedVehicle:
     """The parked vehicle on the rotating Earth, producing a strapdown IMU stream and its truth.
 
@@ -288,21 +309,7 @@ class ParkedVehicle:
         self.model = self.scene.model
         self.data = mujoco.MjData(self.model)
         self.dt = float(self.model.opt.timestep)
-        rate = float(imu_rate_hz)
-        # at most the physics rate, at least one output per MAX_CHUNK_STEPS physics steps
-        lo, hi = 1.0 / (self.dt * MAX_CHUNK_STEPS), 1.0 / self.dt
-        if not lo * (1 - 1e-9) <= rate <= hi * (1 + 1e-9):  # NaN fails too
-            raise ValueError(
-                f"IMU rate {rate:g} Hz is outside [{lo:g}, {hi:g}] Hz: at most the physics rate, at least one "
-                f"output per {MAX_CHUNK_STEPS} physics steps (timestep {self.dt:g} s)"
-            )
-        ratio = 1.0 / (self.dt * rate)
-        self.steps_per_output = int(round(ratio))
-        if self.steps_per_output < 1 or abs(ratio - self.steps_per_output) > 1e-9 * ratio:
-            raise ValueError(
-                f"IMU rate {rate:g} Hz must divide the physics rate {1 / self.dt:g} Hz "
-                f"(timestep {self.dt:g} s) an integer number of times"
-            )
+        self.steps_per_output = steps_per_output(self.dt, imu_rate_hz)
         self.dt_out = self.steps_per_output * self.dt
         if not math.isfinite(chunk_s) or chunk_s <= 0:
             raise ValueError(f"chunk length {chunk_s!r} s must be > 0")

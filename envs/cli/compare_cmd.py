@@ -105,12 +105,14 @@ def run(args) -> int:
 def _study(args):
     """The study the options describe, refused (one line naming the value) before any run starts."""
     from ..compare import Comparison
+    from ..sim import steps_per_output
 
     if args.jobs < 0:
         raise ValueError(f"--jobs {args.jobs} must be >= 0 (0: one per core)")
     if len(args.lat) > 2:
         raise ValueError(f"--lat takes one latitude or a range LO HI, deg; got {len(args.lat)} values")
     check_run(args.settle, args.duration, args.timestep)
+    steps_per_output(args.timestep, args.imu_rate)  # once here, not in every run
     if args.duration < 6.0:
         raise ValueError(f"--duration {args.duration:g} s is too short: kf needs 3 s of i0 and 3 s of its own")
     lat = (args.lat[0], args.lat[-1])

@@ -193,6 +193,10 @@ def _check(args) -> Path:
 
         require_ray()
     check_run(args.settle, args.duration, args.timestep)
+    from ..montecarlo import MonteCarlo
+    from ..sim import steps_per_output
+
+    steps_per_output(args.timestep, MonteCarlo.imu_rate_hz)  # once here, not in every run
     out = out_folder("--out", args.out)
     if args.rrd_run is not None and args.rrd is None:
         raise ValueError(f"--rrd-run {args.rrd_run} chooses the run --rrd records: give --rrd PATH as well")

@@ -91,6 +91,8 @@ def test_table_names_every_method_and_quantity(capsys, tmp_path):
         (["--scenario", "stormy"], "unknown scenario 'stormy'"),
         (["--imu", "no-such-imu"], "no-such-imu"),
         (["--max-slope", "20"], "max slope 20.0 deg must be in"),
+        (["--timestep", "0.01"], "IMU rate 200 Hz is outside [0.001, 100] Hz"),  # once, not in every run
+        (["--timestep", "0.001", "--imu-rate", "300"], "IMU rate 300 Hz must divide the physics rate 1000 Hz"),
     ],
 )
 def test_bad_input_is_one_line_and_exit_2(argv, needle, tmp_path, capsys):

@@ -251,6 +251,8 @@ def test_an_interrupted_grade_comparison_counts_its_runs_for_every_preset(tmp_pa
         (["montecarlo", "--imu", "navigation", "tactical-fog", "navigation"], "--imu navigation is given twice"),
         (["montecarlo", "--imu", "navigation", "bogus"], "bogus"),
         (["montecarlo", "--imu", "navigation", "x/navigation.toml"], "as another IMU's"),
+        # a physics rate below the IMU's 200 Hz: refused once, not by every run in turn
+        (["montecarlo", "--timestep", "0.01"], "IMU rate 200 Hz is outside [0.001, 100] Hz"),
     ],
 )
 def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
