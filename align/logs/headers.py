@@ -62,8 +62,13 @@ def header_float(path, headers, key, check=None, allowed=""):
 def header_position(path, headers):
     """``(lat_deg, lon_deg or None, height_m or None)`` from the headers, or None without lat_deg."""
     lat = header_float(path, headers, "lat_deg", lambda v: abs(v) <= 90.0, "latitude must be within [-90, 90] deg")
-    lon = header_float(path, headers, "lon_deg")
-    height = header_float(path, headers, "height_m")
+    lon = header_float(
+        path, headers, "lon_deg", lambda v: -360.0 <= v <= 360.0, "longitude must be within [-360, 360] deg"
+    )
+    # from the Dead Sea shore to above any aircraft: a height beyond is a unit slip or a corrupt header
+    height = header_float(
+        path, headers, "height_m", lambda v: -1e4 <= v <= 1e5, "height must be within [-10000, 100000] m"
+    )
     if lat is None:
         for key in ("lon_deg", "height_m"):
             if key in headers:
@@ -85,7 +90,9 @@ def header_attitude(path, headers):
             f"line {headers[given[0]][0]}: attitude headers need all of azimuth_deg, pitch_deg, "
             f"roll_deg; missing {', '.join(missing)}",
         )
-    az, pitch, roll = (header_float(path, headers, k) for k in keys)
+    az, pitch, roll = (
+        header_float(path, headers, k, lambda v: abs(v) <= 360.0, "must be within [-360, 360] deg") for k in keys
+    )
     if abs(pitch) > 90.0:
         fail(path, f"line {headers['pitch_deg'][0]}: header pitch_deg {pitch:g} is outside [-90, 90] deg")
     return az % 360.0, pitch, roll

@@ -44,6 +44,28 @@ def test_units_option_overrides_the_headers(tmp_path):
 
 ERRORS = [
     # (id, file name, lines, kwargs, message pattern)
+    # positions and attitudes of 1e308 were accepted and printed as 300-digit numbers (or 296 deg)
+    (
+        "longitude",
+        "e.csv",
+        ["# lat_deg: 45", "# lon_deg: 1e308"] + CSV,
+        {},
+        r"line 2: header lon_deg '1e308' .*\[-360, 360\]",
+    ),
+    (
+        "height",
+        "e.csv",
+        ["# lat_deg: 45", "# height_m: -1e308"] + CSV,
+        {},
+        r"height must be within \[-10000, 100000\] m",
+    ),
+    (
+        "azimuth",
+        "e.csv",
+        ["# azimuth_deg: 1e308", "# pitch_deg: 0", "# roll_deg: 0"] + CSV,
+        {},
+        r"line 1: header azimuth_deg '1e308' is not allowed; must be within \[-360, 360\] deg",
+    ),
     (
         "unknown gyro unit",
         "e.csv",
