@@ -102,6 +102,9 @@ DEFAULT_ERRORS = ImuErrors(
 DEFAULT_PHI_SIGMA = np.deg2rad([0.1, 0.1, 1.0])
 #: Default 1-sigma of the IMU's velocity about zero, m/s (a still base with some residual vibration).
 DEFAULT_ZUPT_SIGMA = 1e-3
+#: Largest ZUPT sigma, m/s: a velocity known to no better than this is not known (its square overflows long
+#: before any float limit, 1e308 m/s once did).
+MAX_ZUPT_SIGMA = 1e3
 
 
 def _start_dcm(start) -> np.ndarray:
@@ -185,6 +188,8 @@ class KfAligner:
         else:
             self._phi_cov0 = np.diag(np.square(DEFAULT_PHI_SIGMA))
         self.zupt_sigma = _positive(zupt_sigma, "zupt_sigma", "m/s")
+        if self.zupt_sigma > MAX_ZUPT_SIGMA:
+            raise ValueError(f"zupt_sigma = {self.zupt_sigma:g} m/s is beyond the limit of {MAX_ZUPT_SIGMA:g} m/s")
         update = _positive(update_s, "update_s", "s")
         if update < self.dt:
             raise ValueError(f"update_s = {update_s!r} s must be >= dt = {self.dt:g} s")

@@ -257,6 +257,8 @@ class AlignTimingEnv(gym.Env):
         self.max_time_s = _positive("max_time_s", max_time_s)
         self.settle_s = _positive("settle_s", settle_s)
         self.reference_s = _positive("reference_s", reference_s)
+        if not 0.01 <= self.reference_s <= MAX_RUN_S:  # a sigma over 1e-300 s overflowed; over 1e308 s was 0
+            raise ValueError(f"reference_s {reference_s!r} s must be within [0.01, {MAX_RUN_S:g}] s")
         self.time_cost = _positive("time_cost", time_cost, allow_zero=True)
         self.timestep = _positive("timestep", timestep)
         dt_out = 1.0 / IMU_RATE_HZ

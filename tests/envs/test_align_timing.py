@@ -373,6 +373,9 @@ def test_arguments_are_checked_in_the_constructor():
             AlignTimingEnv(**{name: value})
     with pytest.raises(ValueError, match="time_cost -1"):
         AlignTimingEnv(time_cost=-1)
+    for ref in (1e-300, 1e308):  # an overflowed sigma, a sigma of 0
+        with pytest.raises(ValueError, match=r"reference_s .* must be within \[0.01, 172800\] s"):
+            AlignTimingEnv(reference_s=ref)
     with pytest.raises(ValueError, match="ideal"):
         AlignTimingEnv(imu="ideal")
 
