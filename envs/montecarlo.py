@@ -21,7 +21,7 @@ from ins_testbed.models.imu import resolve_imu
 from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .executors import LocalProcesses, in_order
+from .executors import LocalProcesses, RunFailure, in_order
 from .executors import collect as _collect  # one name, so a test can stand in for the runs
 from .experiment import QUANTITIES, Experiment, Simulation, align_simulation, imu_errors, truth_attitude
 from .scenarios import ScenarioFile, read_scenario
@@ -240,12 +240,13 @@ def _grade_record(rec, exp: Experiment, az_t: float, times) -> list:
     return out
 
 
-def _grade_errors(mc: MonteCarlo, times, executor, progress=None, also_imus=()) -> np.ndarray:
+def _grade_errors(mc: MonteCarlo, times, executor, progress=None, also_imus=(), outcomes=None) -> np.ndarray:
     """Latitude and azimuth errors (rad) of every run of ``mc`` at each averaging time, for ``mc.imu`` and
     then each of ``also_imus`` on the same trajectories, shape (runs, 1 + len(also_imus), len(times), 2); NaN
-    where the azimuth is undefined.  ``progress(1)`` is called after each run (all its IMUs)."""
+    where the azimuth is undefined.  ``progress(1)`` is called after each run (all its IMUs); ``outcomes``
+    is filled with each run's errors as it finishes."""
     study = _Study.of(mc, tuple(times), also_imus)
-    outcomes: dict = {}
+    outcomes = {} if outcomes is None else outcomes
     _collect(executor, _grade_one, study, range(mc.runs), outcomes, progress)
     return np.array(in_order(outcomes, mc.runs, lambda i: mc.experiment(i).seed), dtype=float)
 
@@ -286,6 +287,7 @@ def grade_comparison(
     seed: int = 0,
     progress=None,
     executor=None,
+    outcomes=None,
 ) -> dict:
     """RMS latitude and azimuth errors (arcsec) against averaging time for each IMU preset, from
     ``runs`` simulated runs at ``lat_deg`` (random azimuth), beside the error model's prediction.
@@ -300,7 +302,8 @@ def grade_comparison(
     Monte Carlo of that preset alone would simulate, to the bit: the physics does not depend on the IMU),
     so the physics is simulated once per run, not once per preset, and the grades differ by their IMUs
     only (and one IMU's alignment that raises fails its run for every preset).  ``progress(1)`` is called
-    after each run, all its presets done.
+    after each run, all its presets done; ``outcomes``, if given, is filled with ``{run: errors or
+    RunFailure}`` as runs finish, so that a caller interrupted can grade those (:func:`finished_grades`).
     """
     executor = executor if executor is not None else LocalProcesses(jobs)
     presets = list(presets)
@@ -315,7 +318,22 @@ def grade_comparison(
         lat_range_deg=(lat_deg, lat_deg),
         max_slope_deg=0.0,
     )
-    every = _grade_errors(mc, times, executor, progress, also_imus=presets[1:])
+    every = _grade_errors(mc, times, executor, progress, also_imus=presets[1:], outcomes=outcomes)
+    return grade_table(presets, every, lat_deg, times)
+
+
+def finished_grades(presets, outcomes: dict, lat_deg: float = 50.0, times=GRADE_TIMES_S) -> tuple[dict, int]:
+    """The grade table (as :func:`grade_comparison`) of the runs in ``outcomes`` that finished, and their
+    number (``({}, 0)`` if none): what an interrupted grade comparison had computed."""
+    done = [v for _, v in sorted(outcomes.items()) if not isinstance(v, RunFailure)]
+    if not done:
+        return {}, 0
+    return grade_table(list(presets), np.array(done, dtype=float), lat_deg, times), len(done)
+
+
+def grade_table(presets, every: np.ndarray, lat_deg: float, times=GRADE_TIMES_S) -> dict:
+    """The grade of each preset from its errors ``every`` (runs, presets, times, 2), rad: see
+    :func:`grade_comparison`."""
     out = {}
     for j, name in enumerate(presets):
         errs = every[:, j]

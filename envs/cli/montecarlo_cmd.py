@@ -284,36 +284,40 @@ def _record_run(args, mc) -> None:
 def _grades(args, out: Path, where) -> int:
     from ins_testbed.models.imu import list_presets
 
-    from ..montecarlo import grade_comparison
+    from ..montecarlo import finished_grades, grade_comparison
     from ..progress import progress_bar
-    from ..report import files, plots, tables
 
     presets = list_presets()
     runs = args.runs if args.runs != 100 else 20
     lat = args.lat_range[0] if args.lat_range else 50.0
-    finished = [0]
+    outcomes: dict = {}
     try:
         # a run is one simulated trajectory, which every preset rides on
         with progress_bar(runs, f"runs ({len(presets)} presets each)", disable=args.json, unit="run") as bar:
-
-            def advance(n):
-                finished[0] += n
-                bar(n)
-
-            grades = grade_comparison(presets, runs, lat_deg=lat, seed=args.seed, progress=advance, executor=where)
-    except KeyboardInterrupt:
-        print(
-            f"ins-testbed montecarlo: {finished[0]} of {runs} runs (each for all {len(presets)} presets) finished: "
-            "nothing written (the grade table needs every run)",
-            file=sys.stderr,
-        )
+            grades = grade_comparison(
+                presets, runs, lat_deg=lat, seed=args.seed, progress=bar, executor=where, outcomes=outcomes
+            )
+    except KeyboardInterrupt:  # the table of the runs that finished, said to be of those only
+        grades, done = finished_grades(presets, outcomes, lat)
+        said = f"ins-testbed montecarlo: {done} of {runs} runs (each for all {len(presets)} presets) finished"
+        if done:
+            _write_grades(args, out, grades, lat, done)
+            said += f": wrote {out / 'grades.csv'}, {out / 'grades.png'} from those {done} runs"
+        print(said, file=sys.stderr)
         raise
+    _write_grades(args, out, grades, lat, runs)
+    return 0
+
+
+def _write_grades(args, out: Path, grades: dict, lat: float, runs: int) -> None:
+    """grades.csv and grades.png in ``out``, and the table (or JSON) of ``runs`` runs on standard output."""
+    from ..report import files, plots, tables
+
     out.mkdir(parents=True, exist_ok=True)
     plots.save(plots.grades_figure(grades, lat), out / "grades.png")
     files.write_grades_csv(grades, out / "grades.csv")
     if args.json:
         print(dumps({"imu": "all", "runs": runs, "latitude_deg": lat, "grades": grades}))
-        return 0
+        return
     print(tables.grades_table(grades, lat, runs))
     print(f"wrote {out / 'grades.csv'}\nwrote {out / 'grades.png'}")
-    return 0

@@ -224,20 +224,41 @@ def test_grades_cli_writes_the_table_of_every_preset(tmp_path, capsys):
         assert (tmp_path / name).stat().st_size > 0
 
 
-def test_an_interrupted_grade_comparison_counts_its_runs_for_every_preset(tmp_path, capsys, monkeypatch):
-    """Ctrl-C after one run of three: the count is of runs (trajectories), each done for every preset."""
+def test_an_interrupted_grade_comparison_writes_the_grades_of_the_runs_that_finished(tmp_path, capsys, monkeypatch):
+    """Ctrl-C after one run of three: the count is of runs (trajectories), each done for every preset, and
+    the table and files are those of the run that finished (they were lost: "nothing written")."""
     from ins_testbed.envs import montecarlo
     from ins_testbed.models.imu import list_presets
 
-    def one_run_then_ctrl_c(presets, runs, progress=None, **kwargs):
+    presets = list_presets()
+    errors = np.full((len(presets), len(montecarlo.GRADE_TIMES_S), 2), 1e-4)  # rad, the one finished run's
+
+    def one_run_then_ctrl_c(presets, runs, progress=None, outcomes=None, **kwargs):
+        outcomes[0] = errors
         progress(1)
         raise KeyboardInterrupt
 
     monkeypatch.setattr(montecarlo, "grade_comparison", one_run_then_ctrl_c)
     assert main(["montecarlo", "--imu", "all", "--runs", "3", "--out", str(tmp_path / "o")]) == 130
-    err = capsys.readouterr().err
-    assert f"1 of 3 runs (each for all {len(list_presets())} presets) finished: nothing written" in err
-    assert not (tmp_path / "o").exists()
+    out, err = capsys.readouterr()
+    assert f"1 of 3 runs (each for all {len(presets)} presets) finished: wrote" in err and "from those 1 runs" in err
+    assert (tmp_path / "o" / "grades.csv").stat().st_size > 0 and (tmp_path / "o" / "grades.png").stat().st_size > 0
+    want = montecarlo.grade_table(presets, errors[None], 50.0)
+    assert want[presets[0]]["lat_rms"][0] == pytest.approx(1e-4 * 206264.806)
+    assert "1 run" in out
+
+
+def test_the_grades_of_finished_runs_are_the_grade_comparisons():
+    """:func:`finished_grades` on a whole comparison's outcomes gives its table, to the bit."""
+    from ins_testbed.envs.montecarlo import finished_grades
+
+    outcomes: dict = {}
+    presets, times = ["navigation", "tactical-fog"], (5.0, 10.0)
+    g = grade_comparison(presets, 2, lat_deg=50.0, times=times, outcomes=outcomes)
+    assert sorted(outcomes) == [0, 1]
+    again, n = finished_grades(presets, outcomes, 50.0, times)
+    assert n == 2 and json.dumps(again) == json.dumps(g)
+    assert finished_grades(presets, {}, 50.0, times) == ({}, 0)
 
 
 @pytest.mark.parametrize(
