@@ -30,6 +30,9 @@ def numeric_rows(path, rows, names):
     for lineno, fields in rows:
         if len(fields) != k:
             fail(path, f"line {lineno}: {len(fields)} fields, expected {k} ({', '.join(names)})")
+        if "_" in "".join(fields):  # Python and numpy read 1_0 as 10: a typo, not a number of a log
+            name, text = next((n, t) for n, t in zip(names, fields) if "_" in t)
+            fail(path, f"line {lineno}: {name} {text!r} is not a number")
     try:
         data = np.array([f for _, f in rows], dtype=float).reshape(len(rows), k)
     except ValueError:

@@ -46,7 +46,7 @@ from ins_testbed.models.frames import euler_from_dcm, rot_x, rot_y, rot_z
 from ins_testbed.models.units import ARCSEC
 
 from ._text import check_time, fail, numeric_rows
-from .record import ImuLog, check_bounds
+from .record import MAX_LOG_RATE_HZ, ImuLog, check_bounds
 
 #: ``ImuLog.meta["body_frame"]`` of a PSINS log.
 RFU = "RFU (x right, y forward, z up; PSINS)"
@@ -91,7 +91,7 @@ def read_psins(path, lines) -> ImuLog:
     lat0, lon0, h0, t0, ts_ms, g = header[1]
     scales = header[2]
     ln = [r[0] for r in rows[:3]]
-    _check_header(path, ln, ts_ms, g, lat0, scales)
+    _check_header(path, ln, ts_ms, g, lat0, scales, t0)
 
     ts = ts_ms * 1e-3
     t = _times(path, counts, t0, ts, [ln[1]] + [r[0] for r in data_rows])
@@ -167,10 +167,16 @@ def _counts(path, data_rows):
     return numeric_rows(path, data_rows, _PSINS_DATA[:ncol])
 
 
-def _check_header(path, ln, ts_ms, g, lat0, scales):
+def _check_header(path, ln, ts_ms, g, lat0, scales, t0=0.0):
     """Refuse a header whose interval, gravity, latitude or a scale factor is out of range (``ln``: its lines)."""
-    if not ts_ms > 0:
-        fail(path, f"line {ln[1]}: ts = {ts_ms:g} ms must be > 0 (sampling interval, ms)")
+    if not 1e3 / MAX_LOG_RATE_HZ <= ts_ms <= 1e3:
+        fail(
+            path,
+            f"line {ln[1]}: ts = {ts_ms:g} ms must be within [{1e3 / MAX_LOG_RATE_HZ:g}, 1000] ms "
+            f"(sampling interval, ms: at most {MAX_LOG_RATE_HZ:g} Hz, at least one sample a second)",
+        )
+    if not abs(t0) <= 1e9:
+        fail(path, f"line {ln[1]}: t0 = {t0:g} s is beyond 1e9 s (about 32 years)")
     if not g > 0:
         fail(path, f"line {ln[1]}: g = {g:g} m/s^2 must be > 0 (it scales the accelerometer counts)")
     if abs(lat0) > 90.0:

@@ -115,6 +115,7 @@ ERRORS = [
     ("too many fields", "e.csv", edit(CSV, 4, GOOD_ROWS[2] + ",1"), {}, r"line 5: 8 fields, expected 7"),
     ("non-numeric", "e.csv", edit(CSV, 4, "0.03,1e-5,abc,5e-5,0.1,0.2,9.8"), {}, r"line 5: wy 'abc' is not a number"),
     ("empty field", "e.csv", edit(CSV, 4, "0.03,1e-5,,5e-5,0.1,0.2,9.8"), {}, r"line 5: wy '' is not a number"),
+    ("underscore", "e.csv", edit(CSV, 4, "0.03,1e-5,1_0,5e-5,0.1,0.2,9.8"), {}, r"line 5: wy '1_0' is not a number"),
     ("NaN", "e.csv", edit(CSV, 5, "0.04,1e-5,2e-5,5e-5,0.1,0.2,nan"), {}, r"line 6: fz = nan is not finite"),
     ("inf", "e.csv", edit(CSV, 5, "0.04,inf,2e-5,5e-5,0.1,0.2,9.8"), {}, r"line 6: wx = inf is not finite"),
     ("no rate", "e.csv", ["wx,wy,wz,fx,fy,fz", "1e-5,2e-5,5e-5,0.1,0.2,9.8"], {}, r"no sample rate: .*--log-rate"),

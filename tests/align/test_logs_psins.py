@@ -154,7 +154,16 @@ ERRORS = [
     ("psins text count", "e.imu", edit(PSINS, 5, "-54 x80 115 350 263 10022"), {}, r"line 6: gy 'x80' is not a number"),
     ("psins NaN", "e.imu", edit(PSINS, 5, "-54 80 115 NaN 263 10022"), {}, r"line 6: ax = nan is not finite"),
     ("psins NaN header", "e.imu", edit(PSINS, 1, "0 0 inf 0 0 0"), {}, r"line 2: yaw0 \[deg\] = inf is not finite"),
-    ("psins ts zero", "e.imu", edit(PSINS, 2, "47 8 400 0 0 9.8"), {}, r"line 3: ts = 0 ms must be > 0"),
+    (
+        "psins ts zero",
+        "e.imu",
+        edit(PSINS, 2, "47 8 400 0 0 9.8"),
+        {},
+        r"line 3: ts = 0 ms must be within \[0.01, 1000\]",
+    ),
+    # blamed on a corrupt gx row, after numpy's warnings, before
+    ("psins ts tiny", "e.imu", edit(PSINS, 2, "47 8 400 0 1e-300 9.8"), {}, r"line 3: ts = 1e-300 ms must be within"),
+    ("psins t0 huge", "e.imu", edit(PSINS, 2, "47 8 400 1e308 10 9.8"), {}, r"line 3: t0 = 1e\+308 s is beyond 1e9 s"),
     ("psins g zero", "e.imu", edit(PSINS, 2, "47 8 400 0 10 0"), {}, r"line 3: g = 0 m/s\^2 must be > 0"),
     ("psins lat", "e.imu", edit(PSINS, 2, "147 8 400 0 10 9.8"), {}, r"line 3: lat0 = 147 deg is outside"),
     (
