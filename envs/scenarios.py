@@ -221,6 +221,7 @@ def _build(path, table: str, entry: dict, duration: float):
             f"{_where(path)}: [{table}] unknown key {sorted(unknown)[0]!r} (allowed: {', '.join(sorted(allowed))})"
         )
     kwargs = {}
+    whole = {f.name for f in fields(cls) if f.type in (int, "int")}
     for k, v in entry.items():
         if k in _STRINGS:
             if not isinstance(v, str):
@@ -228,6 +229,10 @@ def _build(path, table: str, entry: dict, duration: float):
             kwargs[k] = v
         else:
             kwargs[k] = _number(path, table, k, v)
+            if k in whole and not kwargs[k].is_integer():  # int(1.5) would be 1, silently
+                raise ValueError(f"{_where(path)}: [{table}] {k} = {v!r} must be a whole number")
+            if k in whole:
+                kwargs[k] = int(kwargs[k])
     for k in ("time_s", "start_s", "end_s", "leave_s", "unload_s"):
         if k in kwargs:
             _time_in_run(path, table, k, kwargs[k], duration)
@@ -333,6 +338,20 @@ def _free_seats(events: list) -> list:
     return kept
 
 
+def _check_fixed_seats(path, boardings: list) -> None:
+    """Two fixed boardings of one seat must not overlap: a seat holds one person (random ones are moved to a
+    free seat or dropped, :func:`_free_seats`)."""
+    for i, a in enumerate(boardings):
+        for b in boardings[i + 1 :]:
+            first, then = (a, b) if a.time_s <= b.time_s else (b, a)
+            end = first.gone_at if first.gone_at is not None else math.inf
+            if a.seat == b.seat and then.time_s < end:
+                raise ValueError(
+                    f"{_where(path)}: two people board seat {a.seat!r} (at {first.time_s:g} s and {then.time_s:g} s) "
+                    "while the first is still in it; one seat holds one person"
+                )
+
+
 def _check_shift_seats(path, dist: list) -> None:
     """A passenger shifting on a bench owns the mass of its two seats: no one may board them."""
     benches = {s for d in dist if isinstance(d, sway.Shifting) for s in (d.seat, d.to_seat)}
@@ -408,6 +427,7 @@ def _draw(path: Path, data: dict, duration: float, seed: int) -> Scenario:
         elif not isinstance(entries, list) or not all(isinstance(e, dict) for e in entries):
             raise ValueError(f"{_where(path)}: {table} must be an array of tables ([[{table}]])")
         dist += [_build(path, table, e, duration) for e in entries]
+    _check_fixed_seats(path, [d for d in dist if isinstance(d, D.Boarding)])
     if "shift" in data and isinstance(data.get("random"), dict) and "board" in data["random"]:
         raise ValueError(f"{_where(path)}: [shift] and [random.board] together: a random boarding could take its seats")
     if not isinstance(data.get("description", ""), str):

@@ -196,6 +196,11 @@ def test_presets_load():
         ("[wind]\nmean_speed_m_s = 1" + "0" * 400 + "\n", "mean_speed_m_s is an integer of 1329 bits, beyond any"),
         ("[wind]\nmean_speed_m_s = 1" + "0" * 5000 + "\n", "not valid TOML"),
         ("description = 5\n", "description = 5 must be a string"),
+        ("[rocking]\ntones = 1.5\n", "tones = 1.5 must be a whole number"),  # was read as 1
+        (
+            "[[board]]\ntime_s = 1\nseat = 'fl'\n[[board]]\ntime_s = 1.5\nseat = 'fl'\n",
+            r"two people board seat 'fl' \(at 1 s and 1.5 s\) while the first is still in it",
+        ),
         ("[random]\nstart_s = 2\nend_s = 1\n[random.slam]\nrate_per_min = 1\n", "end_s = 1 s must not come before"),
     ],
 )
