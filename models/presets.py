@@ -35,6 +35,9 @@ def resolve(name_or_path, folder: Path, kind: str, extra: tuple[str, ...] = ()) 
         A bare word that is neither a preset nor an existing file, naming it and the presets.
     """
     text = str(name_or_path)
+    if not text.strip():  # Path("") is the current folder: "cannot read '.'" named no value
+        names = ", ".join([*extra, *list_presets(folder)])
+        raise ValueError(f"{kind} name {text!r} is empty: give a preset ({names}) or a file")
     path = Path(text)
     is_word = not path.suffix and "/" not in text and "\\" not in text
     if is_word and not path.exists():

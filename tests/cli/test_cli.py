@@ -41,6 +41,8 @@ def test_scenarios_lists_the_presets_and_their_events(capsys):
         (["align", "--imu-rate", "300"], "IMU rate 300 Hz must divide the physics rate 1000 Hz"),
         (["align", "--imu", "no-such-imu"], "no-such-imu"),
         (["align", "--scenario", "stormy"], "unknown scenario 'stormy': neither a preset"),
+        (["align", "--scenario", ""], "scenario name '' is empty: give a preset"),  # was "cannot read ."
+        (["align", "--imu", ""], "IMU name '' is empty: give a preset"),
         (["align", "--lat", "89.95"], "azimuth undefined near the pole"),
         (["align", "--log", "/nonexistent/file.csv"], "/nonexistent/file.csv"),
         (["align", "--ref-lat", "40"], "give both --ref-lat and --ref-lon"),
