@@ -127,6 +127,15 @@ def _positive(value, name: str, unit: str, shape=()):
     return np.broadcast_to(a, shape).astype(float) if shape else float(a)
 
 
+def check_zupt_sigma(value, name: str = "zupt_sigma") -> float:
+    """``value`` (m/s) as a float if finite, > 0 and at most :data:`MAX_ZUPT_SIGMA`; else a ValueError naming
+    ``name``."""
+    v = _positive(value, name, "m/s")
+    if v > MAX_ZUPT_SIGMA:
+        raise ValueError(f"{name} = {v:g} m/s is beyond the limit of {MAX_ZUPT_SIGMA:g} m/s")
+    return v
+
+
 class KfAligner:
     """Streaming Kalman fine alignment: feed increments in chunks, ask for the estimate at any time.
 
@@ -187,9 +196,7 @@ class KfAligner:
             self._phi_cov0 = np.array(start.phi_cov, dtype=float)
         else:
             self._phi_cov0 = np.diag(np.square(DEFAULT_PHI_SIGMA))
-        self.zupt_sigma = _positive(zupt_sigma, "zupt_sigma", "m/s")
-        if self.zupt_sigma > MAX_ZUPT_SIGMA:
-            raise ValueError(f"zupt_sigma = {self.zupt_sigma:g} m/s is beyond the limit of {MAX_ZUPT_SIGMA:g} m/s")
+        self.zupt_sigma = check_zupt_sigma(zupt_sigma)
         update = _positive(update_s, "update_s", "s")
         if update < self.dt:
             raise ValueError(f"update_s = {update_s!r} s must be >= dt = {self.dt:g} s")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+from ins_testbed.align.logs.record import MAX_LOG_RATE_HZ
 from ins_testbed.models.timestep import MAX_TIMESTEP_S, MIN_TIMESTEP_S  # noqa: F401 (the CLI's bounds)
 
 #: Longest simulated run, settling included, s: two days (the 24-hour Earth-rate test needs one).
@@ -27,7 +28,7 @@ MAX_RUNS = 100_000
 MAX_KEPT_DAYS = 2_000
 #: Highest sample rate, Hz, of the IMU and of a log: the physics rate at the shortest timestep (an IMU rate
 #: must divide the physics rate), far above any IMU's output rate.
-MAX_RATE_HZ = 100_000.0  # 1 / MIN_TIMESTEP_S
+MAX_RATE_HZ = MAX_LOG_RATE_HZ  # 1 / MIN_TIMESTEP_S: the bound align.logs puts on a log's rate
 #: Most worker processes of one Monte Carlo: more than cores only adds memory (each holds a MuJoCo model).
 MAX_JOBS = 256
 

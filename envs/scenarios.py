@@ -341,15 +341,14 @@ def _free_seats(events: list) -> list:
 def _check_fixed_seats(path, boardings: list) -> None:
     """Two fixed boardings of one seat must not overlap: a seat holds one person (random ones are moved to a
     free seat or dropped, :func:`_free_seats`)."""
-    for i, a in enumerate(boardings):
-        for b in boardings[i + 1 :]:
-            first, then = (a, b) if a.time_s <= b.time_s else (b, a)
-            end = first.gone_at if first.gone_at is not None else math.inf
-            if a.seat == b.seat and then.time_s < end:
-                raise ValueError(
-                    f"{_where(path)}: two people board seat {a.seat!r} (at {first.time_s:g} s and {then.time_s:g} s) "
-                    "while the first is still in it; one seat holds one person"
-                )
+    ordered = sorted(boardings, key=lambda b: (b.seat, b.time_s))  # each seat's boardings in time order
+    for first, then in zip(ordered, ordered[1:]):
+        end = first.gone_at if first.gone_at is not None else math.inf
+        if first.seat == then.seat and then.time_s < end:
+            raise ValueError(
+                f"{_where(path)}: two people board seat {first.seat!r} (at {first.time_s:g} s and "
+                f"{then.time_s:g} s) while the first is still in it; one seat holds one person"
+            )
 
 
 def _check_shift_seats(path, dist: list) -> None:
@@ -387,8 +386,10 @@ def read_scenario(name_or_path: str) -> ScenarioFile:
         raise ValueError(f"scenario file {path} does not exist") from None
     except (OSError, UnicodeDecodeError) as exc:
         raise ValueError(f"cannot read scenario file {path}: {exc}") from None
-    except ValueError as exc:  # TOMLDecodeError, or an integer of thousands of digits
+    except tomllib.TOMLDecodeError as exc:
         raise ValueError(f"scenario file {path} is not valid TOML: {exc}") from None
+    except ValueError as exc:  # valid TOML, but an integer of thousands of digits, beyond Python's limit
+        raise ValueError(f"scenario file {path} cannot be read: {exc}") from None
     return ScenarioFile(path, data)
 
 

@@ -214,7 +214,7 @@ def _sample_times(path, col, linenos, headers, rate_opt):
             "(--log-rate) to know its interval",
         )
     dt = float(np.median(np.diff(t))) if len(t) >= 2 else 1.0 / rate
-    if not dt * MAX_LOG_RATE_HZ >= 1.0:
+    if not dt * MAX_LOG_RATE_HZ >= 1.0 - 1e-6:  # exactly 100 kHz differences to a little under 1e-5 s
         fail(path, f"the t column's median spacing {dt:.6g} s is beyond the limit of {MAX_LOG_RATE_HZ:g} Hz")
     if rate is not None and abs(dt * rate - 1.0) > _RATE_TOLERANCE:
         fail(

@@ -51,6 +51,8 @@ def header_float(path, headers, key, check=None, allowed=""):
         return None
     lineno, text = headers[key]
     try:
+        if "_" in text:  # float() reads 1_000 as 1000: a typo, not a number of a log (as in the data rows)
+            raise ValueError(text)
         v = float(text)
     except ValueError:
         fail(path, f"line {lineno}: header {key} {text!r} is not a number")

@@ -167,7 +167,7 @@ def _counts(path, data_rows):
     return numeric_rows(path, data_rows, _PSINS_DATA[:ncol])
 
 
-def _check_header(path, ln, ts_ms, g, lat0, scales, t0=0.0):
+def _check_header(path, ln, ts_ms, g, lat0, scales, t0):
     """Refuse a header whose interval, gravity, latitude or a scale factor is out of range (``ln``: its lines)."""
     if not 1e3 / MAX_LOG_RATE_HZ <= ts_ms <= 1e3:
         fail(
@@ -175,8 +175,12 @@ def _check_header(path, ln, ts_ms, g, lat0, scales, t0=0.0):
             f"line {ln[1]}: ts = {ts_ms:g} ms must be within [{1e3 / MAX_LOG_RATE_HZ:g}, 1000] ms "
             f"(sampling interval, ms: at most {MAX_LOG_RATE_HZ:g} Hz, at least one sample a second)",
         )
-    if not abs(t0) <= 1e9:
-        fail(path, f"line {ln[1]}: t0 = {t0:g} s is beyond 1e9 s (about 32 years)")
+    if not abs(t0) * 1e-13 <= ts_ms * 1e-3:  # GPS or Unix seconds are fine; 1e308 left t0 + k ts unchanged
+        fail(
+            path,
+            f"line {ln[1]}: t0 = {t0:g} s is too large for ts = {ts_ms:g} ms: the sample times t0 + k ts would "
+            "not resolve the interval (at most 1e13 intervals)",
+        )
     if not g > 0:
         fail(path, f"line {ln[1]}: g = {g:g} m/s^2 must be > 0 (it scales the accelerometer counts)")
     if abs(lat0) > 90.0:

@@ -113,10 +113,9 @@ def _study(args):
         raise ValueError(f"--lat takes one latitude or a range LO HI, deg; got {len(args.lat)} values")
     check_run(args.settle, args.duration, args.timestep)
     steps_per_output(args.timestep, args.imu_rate)  # once here, not in every run
-    from ins_testbed.align.fine import MAX_ZUPT_SIGMA
+    from ins_testbed.align.fine import check_zupt_sigma
 
-    if args.zupt_sigma > MAX_ZUPT_SIGMA:
-        raise ValueError(f"--zupt-sigma {args.zupt_sigma:g} m/s is beyond the limit of {MAX_ZUPT_SIGMA:g} m/s")
+    check_zupt_sigma(args.zupt_sigma, "--zupt-sigma")  # once here, not in every run
     if args.duration < 6.0:
         raise ValueError(f"--duration {args.duration:g} s is too short: kf needs 3 s of i0 and 3 s of its own")
     lat = (args.lat[0], args.lat[-1])

@@ -278,7 +278,8 @@ def run_evaluate(args) -> int:
         said = f"ins-testbed rl evaluate: {len(finished)} of {len(seeds)} seeds finished"
         if finished:  # the table of the seeds that finished, and their files
             rows = rows_by_policy(ev, finished)
-            summary = _summary(args, kwargs, seeds, ref_name, policies, rows)
+            done = [s for s, r in sorted(outcomes.items()) if isinstance(r, dict)]
+            summary = _summary(args, kwargs, seeds, ref_name, policies, rows, finished=[seeds[i] for i in done])
             print(strict_json(summary) if args.json else format_table(summary))
             if out is not None:
                 _write_evaluation(out, rows, summary)
@@ -307,10 +308,11 @@ def run_evaluate(args) -> int:
     return 1 if failures else 0
 
 
-def _summary(args, kwargs, seeds, ref_name, policies, rows) -> dict:
+def _summary(args, kwargs, seeds, ref_name, policies, rows, finished=None) -> dict:
+    """The evaluation's summary; ``finished`` (an interrupted one): the seeds that finished, which it is of."""
     from ..rl_evaluation import summarize
 
-    return {
+    out = {
         "env": args.env,
         "env_kwargs": kwargs,
         "seeds": [seeds.start, seeds.stop - 1],
@@ -320,6 +322,9 @@ def _summary(args, kwargs, seeds, ref_name, policies, rows) -> dict:
             for n, r in rows.items()
         },
     }
+    if finished is not None:
+        out["finished_seeds"] = sorted(int(x) for x in finished)
+    return out
 
 
 def _write_evaluation(out: Path, rows: dict, summary: dict) -> None:
@@ -357,9 +362,11 @@ def _record_episodes(args, policies: dict, rows: dict, seed: int) -> None:
 def format_table(summary: dict) -> str:
     """The evaluation summary as a Markdown table (the README's)."""
     ref = summary["reference"]
+    n = len(range(summary["seeds"][0], summary["seeds"][1] + 1))
+    done = summary.get("finished_seeds")
+    episodes = f"{n} episodes per policy" if done is None else f"{len(done)} of {n} episodes per policy finished"
     head = (
-        f"{summary['env']}, seeds {summary['seeds'][0]}..{summary['seeds'][1]} "
-        f"({len(range(summary['seeds'][0], summary['seeds'][1] + 1))} episodes per policy), paired against {ref}\n\n"
+        f"{summary['env']}, seeds {summary['seeds'][0]}..{summary['seeds'][1]} ({episodes}), paired against {ref}\n\n"
         "| policy | return (mean +- SE) | vs reference (+- SE) | median / p95 az err [arcsec] | "
         "median / p95 lat err [arcsec] | time [s] | failures |\n"
         "|---|---:|---:|---:|---:|---:|---:|"

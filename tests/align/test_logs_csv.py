@@ -162,3 +162,23 @@ ERRORS = [
 @pytest.mark.parametrize("name, lines, kwargs, pattern", [e[1:] for e in ERRORS], ids=[e[0] for e in ERRORS])
 def test_bad_logs_are_refused_naming_the_file_and_the_row(tmp_path, name, lines, kwargs, pattern):
     assert_refused(tmp_path, name, lines, kwargs, pattern)
+
+
+def test_a_log_at_exactly_the_highest_rate_is_read(tmp_path):
+    """100 kHz with a t column: the median spacing of k * 1e-5 s comes out a little under 1e-5 s, and the
+    bound must not refuse it (a rate_hz header of 100000 is accepted too)."""
+    rows = [f"{k * 1e-5!r},1e-5,2e-5,5e-5,0.1,0.2,9.8" for k in range(1, 2001)]
+    for lines in (
+        ["t,wx,wy,wz,fx,fy,fz", *rows],
+        ["# rate_hz: 100000", "wx,wy,wz,fx,fy,fz", *[r.split(",", 1)[1] for r in rows]],
+    ):
+        path = tmp_path / "fast.csv"
+        path.write_text("\n".join(lines) + "\n", encoding="utf-8")
+        assert read_log(path).dt == pytest.approx(1e-5)
+
+
+def test_a_header_number_with_an_underscore_is_refused(tmp_path):
+    path = tmp_path / "u.csv"
+    path.write_text("\n".join(["# rate_hz: 1_00", *CSV[1:]]) + "\n", encoding="utf-8")
+    with pytest.raises(ValueError, match=r"line 1: header rate_hz '1_00' is not a number"):
+        read_log(path)

@@ -163,7 +163,7 @@ ERRORS = [
     ),
     # blamed on a corrupt gx row, after numpy's warnings, before
     ("psins ts tiny", "e.imu", edit(PSINS, 2, "47 8 400 0 1e-300 9.8"), {}, r"line 3: ts = 1e-300 ms must be within"),
-    ("psins t0 huge", "e.imu", edit(PSINS, 2, "47 8 400 1e308 10 9.8"), {}, r"line 3: t0 = 1e\+308 s is beyond 1e9 s"),
+    ("psins t0 huge", "e.imu", edit(PSINS, 2, "47 8 400 1e308 10 9.8"), {}, r"line 3: t0 = 1e\+308 s is too large"),
     ("psins g zero", "e.imu", edit(PSINS, 2, "47 8 400 0 10 0"), {}, r"line 3: g = 0 m/s\^2 must be > 0"),
     ("psins lat", "e.imu", edit(PSINS, 2, "147 8 400 0 10 9.8"), {}, r"line 3: lat0 = 147 deg is outside"),
     (
@@ -181,3 +181,12 @@ ERRORS = [
 @pytest.mark.parametrize("name, lines, kwargs, pattern", [e[1:] for e in ERRORS], ids=[e[0] for e in ERRORS])
 def test_bad_logs_are_refused_naming_the_file_and_the_row(tmp_path, name, lines, kwargs, pattern):
     assert_refused(tmp_path, name, lines, kwargs, pattern)
+
+
+def test_a_psins_log_stamped_in_unix_seconds_is_read(tmp_path):
+    """A t0 of GPS or Unix seconds (1.7e9 s) is an ordinary start time: only one that the sample times
+    could not resolve at this interval (1e308 s) is refused."""
+    path = tmp_path / "unix.imu"
+    path.write_text("\n".join(edit(PSINS, 2, "47 8 400 1714000000 10 9.8")) + "\n", encoding="utf-8")
+    log = read_log(path)
+    assert log.t[0] == pytest.approx(1714000000.01) and log.dt == pytest.approx(0.01)

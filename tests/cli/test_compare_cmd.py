@@ -92,7 +92,7 @@ def test_table_names_every_method_and_quantity(capsys, tmp_path):
         (["--imu", "no-such-imu"], "no-such-imu"),
         (["--max-slope", "20"], "max slope 20.0 deg must be in"),
         (["--timestep", "0.01"], "IMU rate 200 Hz is outside [0.001, 100] Hz"),  # once, not in every run
-        (["--zupt-sigma", "1e308"], "--zupt-sigma 1e+308 m/s is beyond the limit of 1000 m/s"),  # was an overflow
+        (["--zupt-sigma", "1e308"], "--zupt-sigma = 1e+308 m/s is beyond the limit of 1000 m/s"),  # was an overflow
         (["--timestep", "0.001", "--imu-rate", "300"], "IMU rate 300 Hz must divide the physics rate 1000 Hz"),
     ],
 )

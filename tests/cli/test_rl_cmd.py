@@ -248,4 +248,5 @@ def test_an_interrupted_evaluation_prints_the_table_of_the_seeds_that_finished(m
     assert main(argv) == 130
     captured = capsys.readouterr()
     assert "1 of 3 seeds finished" in captured.err
-    assert "finish-immediately" in captured.out
+    assert "seeds 1000000..1000002 (1 of 3 episodes per policy finished)" in captured.out
+    assert "| finish-immediately |" in captured.out

@@ -194,7 +194,7 @@ def test_presets_load():
         ("random = 5\n", r"random = 5 must be a table"),
         ("board = [1, 2]\n", r"board must be an array of tables"),
         ("[wind]\nmean_speed_m_s = 1" + "0" * 400 + "\n", "mean_speed_m_s is an integer of 1329 bits, beyond any"),
-        ("[wind]\nmean_speed_m_s = 1" + "0" * 5000 + "\n", "not valid TOML"),
+        ("[wind]\nmean_speed_m_s = 1" + "0" * 5000 + "\n", "cannot be read: Exceeds the limit"),
         ("description = 5\n", "description = 5 must be a string"),
         ("[rocking]\ntones = 1.5\n", "tones = 1.5 must be a whole number"),  # was read as 1
         (

@@ -245,6 +245,12 @@ def test_an_interrupted_grade_comparison_writes_the_grades_of_the_runs_that_fini
     assert (tmp_path / "o" / "grades.csv").stat().st_size > 0 and (tmp_path / "o" / "grades.png").stat().st_size > 0
     want = montecarlo.grade_table(presets, errors[None], 50.0)
     assert want[presets[0]]["lat_rms"][0] == pytest.approx(1e-4 * 206264.806)
+    written = (tmp_path / "o" / "grades.csv").read_text().splitlines()
+    written_again = tmp_path / "again.csv"
+    from ins_testbed.envs.report.files import write_grades_csv
+
+    write_grades_csv(want, written_again)
+    assert written == written_again.read_text().splitlines()  # the grades of that one run, not others
     assert "1 run" in out
 
 
