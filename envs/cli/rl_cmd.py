@@ -241,9 +241,6 @@ def run_evaluate(args) -> int:
     board = out_file("--leaderboard", args.leaderboard, "leaderboard") if args.leaderboard is not None else None
     if args.rrd is not None:
         out_file("--rrd", args.rrd, "recording")
-    twice = sorted({n for n in args.policy or [] if args.policy.count(n) > 1})
-    if twice:
-        raise ValueError(f"--policy {twice[0]} is given twice")
     names = []
     for n in args.policy or [ALL]:
         names += [b for b in BASELINES if b not in names] if n == ALL else [n] if n not in names else []

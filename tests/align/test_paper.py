@@ -102,4 +102,4 @@ def test_cli_paper_bad_out_is_one_line_and_nonzero(tmp_path, capsys):
     blocker.write_text("x")
     assert main(["paper", "--out", str(blocker)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
-    assert len(err) == 1 and "exists and is not a directory" in err[0]
+    assert len(err) == 1 and f"--out {blocker} exists and is not a folder" in err[0]

@@ -56,7 +56,6 @@ def test_evaluate_prints_paired_figures_and_writes_csv_and_json(tmp_path, capsys
         (["rl", "evaluate", "--episodes", "1", "--out", ""], "--out is empty"),
         (["rl", "evaluate", "--episodes", "1", "--rrd", ""], "--rrd is empty"),
         (["rl", "evaluate", "--episodes", "2", "--rrd-episode", "1"], "give --rrd FILE as well"),
-        (["rl", "evaluate", "--episodes", "1", "--policy", "mag", "--policy", "mag"], "--policy mag is given twice"),
         (["rl", "tune", "--episodes", "1", "--out", "/proc/x.json"], "--out /proc/x.json: cannot write"),
         (["rl", "train", "--steps", "10", "--out", "/proc/x"], "--out /proc/x: cannot create"),
         (["paper", "--out", "/proc/x"], "--out /proc/x: cannot create"),
