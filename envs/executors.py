@@ -86,13 +86,18 @@ class RunsFailed(ValueError):
         super().__init__(f"{len(failures)} of {total} runs failed: {lines}")
 
 
+def finished(outcomes: dict) -> dict:
+    """``{index: result}`` of the runs in ``{index: outcome}`` that finished (not a :class:`RunFailure`), in
+    run order: what an interrupted or partly failed study keeps."""
+    return {i: r for i, r in sorted(outcomes.items()) if not isinstance(r, RunFailure)}
+
+
 def in_order(outcomes: dict, total: int, seed_of: Callable[[int], int] | None = None) -> list:
     """The results of runs ``0 .. total - 1`` from ``{index: outcome}``, in run order; raises
     :class:`RunsFailed` (naming each failed run and its seed, ``seed_of(index)``) if any failed."""
     failed = [outcomes[i] for i in range(total) if isinstance(outcomes.get(i), RunFailure)]
     if failed:
-        finished = {i: r for i, r in sorted(outcomes.items()) if not isinstance(r, RunFailure)}
-        raise RunsFailed([(f, seed_of(f.index) if seed_of else None) for f in failed], finished, total)
+        raise RunsFailed([(f, seed_of(f.index) if seed_of else None) for f in failed], finished(outcomes), total)
     return [outcomes[i] for i in range(total)]
 
 

@@ -21,7 +21,7 @@ from ins_testbed.models.imu import resolve_imu
 from ins_testbed.models.scene import MAX_SLOPE_DEG, Site
 from ins_testbed.models.units import ARCSEC_PER_RAD, wrap_pi
 
-from .executors import LocalProcesses, RunFailure, in_order
+from .executors import LocalProcesses, finished, in_order
 from .executors import collect as _collect  # one name, so a test can stand in for the runs
 from .experiment import QUANTITIES, Experiment, Simulation, align_simulation, imu_errors, truth_attitude
 from .scenarios import ScenarioFile, read_scenario
@@ -325,7 +325,7 @@ def grade_comparison(
 def finished_grades(presets, outcomes: dict, lat_deg: float = 50.0, times=GRADE_TIMES_S) -> tuple[dict, int]:
     """The grade table (as :func:`grade_comparison`) of the runs in ``outcomes`` that finished, and their
     number (``({}, 0)`` if none): what an interrupted grade comparison had computed."""
-    done = [v for _, v in sorted(outcomes.items()) if not isinstance(v, RunFailure)]
+    done = list(finished(outcomes).values())
     if not done:
         return {}, 0
     return grade_table(list(presets), np.array(done, dtype=float), lat_deg, times), len(done)

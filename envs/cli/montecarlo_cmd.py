@@ -165,10 +165,10 @@ def _per_imu(results: list[dict], n: int) -> list[list[dict]]:
 
 def _write_partial(folders: list, mc, imus: list, outcomes: dict) -> None:
     """After an interruption: the files of the runs that finished, and a line saying how many did."""
-    from ..executors import RunFailure
+    from ..executors import finished as finished_runs
     from ..montecarlo import statistics
 
-    finished = {i: r for i, r in sorted(outcomes.items()) if not isinstance(r, RunFailure)}
+    finished = finished_runs(outcomes)
     if not finished:
         print(f"ins-testbed montecarlo: 0 of {mc.runs} runs finished: nothing written", file=sys.stderr)
         return
@@ -186,6 +186,9 @@ def _write_partial(folders: list, mc, imus: list, outcomes: dict) -> None:
 
 def _check(args) -> Path:
     """Refuse bad options before any run starts, naming them; the output folder (checked, not yet created)."""
+    from ..montecarlo import MonteCarlo
+    from ..sim import steps_per_output
+
     if args.jobs < 0:
         raise ValueError(f"--jobs {args.jobs} must be >= 0 (0: one per core)")
     if args.ray is not None:
@@ -193,9 +196,6 @@ def _check(args) -> Path:
 
         require_ray()
     check_run(args.settle, args.duration, args.timestep)
-    from ..montecarlo import MonteCarlo
-    from ..sim import steps_per_output
-
     steps_per_output(args.timestep, MonteCarlo.imu_rate_hz)  # once here, not in every run
     out = out_folder("--out", args.out)
     if args.rrd_run is not None and args.rrd is None:

@@ -220,6 +220,7 @@ def _make_env(args):
 def run_evaluate(args) -> int:
     from ..baselines import BASELINES
     from ..executors import RunsFailed
+    from ..executors import finished as finished_runs
     from ..progress import progress_bar
     from ..rl_evaluation import (
         Evaluation,
@@ -271,11 +272,10 @@ def run_evaluate(args) -> int:
     except RunsFailed as exc:  # the other seeds finished: summarised and written, the failures named
         failures, rows = exc.failures, rows_by_policy(ev, list(exc.finished.values()))
     except KeyboardInterrupt:  # Ctrl-C or SIGTERM: keep the seeds that finished, then end as interrupted
-        finished = [r for _, r in sorted(outcomes.items()) if isinstance(r, dict)]
-        said = f"ins-testbed rl evaluate: {len(finished)} of {len(seeds)} seeds finished"
-        if finished:  # the table of the seeds that finished, and their files
-            rows = rows_by_policy(ev, finished)
-            done = [s for s, r in sorted(outcomes.items()) if isinstance(r, dict)]
+        done = finished_runs(outcomes)  # {seed index: per-seed rows}
+        said = f"ins-testbed rl evaluate: {len(done)} of {len(seeds)} seeds finished"
+        if done:  # the table of the seeds that finished, and their files
+            rows = rows_by_policy(ev, list(done.values()))
             summary = _summary(args, kwargs, seeds, ref_name, policies, rows, finished=[seeds[i] for i in done])
             print(strict_json(summary) if args.json else format_table(summary))
             if out is not None:
@@ -320,7 +320,7 @@ def _summary(args, kwargs, seeds, ref_name, policies, rows, finished=None) -> di
         },
     }
     if finished is not None:
-        out["finished_seeds"] = sorted(int(x) for x in finished)
+        out["finished_seeds"] = [int(x) for x in finished]
     return out
 
 
