@@ -11,7 +11,10 @@
   on an OpenGL backend that works here (headless EGL or OSMesa without a display);
 * ``vector``: the in-process vector env; ``processes``: the vector env across worker processes;
 * ``vector_entry``: the registered vector entry point, picking one of the two;
-* ``registration``: the registered ids, their arguments and limits; ``baselines``: scripted policies.
+* ``registration``: the registered ids, their arguments and limits; ``baselines``: scripted policies;
+* ``bank``: the day bank on disk (its format, opening and checks); ``bank_build``: simulating days into one;
+  ``bank_env`` and ``bank_vector``: the environment and the vector env that replay a bank's days in NumPy;
+* ``log_env``: an episode cut from a recorded IMU log.
 
 Imports: :mod:`ins_testbed.envs.testbed`, :mod:`ins_testbed.align`, :mod:`ins_testbed.models` (and gymnasium,
 numpy, MuJoCo); :mod:`ins_testbed.envs.recording` only in ``rendering``, when an episode is recorded.  Never
