@@ -3,10 +3,11 @@
 For each scenario (``calm``, ``rocking``, ``settling``), ``--runs`` seeded simulations of ``--duration`` s with
 the ``--imu`` IMU, every method of :data:`ins_testbed.studies.compare_run.METHODS` on each, exactly as
 ``ins-testbed compare --scenario S --imu IMU --runs N --seed-start K --duration D`` runs them
-(:func:`ins_testbed.studies.compare.run_comparison`: ``coarse``, ``i0`` and ``kf`` given the true latitude,
-``i0-nolat`` estimating it), and at each averaging time of ``--times`` (growing windows of the same runs):
+(:func:`ins_testbed.studies.compare.run_comparison`: ``i0`` and ``kf`` given the true latitude; ``coarse``,
+``i0-nolat`` and ``smooth`` estimating it), and at each averaging time of ``--times`` (growing windows of the
+same runs):
 
-* the Monte Carlo RMS of the error, with its standard error (:func:`ins_testbed.studies.compare._stats`, the
+* the Monte Carlo RMS of the error, with its standard error (:func:`ins_testbed.studies.compare.error_stats`, the
   statistic of ``compare``'s tables), over the runs where the method gave a 1-sigma;
 * the RMS over those runs of the method's own predicted 1-sigma;
 * their ratio, 1-sigma / RMS, for latitude, azimuth, roll and pitch.  Acceptance: 0.8-1.25.  A cell is ``ok``
@@ -18,7 +19,8 @@ test finds swaying; ``i0-nolat`` where its hemisphere is uncertain), the runs it
 ratio, and the cell says so instead of a number when it said so in every run.  It prints a Markdown table
 (docs/results/methods.md holds one) and, with ``--figures DIR``, draws ``compare``'s error-against-averaging-time
 figure (:func:`ins_testbed.report.plots.compare_figure`, the bound as a grey line) of each scenario to
-``DIR/sigmas_<scenario>.png``.
+``DIR/sigmas_<scenario>.png``.  ``--from-json`` reads a file written before a method joined
+:data:`~ins_testbed.studies.compare_run.METHODS`: the table and figures then hold the methods it has.
 
     python benchmarks/bench_sigmas.py [--runs 50] [--duration 300] [--times 60 120 300] [--imu navigation]
         [--scenarios calm rocking settling] [--jobs 0] [--seed-start 2000] [--json FILE] [--figures DIR]
@@ -38,7 +40,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ins_testbed.studies.compare import Comparison, _stats, compare_statistics, run_comparison
+from ins_testbed.studies.compare import Comparison, compare_statistics, error_stats, run_comparison
 from ins_testbed.studies.compare_run import COMPARE_QUANTITIES, LATITUDE_GIVEN, METHODS
 
 LOW, HIGH = 0.8, 1.25
@@ -69,7 +71,7 @@ def cell_stats(results: list[dict], method: str, quantity: str, j: int) -> dict:
     s = np.array([r["curve_sigma"][key][j] for r in rows], dtype=float)
     notes = [(r.get("curve_sigma_note") or [None] * (j + 1))[j] for r in rows]
     withheld = [n for n, ee, ss in zip(notes, e, s) if n is not None and math.isfinite(ee) and not math.isfinite(ss)]
-    st = _stats(np.where(np.isfinite(s), e, np.nan), s, np.zeros(len(rows)))  # the runs that gave a 1-sigma
+    st = error_stats(np.where(np.isfinite(s), e, np.nan), s, np.zeros(len(rows)))  # the runs that gave a 1-sigma
     out = {"runs": st["runs"], "withheld": len(withheld), "reason": _reason(withheld[0]) if withheld else None}
     out.update(rms=st["rms"], rms_se=st["rms_se"], sigma=st["predicted_sigma"], ratio=None, flag=None)
     if st["rms"] and st["predicted_sigma"] is not None:
@@ -149,13 +151,24 @@ def _write_atomic(path: Path, write) -> None:
             os.remove(tmp)
 
 
+def _with_every_method(results: list[dict], n_times: int) -> list[dict]:
+    """``results`` with an all-NaN entry for each method of :data:`METHODS` they lack (a file written before the
+    method was compared), so that :func:`compare_statistics` takes them; the figure leaves those out."""
+    nan_q = {f"{q}_arcsec": math.nan for q in COMPARE_QUANTITIES}
+    curve = {f"{q}_arcsec": [math.nan] * n_times for q in COMPARE_QUANTITIES}
+    blank = {"error": nan_q, "predicted_sigma": nan_q, "curve_error": curve, "curve_sigma": curve}
+    return [r | {"methods": {m: r["methods"].get(m, blank) for m in METHODS}} for r in results]
+
+
 def figures(raw: dict, out_dir: Path, runs: int, imu: str) -> list[Path]:
     """``compare``'s figure of each scenario's runs: ``out_dir/sigmas_<scenario>.png``."""
     from ins_testbed.report import plots
 
     paths = []
     for sc, (times_s, results) in raw.items():
-        stats = compare_statistics(results)
+        stats = compare_statistics(_with_every_method(results, len(times_s)))
+        present = results[0]["methods"] if results else {}
+        stats["curves"] = {m: c for m, c in stats["curves"].items() if m in present}
         title = f"{sc}: RMS error and predicted 1-sigma against averaging time, {runs} runs, {imu} IMU"
         path = out_dir / f"sigmas_{sc}.png"
         fig = plots.compare_figure(stats["curves"], times_s, title, stats["bound"])

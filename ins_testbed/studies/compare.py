@@ -168,7 +168,7 @@ def run_comparison(
     return in_order(outcomes, len(runs), lambda i: mc.experiment(i).seed)
 
 
-def _stats(e: np.ndarray, s: np.ndarray, b: np.ndarray, sigma_notes=None) -> dict:
+def error_stats(e: np.ndarray, s: np.ndarray, b: np.ndarray, sigma_notes=None) -> dict:
     """RMS (with its standard error), 95th percentile of |e|, mean, predicted 1-sigma RMS of errors ``e``
     and sigmas ``s`` (arcsec) over the runs where the error is a number; None where no run has one.  ``rms_se`` is
     None for one run (no spread to estimate), with ``rms_se_note`` saying so.  ``bound``: the RMS over the same
@@ -218,7 +218,7 @@ def _nan_rms(a: np.ndarray) -> np.ndarray:
 def compare_statistics(results: list[dict]) -> dict:
     """``{method: {quantity: stats}}`` (arcsec) of the final errors, and the error curves' RMS.
 
-    Each ``stats`` is that of :func:`_stats`; ``note`` says why a quantity has none (the latitude given,
+    Each ``stats`` is that of :func:`error_stats`; ``note`` says why a quantity has none (the latitude given,
     or the method refused every run).  ``curves``: ``{method: {quantity: {"rms", "predicted_sigma"}}}``,
     lists over the curve times (NaN where no run has a number); ``bound``: ``{quantity: list}``, the RMS over the
     runs of their bound at each curve time.
@@ -232,7 +232,7 @@ def compare_statistics(results: list[dict]) -> dict:
             e = np.array([np.nan if r["error"][key] is None else r["error"][key] for r in rows], dtype=float)
             s = np.array([np.nan if r["predicted_sigma"][key] is None else r["predicted_sigma"][key] for r in rows])
             b = np.array([r["bound"]["final"][key] for r in results], dtype=float)
-            st = _stats(e, s.astype(float), b, [r.get("sigma_note") for r in rows])
+            st = error_stats(e, s.astype(float), b, [r.get("sigma_note") for r in rows])
             if q == "latitude" and m in LATITUDE_GIVEN:
                 st["note"] = "latitude given (the true one): not estimated"
             elif st["runs"] == 0:

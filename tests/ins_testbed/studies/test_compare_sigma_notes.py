@@ -10,7 +10,7 @@ import pytest
 from ins_testbed.align.method_result import HEMISPHERE_Z_MIN
 from ins_testbed.envs.testbed.experiment import Simulation
 from ins_testbed.report.tables import compare_table
-from ins_testbed.studies.compare import Comparison, _stats
+from ins_testbed.studies.compare import Comparison, error_stats
 from ins_testbed.studies.compare_run import bound_record, compare_record
 
 TIMES = np.array([30.0, 60.0])
@@ -61,13 +61,13 @@ def test_statistics_keep_the_errors_of_runs_whose_1_sigma_was_withheld():
     e = np.array([3.0, -4.0, 12.0, 0.0])
     s = np.array([2.0, np.nan, np.nan, 2.0])
     notes = [None, "window not still (x): the still-base 1-sigma does not hold", "window not still (y)", None]
-    st = _stats(e, s, np.ones(4), notes)
+    st = error_stats(e, s, np.ones(4), notes)
     assert st["runs"] == 4 and st["rms"] == pytest.approx(math.sqrt((9 + 16 + 144) / 4))
     assert st["predicted_sigma"] == pytest.approx(2.0) and st["sigma_runs"] == 2
     assert st["predicted_sigma_note"] == f"no 1-sigma in 2 of 4 runs: {notes[1]}"
-    none = _stats(e, np.full(4, np.nan), np.ones(4), ["hemisphere uncertain (z = 0.01 < 3)"] * 4)
+    none = error_stats(e, np.full(4, np.nan), np.ones(4), ["hemisphere uncertain (z = 0.01 < 3)"] * 4)
     assert none["rms"] == st["rms"] and none["predicted_sigma"] is None and none["sigma_runs"] == 0
-    plain = _stats(e, np.full(4, 2.0), np.ones(4))
+    plain = error_stats(e, np.full(4, 2.0), np.ones(4))
     assert "predicted_sigma_note" not in plain and plain["predicted_sigma"] == pytest.approx(2.0)
     # compare's table prints n/a for a withheld 1-sigma and says why
     empty = {k: None for k in ("rms", "rms_se", "p95", "mean", "predicted_sigma")} | {"runs": 0, "note": "given"}
