@@ -46,7 +46,8 @@ class MethodResult:
     hemisphere_p_wrong : float or None
         The chance that its latitude's sign is wrong (:attr:`align.InertialAlignment.hemisphere_p_wrong`).
     sigma_note : str or None
-        Why there is no 1-sigma where ``sigma`` is None (:data:`NO_SPEC_NOTE` without an error spec).
+        Why there is no 1-sigma where ``sigma`` is None (:data:`NO_SPEC_NOTE` without an error spec), or why
+        some of its entries are NaN (``coarse`` on a swaying window: :func:`coarse_result`).
     """
 
     asked: str
@@ -78,7 +79,7 @@ class MethodResult:
             "hemisphere": None if z is None else ("certain" if z >= HEMISPHERE_Z_MIN else "uncertain"),
             "hemisphere_p_wrong": self.hemisphere_p_wrong,
         }
-        if self.sigma is None:
+        if self.sigma is None or self.sigma_note:
             out["sigma_note"] = self.sigma_note or NO_SPEC_NOTE
         if z is not None and not math.isfinite(z):
             out["hemisphere_z_note"] = "infinite: a noise-free error spec"
@@ -110,8 +111,15 @@ def arcsec(angle_rad: float) -> str:
     return f"{math.degrees(angle_rad) * 3600.0:.3g}"
 
 
-def coarse_result(asked: str, a: Alignment, reason: str, z=None) -> MethodResult:
-    return MethodResult(asked, "coarse", reason, a, a.sigma, "window mean", None, "formula (4)", z)
+def coarse_result(asked: str, a: Alignment, reason: str, z=None, withheld: str | None = None) -> MethodResult:
+    """The result of the static method; ``withheld``: why its latitude and azimuth 1-sigma (a still base's) do
+    not hold on this window (a swaying one), which are then NaN, with the note in ``sigma_note``.  Its roll and
+    pitch 1-sigma, from the mean specific force, hold under sway."""
+    sigma, note = a.sigma, None
+    if withheld is not None and sigma is not None:
+        sigma = dict(sigma, latitude=math.nan, azimuth=math.nan)
+        note = f"{withheld}: the still-base 1-sigma of latitude and azimuth does not hold"
+    return MethodResult(asked, "coarse", reason, a, sigma, "window mean", None, "formula (4)", z, sigma_note=note)
 
 
 _KEEP = object()

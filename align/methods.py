@@ -65,7 +65,7 @@ import math
 import numpy as np
 
 from ins_testbed.align.coarse import Alignment, coarse_align
-from ins_testbed.align.errors import ImuErrors
+from ins_testbed.align.errors import ImuErrors, net_rotation_bias
 from ins_testbed.align.fine import DEFAULT_PHI_SIGMA, KfAligner
 from ins_testbed.align.fine_blocks import BlockStore, KfBlocks
 from ins_testbed.align.inertial import I0Aligner, LatitudeSaturated
@@ -81,7 +81,6 @@ from ins_testbed.align.method_result import (
 from ins_testbed.align.smoother import smooth_result
 from ins_testbed.align.strapdown import check_dt, check_increments
 from ins_testbed.align.sway_result import check_method_latitude
-from ins_testbed.models.earth import OMEGA_IE
 
 METHODS = ("auto", "coarse", "i0", "i0-nolat", "kf", "smooth")
 #: The methods that integrate every increment: they need the window's samples contiguous.
@@ -170,7 +169,8 @@ class WindowAligner:
         self.latitude_source = str(latitude_source)
         sway = contiguous and method != "coarse"
         epoch_s = max(1.0, samples * self.dt / MAX_I0_EPOCHS) if samples else 1.0
-        self._nolat = I0Aligner(self.dt, None, errors=errors, epoch_s=epoch_s) if sway else None
+        # coarse too keeps i0-nolat on a contiguous window: its still test says whether its 1-sigma holds
+        self._nolat = I0Aligner(self.dt, None, errors=errors, epoch_s=epoch_s) if contiguous else None
         self.kf_history = bool(kf_history)
         kf = sway and method in ("kf", "auto", "smooth")  # smooth reads the blocks' attitudes and velocities
         k = max(1, int(round(KF_UPDATE_S / self.dt)))  # samples per kf update, as KfAligner rounds them
@@ -237,7 +237,7 @@ class WindowAligner:
         """The result of the method on the window fed; ``coarse`` is the static alignment of the same window
         (run by the caller on its means: it is the answer of ``coarse`` and the fallback of ``auto``)."""
         if self.method == "coarse":
-            return coarse_result(self.method, coarse, "asked for")
+            return self._coarse(coarse)
         if self._nolat is None:
             why = "the window's samples are scattered (a stillness detector's): the static method averages them"
             return coarse_result(self.method, coarse, f"auto: {why}")
@@ -261,6 +261,32 @@ class WindowAligner:
         if self.method == "kf":
             return self._sway(self._kf(start), self._kf_note() + flip, nl, src)
         return self._auto(nl, coarse, start, src, flip)
+
+    def _coarse(self, coarse: Alignment) -> MethodResult:
+        """``coarse`` asked for: its latitude and azimuth 1-sigma (the still base's) withheld where ``auto``'s
+        still test (rule 2) finds the window swaying (:func:`align.method_result.coarse_result`)."""
+        nl = None
+        if coarse.sigma is not None and self._nolat is not None:
+            try:
+                nl = self._nolat.estimate()
+            except ValueError:  # too short for i0-nolat, or its latitude at a pole: nothing to test with
+                pass
+        e_sway, limit = (0.0, 0.0) if nl is None else self._still_test(nl, coarse)
+        if e_sway <= limit:
+            return coarse_result("coarse", coarse, "asked for")
+        why = f"static azimuth bias of the net rotation {arcsec(e_sway)} > {arcsec(limit)} arcsec"
+        return coarse_result("coarse", coarse, "asked for", withheld=f"window not still ({why})")
+
+    def _still_test(self, nl, coarse: Alignment) -> tuple[float, float]:
+        """``(e_sway, limit)`` of ``auto``'s still test (rule 2), rad: the window is still where ``e_sway <= limit``."""
+        e_sway = net_rotation_bias(nl.dcm_b0_i0, nl.dcm, nl.duration, nl.latitude)
+        s_coarse, s_lat = coarse.sigma, nl.sigma
+        if self.errors is None:  # steer by white noise measured on the data (not reported)
+            measured = self.measured_errors()
+            s_coarse = coarse_align(coarse.f_mean, coarse.w_mean, errors=measured, averaging_time=nl.duration).sigma
+            s_lat = self._nolat_with(measured).sigma
+        noise = math.hypot(s_coarse["azimuth"], s_lat["latitude"] / math.cos(nl.latitude))
+        return e_sway, max(STILL_FLOOR_RAD, STILL_SIGMAS * noise)
 
     def _saturated(self, exc: LatitudeSaturated, coarse: Alignment) -> MethodResult:
         """The rule where i0-nolat's latitude saturated at a pole: ``auto`` falls back to ``coarse``; the sway
@@ -303,14 +329,7 @@ class WindowAligner:
         return sway_method_result(self.method, est, reason, nl, source)
 
     def _auto(self, nl, coarse: Alignment, start, src: str, flip: str) -> MethodResult:
-        e_sway = _static_bias(nl)
-        s_coarse, s_lat = coarse.sigma, nl.sigma
-        if self.errors is None:  # steer by white noise measured on the data (not reported)
-            measured = self.measured_errors()
-            s_coarse = coarse_align(coarse.f_mean, coarse.w_mean, errors=measured, averaging_time=nl.duration).sigma
-            s_lat = self._nolat_with(measured).sigma
-        noise = math.hypot(s_coarse["azimuth"], s_lat["latitude"] / math.cos(nl.latitude))
-        limit = max(STILL_FLOOR_RAD, STILL_SIGMAS * noise)
+        e_sway, limit = self._still_test(nl, coarse)
         still = f"static azimuth bias of the net rotation {arcsec(e_sway)} arcsec"
         if e_sway <= limit:
             return coarse_result("auto", coarse, f"auto: still window ({still} <= {arcsec(limit)})", nl.hemisphere_z)
@@ -369,13 +388,6 @@ class WindowAligner:
         )
         kf.feed(self._kf_store.blocks())
         return kf.estimate()
-
-
-def _static_bias(nl) -> float:
-    """Azimuth bias (rad) the static method takes from the body's net rotation over the window (rule 2)."""
-    r = nl.dcm @ nl.dcm_b0_i0.T
-    d_e, d_n = 0.5 * (r[2, 1] - r[1, 2]), 0.5 * (r[0, 2] - r[2, 0])
-    return math.hypot(d_e, d_n) / (nl.duration * OMEGA_IE * math.cos(nl.latitude))
 
 
 def align_increments(method, dtheta_b, dvel_b, dt, coarse: Alignment, errors=None, **prior) -> MethodResult:

@@ -246,7 +246,7 @@ def format_log_result(out: dict) -> str:
         *_gap_line(lg),
         "",
         method_line(out["method"]),
-        *([f"1-sigma: {out['method']['sigma_note']}"] if out["predicted_sigma"] is None else []),
+        *([f"1-sigma: {out['method']['sigma_note']}"] if "sigma_note" in out["method"] else []),
         "",
         f"{'':10s} {'estimate [deg]':>15s} {'log [deg]':>15s} {'est - log [arcsec]':>19s} {'1-sigma [arcsec]':>17s}",
     ]
@@ -259,7 +259,7 @@ def format_log_result(out: dict) -> str:
         v = "-" if logged is None else format(logged, unit_fmt)
         dd = "-" if d is None else f"{d:.4f}"
         s = sig.get(f"{name}_arcsec")
-        ss = "-" if s is None or est is None else f"{s:.4f}"
+        ss = "-" if s is None or est is None else (f"{s:.4f}" if math.isfinite(s) else "n/a")
         return f"{name:10s} {e:>15s} {v:>15s} {dd:>19s} {ss:>17s}"
 
     est = out["estimate"]

@@ -35,10 +35,11 @@ class WindowAccumulator:
     :func:`ins_testbed.envs.testbed.detector_setup.run_detector` on the whole record) add to the sums of
     specific force, rate and true chassis DCM, counted with their saturated samples; the stillness
     truth is counted over every sample.  The sums are those numpy forms on the whole record, to the
-    last bit.  For an alignment ``method`` other than ``coarse`` every increment also goes to an
-    :class:`ins_testbed.align.WindowAligner` (without kf's history of every update), and the true chassis
-    attitude is kept at the last whole second and at the last sample (the epochs of the sway methods'
-    estimates: kf's last 1 s update, the window's end).
+    last bit.  On a contiguous window every increment also goes to an :class:`ins_testbed.align.WindowAligner`
+    (without kf's history of every update; ``coarse``'s runs ``auto``'s still test on them, which says whether
+    its 1-sigma holds), and for a method other than ``coarse`` the true chassis attitude is kept at the last
+    whole second and at the last sample (the epochs of the sway methods' estimates: kf's last 1 s update, the
+    window's end).
     """
 
     def __init__(self, window: str, spec=None, dt_out: float | None = None, method: str = "coarse", samples=None):
@@ -77,8 +78,8 @@ class WindowAccumulator:
         self.has_truth_still &= "still" in chunk.extras
         if self.has_truth_still:
             self.still += int(chunk.extras["still"].sum())
+        self.aligner.update(chunk.dtheta, chunk.dvel)  # coarse's too, on a contiguous window: its still test
         if self.aligner.method != "coarse":
-            self.aligner.update(chunk.dtheta, chunk.dvel)
             first = self.n_seen - len(chunk)  # samples before this chunk
             marks = np.flatnonzero((first + np.arange(len(chunk)) + 1) % self._truth_k == 0)
             if marks.size:

@@ -43,14 +43,19 @@ def alignment_table(result: dict) -> str:
         from ins_testbed.align.logs.alignment import method_line
 
         lines.append(method_line(m))
+    sigma = result["predicted_sigma"]
+    note = next((sigma[k] for k in sigma if k.endswith("_note")), None)  # a 1-sigma the method cannot predict
     lines += [
+        *([f"1-sigma: {note}"] if note else []),
         "",
         f"{'':10s} {'truth [deg]':>15s} {'estimate [deg]':>15s} {'error [arcsec]':>15s} {'1-sigma [arcsec]':>17s}",
     ]
     for k in (key.removesuffix("_arcsec") for key in result["error"]):
+        s = sigma[k + "_arcsec"]
+        s_text = "n/a" if s is None or not math.isfinite(s) else f"{s:.4f}"
         lines.append(
             f"{k:10s} {result['truth'][k + '_deg']:15.7f} {result['estimate'][k + '_deg']:15.7f} "
-            f"{result['error'][k + '_arcsec']:15.4f} {result['predicted_sigma'][k + '_arcsec']:17.4f}"
+            f"{result['error'][k + '_arcsec']:15.4f} {s_text:>17s}"
         )
     return "\n".join(lines)
 

@@ -117,3 +117,26 @@ def test_measured_errors_recover_the_white_noise():
     m = a.measured_errors()
     assert m.arw[0] == pytest.approx(ARW, rel=0.02) and m.vrw[0] == pytest.approx(VRW, rel=0.02)
     assert math.isclose(a.sway_rate_rms(), math.sqrt(3) * ARW / math.sqrt(rec.dt), rel_tol=0.02)
+
+
+def test_coarse_withholds_its_latitude_and_azimuth_1_sigma_where_the_still_test_finds_sway():
+    """``coarse`` asked for runs ``auto``'s still test: on a swaying window its still-base latitude and azimuth
+    1-sigma are NaN with the reason (roll and pitch, from the mean specific force, kept); a still one keeps all."""
+    for rocking in (False, True):
+        rec = cached_record(45.0, 300.0, rocking=rocking)
+        dth, dvl = add_errors(rec, np.random.default_rng(7), arw=ARW, vrw=VRW)
+        c = _coarse(dth, dvl, rec.dt, SPEC)
+        r = align_increments("coarse", dth, dvl, rec.dt, c, SPEC)
+        assert r.method == "coarse" and r.estimate is c and r.reason == "asked for"
+        auto = align_increments("auto", dth, dvl, rec.dt, c, SPEC)
+        assert (auto.method == "coarse") == (not rocking)  # the same test decides
+        if not rocking:
+            assert r.sigma == c.sigma and r.sigma_note is None and "sigma_note" not in r.describe()
+            continue
+        assert math.isnan(r.sigma["azimuth"]) and math.isnan(r.sigma["latitude"])
+        assert (r.sigma["roll"], r.sigma["pitch"]) == (c.sigma["roll"], c.sigma["pitch"])
+        assert r.sigma_note.startswith("window not still") and r.describe()["sigma_note"] == r.sigma_note
+        # the note is due: coarse errs far beyond the still-base 1-sigma it would have printed
+        assert abs(float(misalignment(c.dcm, rec.dcm(150.0))[2])) > 20 * c.sigma["azimuth"]
+    plain = align_increments("coarse", rec.dtheta_b, rec.dvel_b, rec.dt, _coarse(rec.dtheta_b, rec.dvel_b, rec.dt))
+    assert plain.sigma is None and plain.sigma_note is None  # no error spec: no 1-sigma to withhold

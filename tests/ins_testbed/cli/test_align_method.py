@@ -58,3 +58,29 @@ def test_the_sway_presets_are_listed(capsys):
     out = capsys.readouterr().out
     assert "rocking:" in out and "settling:" in out
     assert "body rocking 0.5-2 Hz" in out and "70 kg passenger shifting between seats rl and rr" in out
+
+
+@pytest.mark.slow
+def test_coarse_says_it_cannot_predict_its_azimuth_on_a_swaying_run_as_compare_does(capsys):
+    """``align --method coarse`` withholds the still-base 1-sigma of latitude and azimuth (and the longitude it
+    gives) where ``auto``'s still test finds the window swaying, in the JSON (null and a note) and the table
+    (n/a and the reason); roll and pitch keep theirs, and a calm run keeps every number."""
+    argv = ["align", "--method", "coarse", "--imu", "navigation", "--duration", "30", "--settle", "5"]
+    argv += ["--timestep", "0.01", "--imu-rate", "100"]
+    assert main([*argv, "--scenario", "rocking", "--json"]) == 0
+    out = json.loads(capsys.readouterr().out)
+    sigma, note = out["predicted_sigma"], out["method"]["sigma_note"]
+    assert note.startswith("window not still (static azimuth bias of the net rotation")
+    for q in ("latitude", "azimuth", "longitude"):
+        assert sigma[f"{q}_arcsec"] is None and sigma[f"{q}_arcsec_note"] == note
+    assert sigma["roll_arcsec"] > 0 and sigma["pitch_arcsec"] > 0
+    # the note is due: the still base's 1-sigma is some hundred arcsec, coarse errs degrees on the rocking base
+    assert abs(out["error"]["azimuth_arcsec"]) > 3600.0
+    assert main([*argv, "--scenario", "rocking"]) == 0
+    text = capsys.readouterr().out
+    assert f"1-sigma: {note}" in text
+    rows = {line.split()[0]: line.split() for line in text.splitlines() if line.split()}
+    assert rows["azimuth"][-1] == "n/a" and rows["latitude"][-1] == "n/a" and rows["roll"][-1] != "n/a"
+    assert main([*argv, "--json"]) == 0  # calm: still, every 1-sigma printed
+    calm = json.loads(capsys.readouterr().out)
+    assert "sigma_note" not in calm["method"] and calm["predicted_sigma"]["azimuth_arcsec"] > 0
