@@ -149,8 +149,27 @@ def _record_source(folder: Path) -> LogSource:
     target = folder / imu
     if not target.exists():
         fail(meta, f"imu {imu!r}: no such file or folder in {folder}")
+    spec = record.get("imu_spec")
+    if spec is not None and (
+        not isinstance(spec, str) or not spec or Path(spec).is_absolute() or ".." in Path(spec).parts
+    ):
+        fail(meta, f"imu_spec {spec!r} must be null or the name of a file inside the folder")
+    if spec is not None and not (folder / spec).is_file():
+        fail(meta, f"imu_spec {spec!r}: no such file in {folder}")
     source = resolve_log(target, fmt)
     return LogSource(source.path, source.format, record)
+
+
+def recorded_imu_spec(path, log_format=None) -> Path | None:
+    """The IMU error spec (a TOML file) that a folder ``ins-testbed record`` wrote holds: its ``record.json``'s
+    ``imu_spec``, as a path; None for any other log, or a record of the ideal IMU (``imu_spec`` null or absent,
+    as in a record written before the key existed).  A bad ``record.json`` is refused as :func:`resolve_log`
+    refuses it."""
+    p = Path(path)
+    if log_format not in (None, "record") or not (p.is_dir() and (p / "record.json").is_file()):
+        return None
+    spec = resolve_log(p, log_format).record.get("imu_spec")
+    return None if spec is None else p / spec
 
 
 def read_log(path, rate_hz=None, units=None, allow_gaps=False, log_format=None, axes=None) -> ImuLog:

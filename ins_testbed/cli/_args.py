@@ -282,3 +282,55 @@ def add_attitude_range_options(p) -> None:
         help="vehicle azimuth range, deg (default 0 360)",
     )
     p.add_argument("--max-slope", type=nonneg_float, default=5.0, help="ground slope pitch and roll within +-this, deg")
+
+
+def add_log_reading_options(g) -> None:
+    """The options that say how to read a recorded IMU log (``--log``), added to the argument group ``g``:
+    ``--log-rate``, ``--log-units``, ``--log-format``, ``--topic``, ``--log-axes`` and ``--allow-gaps``, the same
+    on every command that reads one (``align``, ``rl evaluate``)."""
+    from ins_testbed.cli._choices import LOG_FORMATS
+
+    g.add_argument(
+        "--log-rate",
+        type=rate_hz,
+        default=None,
+        help="sample rate of a CSV log without a rate in its header, Hz",
+    )
+    g.add_argument(
+        "--log-units", default=None, help="units of a CSV log's columns, e.g. 'rad/s,m/s^2' or 'deg/h,g' (see README)"
+    )
+    g.add_argument(
+        "--log-format",
+        default=None,
+        choices=LOG_FORMATS,
+        help="read --log as this format instead of finding it from the path",
+    )
+    g.add_argument("--topic", default=None, help="sensor_msgs/Imu topic of a bag log (default: its only one)")
+    g.add_argument(
+        "--log-axes",
+        default=None,
+        metavar="XYZ",
+        help="where the log's x, y, z axes point: three letters of f, b, l, r, u, d forming a right-handed "
+        "frame, e.g. frd (x forward, y right, z down) or rfu; the readings are converted to FLU (default: as "
+        "recorded)",
+    )
+    g.add_argument(
+        "--allow-gaps",
+        action="store_true",
+        help="with --log: close up gaps in the log's t (a spacing of more than 5 sample intervals) and say so, "
+        "instead of refusing the log",
+    )
+
+
+def recorded_imu(log, log_format, command: str) -> str | None:
+    """The error spec of the IMU that recorded ``log`` where it is a folder ``ins-testbed record`` wrote (its
+    ``imu.toml``), for a ``--log`` given without ``--imu``, said on stderr; None for any other log."""
+    import sys
+
+    from ins_testbed.align.logs.reader import recorded_imu_spec
+
+    spec = recorded_imu_spec(log, log_format)
+    if spec is None:
+        return None
+    print(f"{command}: --imu not given: the error spec the record holds, {spec}", file=sys.stderr)
+    return str(spec)

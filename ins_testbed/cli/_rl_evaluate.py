@@ -10,7 +10,7 @@ import math
 import sys
 from pathlib import Path
 
-from ins_testbed.cli._args import given
+from ins_testbed.cli._args import given, recorded_imu
 from ins_testbed.cli._cluster import check_jobs, executor
 from ins_testbed.cli._json import dumps as strict_json
 from ins_testbed.cli._paths import out_file, out_folder
@@ -28,7 +28,9 @@ def run_evaluate(args) -> int:
     if args.log is not None:
         return run_log_evaluate(args)
     log_only = {"--log-format": args.log_format, "--log-axes": args.log_axes, "--imu": args.imu, "--lat": args.lat}
+    log_only |= {"--log-rate": args.log_rate, "--log-units": args.log_units, "--topic": args.topic}
     log_only["--log-stride"] = True if "log_stride" in given(args) else None
+    log_only["--allow-gaps"] = True if args.allow_gaps else None
     for option, value in log_only.items():
         if value is not None:
             raise ValueError(f"{option} describes a recorded log: give --log FILE as well, or leave it out")
@@ -95,6 +97,8 @@ def run_log_evaluate(args) -> int:
             option = options.get(dest, "--" + dest.replace("_", "-"))
             raise ValueError(f"{option} cannot be combined with --log: {why}")
     if args.imu is None:
+        args.imu = recorded_imu(args.log, args.log_format, "rl evaluate")
+    if args.imu is None:
         raise ValueError("--log needs --imu SPEC: the IMU that recorded the log (a preset or a TOML file)")
     out, _ = _check_outputs(args)
     names, keys, policies = _named_policies(args, with_oracle=False)
@@ -105,7 +109,15 @@ def run_log_evaluate(args) -> int:
             f"policy {truthful[0]} reads the truth of each stretch (its turns), which a recorded log does not have"
         )
     kwargs = _log_env_kwargs(args)
-    log = read_any_log(args.log, log_format=args.log_format, axes=args.log_axes)
+    log = read_any_log(
+        args.log,
+        rate_hz=args.log_rate,
+        units=args.log_units,
+        allow_gaps=args.allow_gaps,
+        log_format=args.log_format,
+        topic=args.topic,
+        axes=args.log_axes,
+    )
     try:
         env = LogEnv(log, args.imu, stride_s=args.log_stride, latitude_deg=args.lat, **kwargs)
     except TypeError as exc:  # an argument the constructor does not take
@@ -158,6 +170,7 @@ def _log_entry(args, env, n: int) -> dict:
         "samples": log.samples,
         "rate_hz": 1.0 / log.dt,
         "duration_s": log.duration,
+        "gaps_closed": len(log.meta.get("gaps", [])),  # with --allow-gaps: the gaps in t closed up
         "imu": args.imu,
         "episode_s": env.max_time_s,
         "stride_s": env.stride_s,
@@ -341,6 +354,7 @@ def _log_heading(env: str, lg: dict) -> str:
         "per policy, starting "
         f"{lg['offsets_s'][0]:g}..{lg['offsets_s'][1]:g} s every {lg['stride_s']:g} s"
         + (" (overlapping: the SEs take them as independent and are too small)" if overlap else "")
+        + (f"; {lg['gaps_closed']} gap(s) in t closed up (--allow-gaps)" if lg.get("gaps_closed") else "")
         + f"\nscored against latitude {t['latitude_deg']:.6f} deg from {t['latitude_source']} and heading "
         f"{t['azimuth_deg']:.6f} deg from {t['heading_source']}"
         + (" (an estimate from the log itself, not an independent reference)" if t["estimated"] else "")

@@ -6,6 +6,7 @@ import functools
 import sys
 
 from ins_testbed.cli._args import (
+    add_log_reading_options,
     add_vehicle_option,
     angle_deg,
     check_run,
@@ -14,12 +15,13 @@ from ins_testbed.cli._args import (
     finite_float,
     given,
     rate_hz,
+    recorded_imu,
     seed,
     settle_s,
     sight_error_arcsec,
     timestep_s,
 )
-from ins_testbed.cli._choices import ALIGN_METHODS, LOG_FORMATS, RHUMB_METHODS, WINDOWS
+from ins_testbed.cli._choices import ALIGN_METHODS, RHUMB_METHODS, WINDOWS
 from ins_testbed.cli._json import dumps
 from ins_testbed.cli._paths import out_file
 from ins_testbed.cli._scenario_note import say_left_out
@@ -130,7 +132,7 @@ def _add_run_options(p) -> None:
         "--imu",
         default="ideal",
         help="IMU: ideal, a preset (see `ins-testbed imus`) or a TOML file; with --log, the error spec of the "
-        "IMU that recorded it (for the 1-sigma and the auto rule; default none)",
+        "IMU that recorded it (for the 1-sigma and the auto rule; default: a record folder's imu.toml, else none)",
     )
     g.add_argument("--seed", type=seed, default=0, help="random seed (default 0)")
     g.add_argument(
@@ -192,36 +194,7 @@ def _add_output_options(p) -> None:
         "--settle, --duration, --lat, --log-rate, --log-units, --log-format, --topic, --log-axes, --allow-gaps, "
         "--method, --imu, --rrd and --json, and refuses the options of a simulation",
     )
-    g.add_argument(
-        "--log-rate",
-        type=rate_hz,
-        default=None,
-        help="sample rate of a CSV log without a rate in its header, Hz",
-    )
-    g.add_argument(
-        "--log-units", default=None, help="units of a CSV log's columns, e.g. 'rad/s,m/s^2' or 'deg/h,g' (see README)"
-    )
-    g.add_argument(
-        "--log-format",
-        default=None,
-        choices=LOG_FORMATS,
-        help="read --log as this format instead of finding it from the path",
-    )
-    g.add_argument("--topic", default=None, help="sensor_msgs/Imu topic of a bag log (default: its only one)")
-    g.add_argument(
-        "--log-axes",
-        default=None,
-        metavar="XYZ",
-        help="where the log's x, y, z axes point: three letters of f, b, l, r, u, d forming a right-handed "
-        "frame, e.g. frd (x forward, y right, z down) or rfu; the readings are converted to FLU (default: as "
-        "recorded)",
-    )
-    g.add_argument(
-        "--allow-gaps",
-        action="store_true",
-        help="with --log: close up gaps in the log's t (a spacing of more than 5 sample intervals) and say so, "
-        "instead of refusing the log",
-    )
+    add_log_reading_options(g)
     g.add_argument(
         "--rrd",
         default=None,
@@ -314,12 +287,13 @@ def _run_log(args) -> int:
             "--settle, --duration, --lat, --log-rate, --log-units, --log-format, --topic, --log-axes, --allow-gaps, "
             "--method, --imu, --rrd and --json)"
         )
+    imu = args.imu if "imu" in options else recorded_imu(args.log, args.log_format, "align")
     errors_for = None
-    if "imu" in options and args.imu != "ideal":
+    if imu is not None and imu != "ideal":
         from ins_testbed.envs.testbed.error_spec import imu_errors
         from ins_testbed.models.imu import resolve_imu
 
-        errors_for = functools.partial(imu_errors, resolve_imu(args.imu))  # (duration, f_mean, w_mean) -> errors
+        errors_for = functools.partial(imu_errors, resolve_imu(imu))  # (duration, f_mean, w_mean) -> errors
     log = read_any_log(
         args.log,
         rate_hz=args.log_rate,
@@ -338,7 +312,6 @@ def _run_log(args) -> int:
     if args.rrd is not None:
         from ins_testbed.envs.recording.log_run import record_log
 
-        imu = args.imu if "imu" in options else None
         out = record_log(log, args.rrd, imu=imu, allow_gaps=args.allow_gaps, latitude_deg=latitude, **window)
     else:
         out = align_log(log, errors_for=errors_for, allow_gaps=args.allow_gaps, latitude_deg=latitude, **window)

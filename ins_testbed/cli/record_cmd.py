@@ -3,11 +3,13 @@
 The folder (``--out DIR``, written whole: into a temporary folder beside it, renamed into place)::
 
     DIR/record.json   what the folder holds: {"format", "imu" (the IMU file or bag folder, relative to DIR),
+                      "imu_spec" (the IMU's error spec, "imu.toml"; null for the ideal IMU),
                       "truth": "truth.csv", "events": "events.csv", "lat_deg", "lon_deg", "height_m",
                       "azimuth_deg", "pitch_deg", "roll_deg" (the IMU frame at the first sample), "rate_hz",
                       "package_version", "command", "axes" (the IMU file's body axes: "flu", or "rfu" for PSINS)}
     DIR/truth.csv     the truth per sample (attitude, position, stillness labels)
     DIR/events.csv    the scenario's events
+    DIR/imu.toml      the IMU's error spec (the file --imu reads), unless the IMU is ideal
     DIR/<imu>         csv: imu.csv; psins: imu.imu; euroc: mav0/imu0/data.csv (+ ground truth); rosbag2: bag/
 
 The options of a simulation are ``align``'s (copied from its parser, so both take the same values the same
@@ -25,6 +27,8 @@ from ins_testbed.cli._args import check_run
 
 #: The formats ``--format`` takes, and the IMU file (or folder) each writes, relative to DIR.
 FORMATS = {"csv": "imu.csv", "psins": "imu.imu", "euroc": "mav0/imu0/data.csv", "rosbag2": "bag"}
+#: The IMU's error spec in the folder (a TOML file ``--imu FILE`` reads), written unless the IMU is ideal.
+IMU_SPEC_FILE = "imu.toml"
 #: The options of ``align`` that configure a simulation, which ``record`` takes the same way.
 SIMULATION_DESTS = (
     "lat",
@@ -143,6 +147,23 @@ def imu_frame_estimate(est: dict, dcm_bs) -> dict:
     return {k: math.degrees(float(a)) for k, a in zip(keys, frames.euler_from_dcm(dcm_nb @ np.asarray(dcm_bs)))}
 
 
+def _write_imu_spec(folder, imu: str) -> str | None:
+    """Write the error spec of the IMU ``imu`` (a preset name or a TOML file) into ``folder`` as ``imu.toml``
+    (the schema ``--imu FILE`` reads), so that ``align --log DIR`` and ``rl evaluate --log DIR`` know the IMU
+    that recorded it.  Returns the file's name, or None for the ideal IMU (no errors, no file)."""
+    from ins_testbed.models.imu import resolve_imu
+    from ins_testbed.models.imu.kalibr import spec_toml
+
+    spec = resolve_imu(imu)
+    if spec is None:
+        return None
+    (folder / IMU_SPEC_FILE).write_text(
+        spec_toml(spec, header=f"The error spec of the IMU that recorded this folder (--imu {imu})."),
+        encoding="utf-8",
+    )
+    return IMU_SPEC_FILE
+
+
 def _check_replaceable(out) -> None:
     """Refuse an ``--out`` folder that holds files but no ``record.json``: it is not a record to replace."""
     if out.is_dir() and any(out.iterdir()) and not (out / "record.json").is_file():
@@ -190,10 +211,12 @@ def write_record(out, run, fmt: str, command: str) -> dict:
     try:
         _write_imu(tmp, run, fmt)
         _write_truth(tmp, run)
+        imu_spec = _write_imu_spec(tmp, run.experiment.imu)
         site = run.experiment.site
         manifest = {
             "format": fmt,
             "imu": FORMATS[fmt],
+            "imu_spec": imu_spec,
             "truth": "truth.csv",
             "events": "events.csv",
             "lat_deg": site.lat_deg,

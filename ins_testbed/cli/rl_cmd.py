@@ -19,6 +19,7 @@ from __future__ import annotations
 
 from ins_testbed.cli._args import (
     StoreGiven,
+    add_log_reading_options,
     episode_count,
     kept_days,
     nonnegative_int,
@@ -27,7 +28,7 @@ from ins_testbed.cli._args import (
     seed,
     validation_days,
 )
-from ins_testbed.cli._choices import LOG_FORMATS, SHAPINGS
+from ins_testbed.cli._choices import SHAPINGS
 from ins_testbed.cli._cluster import add_jobs_option, add_ray_option
 from ins_testbed.cli._rl_dataset import add_dataset_parser
 from ins_testbed.cli._rl_days import add_days_parser, run_days
@@ -145,20 +146,13 @@ def _add_log_options(e) -> None:
         "latitude and heading (where it has none, the whole-log i0 / i0-nolat estimate, said so); needs --imu; "
         "refuses --seed-start, --leaderboard, --rrd, --jobs and --ray",
     )
-    g.add_argument(
-        "--log-format", default=None, choices=LOG_FORMATS, help="read --log as this format instead of finding it"
-    )
-    g.add_argument(
-        "--log-axes",
-        default=None,
-        metavar="XYZ",
-        help="where the log's x, y, z axes point (e.g. frd), converted to FLU (default: as recorded)",
-    )
+    add_log_reading_options(g)
     g.add_argument(
         "--imu",
         default=None,
         help="the IMU that recorded --log: a preset (see `ins-testbed imus`) or a TOML file; its noise sets the "
-        "observation's scales and the reward's sigma (required with --log)",
+        "observation's scales and the reward's sigma (required with --log, but for a folder `ins-testbed record` "
+        "wrote: its imu.toml)",
     )
     g.add_argument(
         "--lat",

@@ -225,3 +225,46 @@ def test_with_a_mount_the_imu_frames_estimate_is_the_one_the_folder_gives_back(t
     assert chassis == pytest.approx(30.0, abs=0.5)  # the mount's yaw, not a difference of the stream
     assert main([*argv, "--mount", "1", "2", "30"]) == 0
     assert "its IMU frame (--mount), which align --log DIR gives back: azimuth" in capsys.readouterr().out
+
+
+def test_the_folder_holds_the_imus_error_spec(run, folders, tmp_path):
+    """``imu.toml`` is the recorded IMU's spec, read back to the same numbers; the ideal IMU writes none."""
+    for folder in folders.values():
+        meta = json.loads((folder / "record.json").read_text())
+        assert meta["imu_spec"] == "imu.toml"
+        assert load_imu(folder / "imu.toml") == load_imu("tactical-mems")
+    ideal = export_run(Experiment(duration=1.0, settle=0.5, seed=1))
+    write_record(tmp_path / "ideal", ideal, "csv", "ins-testbed record --format csv")
+    assert json.loads((tmp_path / "ideal" / "record.json").read_text())["imu_spec"] is None
+    assert not (tmp_path / "ideal" / "imu.toml").exists()
+
+
+def test_align_log_of_a_record_takes_its_imu_spec(folders, capsys):
+    """Without ``--imu`` the record's own spec gives the 1-sigma (said on stderr); the same as ``--imu`` naming it,
+    and ``--imu`` given wins."""
+    folder = str(folders["csv"])
+    assert main(["align", "--log", folder, "--method", "coarse", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "--imu not given: the error spec the record holds" in captured.err and "imu.toml" in captured.err
+    recorded = json.loads(captured.out)["predicted_sigma"]
+    assert recorded is not None and recorded["azimuth_arcsec"] > 0
+    assert main(["align", "--log", folder, "--method", "coarse", "--json", "--imu", "tactical-mems"]) == 0
+    assert json.loads(capsys.readouterr().out)["predicted_sigma"] == recorded
+    assert main(["align", "--log", folder, "--method", "coarse", "--json", "--imu", "consumer-mems"]) == 0
+    assert json.loads(capsys.readouterr().out)["predicted_sigma"]["azimuth_arcsec"] > recorded["azimuth_arcsec"]
+
+
+@pytest.mark.parametrize(
+    "spec, needle",
+    [("../x.toml", "must be null or the name of a file inside the folder"), ("gone.toml", "no such file")],
+)
+def test_a_bad_imu_spec_in_record_json_is_refused(folders, spec, needle, tmp_path, capsys):
+    import shutil
+
+    folder = tmp_path / "rec"
+    shutil.copytree(folders["csv"], folder)
+    meta = json.loads((folder / "record.json").read_text())
+    (folder / "record.json").write_text(json.dumps({**meta, "imu_spec": spec}))
+    assert main(["align", "--log", str(folder)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and needle in err and "imu_spec" in err

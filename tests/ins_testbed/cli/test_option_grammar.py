@@ -81,6 +81,7 @@ TABLE = {
         **dict.fromkeys(["--env", "--env-arg", "--policy", "--reference", "--episodes", "--json", "--out"], ALL),
         **dict.fromkeys(["--seed-start", "--leaderboard", "--rrd", "--jobs", "--ray"], SIM),
         **dict.fromkeys(["--log", "--log-format", "--log-axes", "--imu", "--lat", "--log-stride"], LOG),
+        **dict.fromkeys(["--log-rate", "--log-units", "--topic", "--allow-gaps"], LOG),
         "--rrd-episode": NEEDS_RRD,
     },
     "rl tune": dict.fromkeys(["--env", "--env-arg", "--policy", "--episodes", "--seed-start", "--out"], ALL),

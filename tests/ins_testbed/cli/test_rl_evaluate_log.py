@@ -20,6 +20,8 @@ from ins_testbed.cli import main
 from ins_testbed.envs.align_timing.baselines import make_policy
 from ins_testbed.formats import read_any_log
 from ins_testbed.models import frames
+from ins_testbed.models.imu import load_imu
+from ins_testbed.models.imu.kalibr import spec_toml
 from ins_testbed.rl.policies import run_episode
 from tests.envs.align_timing.test_log_env import ATTITUDE_DEG, LAT_DEG, synthetic_log
 from tests.helpers import strict_json
@@ -134,7 +136,8 @@ def test_the_options_of_simulated_days_are_refused_with_log(psins_log, option, t
 @pytest.mark.parametrize(
     "option",
     [["--imu", "navigation"], ["--lat", "40"], ["--log-format", "psins"], ["--log-axes", "flu"]]
-    + [["--log-stride", "60"]],
+    + [["--log-stride", "60"], ["--log-rate", "200"], ["--log-units", "deg/h,g"], ["--topic", "/imu0"]]
+    + [["--allow-gaps"]],
 )
 def test_the_options_of_a_log_are_refused_without_it(option, capsys):
     line = refused(capsys, ["rl", "evaluate", *option, "--episodes", "1"])
@@ -198,3 +201,51 @@ def test_a_saved_model_plays_a_log(psins_log, tmp_path, capsys):
     got = strict_json.loads(capsys.readouterr().out)["policies"]["untrained"]
     want = [run_episode(env, ModelPolicy(path), j)["return"] for j in range(2)]
     assert got["episodes"] == 2 and got["mean_return"] == pytest.approx(sum(want) / 2, rel=1e-12)
+
+
+def _csv_log(path, log, gyro_scale=1.0, units=True, t=None) -> str:
+    """``log`` as the testbed's CSV (its header's units dropped with ``units=False``; rates times ``gyro_scale``)."""
+    writers.write_csv(path, log.t if t is None else t, log.w_b * gyro_scale, log.f_b, lat_deg=LAT_DEG)
+    if not units:
+        lines = path.read_text().splitlines(keepends=True)
+        path.write_text("".join(ln for ln in lines if not ln.startswith(("# gyro_units", "# accel_units"))))
+    return str(path)
+
+
+def _returns(capsys, argv) -> list[float]:
+    assert main(["rl", "evaluate", *argv, "--imu", "navigation", "--policy", "mag", "--json"]) == 0
+    summary = json.loads(capsys.readouterr().out)
+    return [summary["policies"]["mag"]["mean_return"], summary["log"]["gaps_closed"]]
+
+
+def test_a_log_is_read_with_the_options_align_takes(tmp_path, capsys):
+    """``--log-units`` and ``--allow-gaps`` read a log as ``align --log`` reads it: the rates in deg/h give the
+    same return as in rad/s (to rounding), and a 100 s jump in t is refused without ``--allow-gaps``, closed up
+    and counted with it."""
+    log = synthetic_log(seconds=130.0, seed=3)
+    rad = _returns(capsys, ["--log", _csv_log(tmp_path / "rad.csv", log), "--lat", "40"])
+    deg_h = _csv_log(tmp_path / "degh.csv", log, gyro_scale=180 / math.pi * 3600, units=False)
+    got = _returns(capsys, ["--log", deg_h, "--log-units", "deg/h,m/s^2", "--lat", "40"])
+    assert got[0] == pytest.approx(rad[0], abs=1e-6) and got[1] == rad[1] == 0
+    t = log.t + 100.0 * (log.t > 65.0)
+    gapped = _csv_log(tmp_path / "gap.csv", log, t=t)
+    assert "gap" in refused(capsys, ["rl", "evaluate", "--log", gapped, "--imu", "navigation", "--policy", "mag"])
+    assert _returns(capsys, ["--log", gapped, "--allow-gaps", "--lat", "40"]) == [pytest.approx(rad[0], abs=1e-6), 1]
+
+
+def test_a_record_folder_gives_its_imu_spec(tmp_path, capsys):
+    """A folder ``ins-testbed record`` wrote holds its IMU's spec: ``--imu`` may be left out (said on stderr)."""
+    log = synthetic_log(seconds=130.0, seed=3)
+    folder = tmp_path / "rec"
+    folder.mkdir()
+    _csv_log(folder / "imu.csv", log)
+    (folder / "imu.toml").write_text(spec_toml(load_imu("navigation")))
+    meta = {"format": "csv", "imu": "imu.csv", "imu_spec": "imu.toml", "lat_deg": LAT_DEG}
+    (folder / "record.json").write_text(json.dumps(meta))
+    assert main(["rl", "evaluate", "--log", str(folder), "--policy", "mag", "--json"]) == 0
+    captured = capsys.readouterr()
+    assert "--imu not given: the error spec the record holds" in captured.err
+    summary = json.loads(captured.out)
+    assert summary["log"]["imu"] == str(folder / "imu.toml")
+    explicit = _returns(capsys, ["--log", str(folder)])  # --imu navigation: the same IMU, the same return
+    assert summary["policies"]["mag"]["mean_return"] == explicit[0]
