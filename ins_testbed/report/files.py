@@ -1,49 +1,20 @@
 """The CSV files the commands write, and the paper's set of outputs.
 
 Each ``write_*_csv(data, path)`` writes one table of numbers; the columns carry their units in their
-names (``_deg``, ``_arcsec``, ``_s``, ``_deg_h``, ``_ug``).  Every file is written through
-:func:`atomic_output`: into a temporary file in the same folder, renamed onto ``path`` once it is whole, so
-that a reader, an interruption or a second process writing the same file never sees half of it (the last
-writer wins whole).
+names (``_deg``, ``_arcsec``, ``_s``, ``_deg_h``, ``_ug``).  Every file is written whole or not at all
+(:mod:`ins_testbed.report.atomic`).
 """
 
 from __future__ import annotations
 
-import contextlib
 import csv
-import os
-import secrets
 from pathlib import Path
 
 import numpy as np
 
 from ins_testbed.align import paper
-
-
-@contextlib.contextmanager
-def atomic_output(path, newline: str | None = None, binary: bool = False):
-    """Open a file to write ``path`` whole or not at all: text (UTF-8), or bytes with ``binary``.
-
-    Yields a file handle on a temporary file beside ``path`` (``.NAME.PID.RANDOM.tmp``: a name of its own for
-    every writer, so two processes never share one); when the block ends without an error the file is
-    flushed to disk and renamed onto ``path`` (``os.replace``: atomic on one file system), otherwise removed
-    and ``path`` left as it was.  ``newline``: as for :func:`open` (``""`` for the :mod:`csv` module).
-    """
-    path = Path(path)
-    tmp = path.with_name(f".{path.name}.{os.getpid()}.{secrets.token_hex(4)}.tmp")
-    how = {"mode": "xb"} if binary else {"mode": "x", "newline": newline, "encoding": "utf-8"}
-    try:
-        fh = open(tmp, **how)  # "x": a new file, with the umask's permissions as open gives
-    except OSError as exc:  # named by the file asked for, not the temporary one
-        raise OSError(exc.errno, exc.strerror, str(path)) from None
-    try:
-        with fh:
-            yield fh
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    finally:
-        tmp.unlink(missing_ok=True)
+from ins_testbed.report.atomic import atomic_output
+from ins_testbed.report.atomic import write_text_atomic as write_text_atomic  # its home is report.atomic
 
 
 def write_runs_csv(results: list[dict], path: Path, runs=None) -> None:
@@ -206,9 +177,3 @@ def _cell(v) -> str:
 def _csv_number(v):
     """A number for a CSV cell: empty for None or NaN (not a number here: e.g. a latitude given)."""
     return "" if v is None or (isinstance(v, float) and not np.isfinite(v)) else v
-
-
-def write_text_atomic(path: Path, text: str) -> None:
-    """``text`` to ``path`` (UTF-8) through :func:`atomic_output`: the old file or the new one, never half."""
-    with atomic_output(path) as fh:
-        fh.write(text)

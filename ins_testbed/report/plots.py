@@ -17,6 +17,7 @@ from matplotlib.lines import Line2D
 
 from ins_testbed.align import paper
 from ins_testbed.models.units import FLICKER_FLOOR
+from ins_testbed.report.atomic import atomic_output
 from ins_testbed.report.ticks import ANGLE_SYMBOLS, angle_unit, finish, linear_axis, plain_number
 from ins_testbed.report.units import ALLAN_UNITS
 
@@ -34,8 +35,10 @@ def _figure(figsize: tuple[float, float], dpi: float) -> Figure:
 
 
 def save(fig: Figure, path: Path) -> None:
-    """Write ``fig`` as a PNG to ``path`` at the resolution (dpi) it was drawn for."""
-    fig.savefig(path, dpi=fig.dpi)
+    """Write ``fig`` as a PNG to ``path`` at the resolution (dpi) it was drawn for, whole or not at all
+    (:func:`~ins_testbed.report.atomic.atomic_output`)."""
+    with atomic_output(path, binary=True) as fh:
+        fig.savefig(fh, format="png", dpi=fig.dpi)
 
 
 def errors_figure(results: list[dict], stats: dict, title: str) -> Figure:
