@@ -291,6 +291,12 @@ class AlignTimingEnv(DaysMixin, ScoringMixin, ObservationMixin, RenderingMixin, 
         self._events = self._scenario.events()
         wind = [d for d in self._scenario.disturbances if type(d).__name__ == "Wind"]
         self._wind_m_s = float(wind[0].mean_speed_m_s) if wind else 0.0
+        return self._start_episode(self._simulated_stretch)
+
+    def _start_episode(self, stretch):
+        """The state of a new episode at its first decision, once its day (``_episode``, ``_site``) is set:
+        nothing collected, the reward's reference sigma, and the first stretch ``stretch(0)`` observed.
+        ``stretch``: the episode's stretch for a step index.  Returns ``reset``'s ``(obs, info)``."""
         self._sigma_ref = self._sigma(self.reference_s)
         self._collected = WindowSums()
         self._span = None  # (first, last) collected stretch index
@@ -298,7 +304,7 @@ class AlignTimingEnv(DaysMixin, ScoringMixin, ObservationMixin, RenderingMixin, 
         self._rotation_sum_b = np.zeros(3)
         self._step, self._prev_collected, self._done, self._started = 0, False, False, True
         self._terminated = False
-        self._stretch = self._simulated_stretch(0)
+        self._stretch = stretch(0)
         self._obs = self._observe()
         return self._obs, self._info(SKIP, 0.0, 0.0)
 

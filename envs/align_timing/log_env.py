@@ -29,7 +29,6 @@ import numpy as np
 from gymnasium import spaces
 
 from ins_testbed import align
-from ins_testbed.align.window import WindowSums
 from ins_testbed.envs.align_timing.config import check_reset_options
 from ins_testbed.envs.align_timing.env import AlignTimingEnv
 from ins_testbed.envs.align_timing.episode import (
@@ -40,7 +39,7 @@ from ins_testbed.envs.align_timing.episode import (
     place_statistics,
     stretch_features,
 )
-from ins_testbed.envs.align_timing.interface import OBS_BOUND, SKIP, SUMMARY_FEATURES
+from ins_testbed.envs.align_timing.interface import OBS_BOUND, SUMMARY_FEATURES
 from ins_testbed.models import frames
 
 #: ``info`` keys of the live env that a log cannot fill (it records no turns, events, wind or stillness).
@@ -254,16 +253,7 @@ class LogEnv(AlignTimingEnv):
         self._site = self.truth
         self._events, self._wind_m_s = (), math.nan
         self._reset_seed = seed
-        self._sigma_ref = self._sigma(self.reference_s)
-        self._collected = WindowSums()
-        self._span = None
-        self._score_cache = None
-        self._rotation_sum_b = np.zeros(3)
-        self._step, self._prev_collected, self._done, self._started = 0, False, False, True
-        self._terminated = False
-        self._stretch = self._episode.stretch(0)
-        self._obs = self._observe()
-        return self._obs, self._info(SKIP, 0.0, 0.0)
+        return self._start_episode(self._episode.stretch)
 
     def _expected_z2(self, rotation_sum_b, n: int) -> float:
         return math.nan  # a log records no turns (its info leaves the key out)
