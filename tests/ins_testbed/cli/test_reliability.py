@@ -22,6 +22,7 @@ from ins_testbed.envs.testbed import experiment
 from ins_testbed.envs.testbed.limits import MAX_RUN_S, MAX_RUNS
 from ins_testbed.studies import montecarlo
 from tests.helpers import strict_json
+from tests.helpers.cli import refused
 
 EXE = str(Path(sys.executable).with_name("ins-testbed"))
 SAMPLE = str(Path(__file__).parents[2] / "data" / "sample_rates.csv")  # 300 samples at 100 Hz: 3 s
@@ -36,18 +37,6 @@ def no_simulation(monkeypatch):
     """Any simulation (one run, a Monte Carlo's pool, allan's record) fails the test."""
     monkeypatch.setattr(experiment.Simulation, "run", _simulated)
     monkeypatch.setattr(montecarlo, "_collect", _simulated)
-
-
-def refused(capsys, argv) -> str:
-    """Run ``main(argv)``: exit 2 with one line on stderr, no traceback; that line."""
-    try:
-        rc = main(argv)
-    except SystemExit as exc:  # argparse's refusals
-        rc = exc.code
-    err = capsys.readouterr().err
-    assert rc == 2, err
-    assert err.count("\n") == 1 and "Traceback" not in err, err
-    return err
 
 
 # ---- 1. huge and tiny values: bounded in the option types, naming the value and the limit ------------------

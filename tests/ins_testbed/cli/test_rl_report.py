@@ -11,6 +11,7 @@ from ins_testbed.cli import main
 from ins_testbed.cli._rl_evaluate import _write_evaluation
 from ins_testbed.rl.evaluation import EPISODE_COLUMNS, summarize
 from tests.helpers import strict_json
+from tests.helpers.cli import refused
 
 SHORT = ["--env", "InsTestbed/AlignTiming-calm-v1", "--env-arg", "max_time_s=2", "--env-arg", "settle_s=1"]
 FAST = ["--resamples", "200"]
@@ -129,10 +130,7 @@ def test_one_evaluation_read_twice_and_policies_from_several_folders(tmp_path, c
 
 
 def _refused(capsys, argv) -> str:
-    assert main(["rl", "report", *argv]) == 2
-    err = capsys.readouterr().err.strip()
-    assert "\n" not in err and "Traceback" not in err
-    return err
+    return refused(capsys, ["rl", "report", *argv])
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
