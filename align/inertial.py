@@ -82,9 +82,9 @@ estimator (below), which the tests check by Monte Carlo.
 
 Predicted 1-sigma
 -----------------
-The estimator is linearised about its solution and the sensor errors propagated to first order:
-:mod:`align.inertial_errors`.  The loci fits themselves (Wahba, the elimination of ``v0``, the profile
-search without a prior) are in :mod:`align.inertial_fit`.
+Sensor errors propagated to first order, and the IMU's sway velocity that the 1 s epochs alias into the
+loci: :mod:`align.inertial_errors`; the fits (Wahba, the elimination of ``v0``, the profile search without
+a prior): :mod:`align.inertial_fit`.
 """
 
 from __future__ import annotations
@@ -328,8 +328,9 @@ class I0Aligner:
         azimuth, pitch, roll = (float(a) for a in euler_from_dcm(dcm))
         sigma = bias_error = phi_cov = hemisphere_z = start_cov = None
         if self.errors is not None:
+            fitted = self.latitude is None
             sigma, bias_error, phi_cov, start_cov = predicted_errors(
-                self.errors, self.observation, self.omega, self.latitude is None, t, q, v, basis, lat, g, x, dcm, c_end
+                self.errors, self.observation, self.omega, fitted, t, q, (v, p), basis, lat, g, x, dcm, c_end
             )
             if other is not None:
                 hemisphere_z = hemisphere_margin(self.errors, self.observation, t, q, v, x, other, gap)

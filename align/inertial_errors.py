@@ -12,6 +12,25 @@ sensor errors over the epoch intervals (attitude error ``psi(t) = int C_b^i0 d_o
 biases (constant) map linearly into the estimate and into the misalignment at T,
 ``phi_n = -C_i0^n(T) (d_C + psi(T))`` (plus the latitude's share of ``C_i0^n(T)``), evaluated by
 reverse cumulative sums in O(epochs).
+
+The IMU's own sway velocity (velocity loci)
+-------------------------------------------
+A swaying body moves the IMU, which sits away from the pivot of the sway: a lever-arm velocity of mm/s that
+swings about zero at the sway's frequencies (0.5-2 Hz on the ``rocking`` preset).  The loci sample it at the
+epochs, 1 s apart, so a sway near 1 or 2 Hz aliases into a slow swing of the loci, which the fit takes for
+Earth rate.  On ``rocking`` ``i0``'s azimuth erred 1301 +- 124 arcsec RMS at 60 s (runs 1000-1099 of
+``compare``, navigation IMU) against 764 +- 45 on ``calm``, whose runs draw the same sensor errors (the runs'
+differences, the sway's share, 882 arcsec RMS); the noise's 1-sigma is 759.  The increments show the
+disturbance: the epoch velocity ``v(t_k)`` less the mean velocity over the epoch's interval,
+``(p(t_k) - p(t_(k-1))) / dt_k`` (both integrated in b0; no truth), less the same of the Earth's loci (closed
+form), is the sway at the epoch less its interval mean, and a sway near a whole number of hertz averages to
+nothing over the interval: what is left is the sway at the epoch, which the fit sees (:func:`sway_loci`).
+Its effect on the parameters, ``theta_s = sum_k lam_k s_k``, carried to the misalignment as the other loci
+errors, matched the runs' differences to 61 arcsec RMS (slope 1.00, correlation 0.998).  It adds
+``theta_s theta_s^T`` to the covariance: the 1-sigma counts the sway's error measured on the window as an
+error of that size (1-sigma / RMS 0.90 on those runs, 0.58 without it).  On a still base ``s_k`` holds only
+the noise's share (half an epoch of the loci errors' slope): 28 arcsec RMS against 760 on ``calm`` (0.99).
+The position loci see the sway's displacement, 2 pi f times smaller than its velocity: no term for them.
 """
 
 from __future__ import annotations
@@ -19,8 +38,9 @@ from __future__ import annotations
 import numpy as np
 
 from ins_testbed.align.errors import misalignment_to_euler_error
+from ins_testbed.align.inertial_fit import drift_projector
 from ins_testbed.align.linalg import skew
-from ins_testbed.align.loci import dcm_n_i0, loci_i0, loci_i0_dlat
+from ins_testbed.align.loci import dcm_n_i0, loci_basis, loci_i0, loci_i0_dlat
 from ins_testbed.models.frames import quat_to_dcm
 
 
@@ -132,9 +152,22 @@ def hemisphere_margin(errors, observation, t, q, v, x, other, gap) -> float:
     return float(gap / sd) if sd > 0 else float("inf")
 
 
-def predicted_errors(errors, observation, omega, latitude_fitted, t, q, v, basis, lat, g, x, dcm, c_end):
+def sway_loci(t, v, p, x, lat, g, omega):
+    """The sway velocity at the epochs that the velocity loci hold (m/s, i0 frame; module docstring): epoch
+    velocities ``v`` (K, 3) less the mean over each epoch interval from the positions ``p`` (K, 3, m; both b0),
+    turned into i0 by ``x`` (``C_b0^i0``), less the same of the Earth's loci ``g r(t; lat)``; ``t`` (K,) s."""
+    dt = np.diff(np.concatenate([[0.0], t]))[:, None]
+    mean_v = np.diff(np.concatenate([np.zeros((1, 3)), p]), axis=0) / dt
+    r_v = g * loci_i0(loci_basis(t, "velocity", omega), lat)
+    r_p = g * loci_i0(loci_basis(t, "position", omega), lat)
+    mean_r = np.diff(np.concatenate([np.zeros((1, 3)), r_p]), axis=0) / dt
+    return (v - mean_v) @ x.T - (r_v - mean_r)
+
+
+def predicted_errors(errors, observation, omega, latitude_fitted, t, q, loci, basis, lat, g, x, dcm, c_end):
     """sigma, bias_error, phi_cov and start_cov by first-order propagation (module docstring);
-    ``latitude_fitted``: the latitude is a parameter of the fit (method ``"i0-nolat"``).
+    ``latitude_fitted``: the latitude is a parameter of the fit (method ``"i0-nolat"``); ``loci``: the epochs'
+    velocities and positions in b0, (K, 3) each (m/s, m).
 
     ``start_cov`` (3, 9): the covariance of the misalignment at the window's start, ``phi_0 = -theta``
     (theta the turn of ``C_b0^i0``, rad), with itself and with the random turn-on biases
@@ -153,6 +186,10 @@ def predicted_errors(errors, observation, omega, latitude_fitted, t, q, v, basis
     normal = np.einsum("kiq,kir->qr", jac, jac)
     lam = -np.einsum("qr,kir->kqi", np.linalg.inv(normal), jac)
     del jac, r_tilde  # (K, 3, q) temporaries: gone before the next ones (a long window's peak memory)
+    v, p = loci
+    theta_s = np.zeros(lam.shape[1])  # the sway's share (module docstring), projected as the data
+    if observation == "velocity":
+        theta_s = np.einsum("kqi,ki->q", lam, drift_projector(t, observation)(sway_loci(t, v, p, x, lat, g, omega)))
     interval, R, F = epoch_intervals(t, q, v, x)
     j_g, j_a, j_eps, j_nab, psi_g, psi_eps = sensitivities(interval, R, F, lam, observation)
     del lam
@@ -163,6 +200,8 @@ def predicted_errors(errors, observation, omega, latitude_fitted, t, q, v, basis
     out_eps = np.concatenate([j_eps, a_theta @ j_eps - c_end @ psi_eps], axis=0)
     out_nab = np.concatenate([j_nab, a_theta @ j_nab], axis=0)
     cov, bias = error_moments(errors, interval, out_g, out_a, out_eps, out_nab)
+    out_s = np.concatenate([theta_s, a_theta @ theta_s])
+    cov += np.outer(out_s, out_s)
     nq = a_theta.shape[1]
     start_cov = np.concatenate(
         [

@@ -11,7 +11,7 @@ from ins_testbed.align.strapdown import StrapdownB0, loci_basis, loci_i0, polar_
 from ins_testbed.models.earth import OMEGA_IE, normal_gravity
 from ins_testbed.models.units import ARCSEC, DEG_PER_H, MICRO_G
 
-from .sway_support import D, add_errors, cached_record, lever_displacement_max, misalignment, sway_record
+from .sway_support import STILL, D, Sway, add_errors, cached_record, lever_displacement_max, misalignment, sway_record
 
 #: Navigation-grade white noise (the navigation preset): ARW 0.002 deg/sqrt(h), VRW 5 ug/sqrt(Hz).
 ARW, VRW = np.deg2rad(0.002) / 60.0, 5.0 * MICRO_G
@@ -256,3 +256,26 @@ def test_too_short_a_record_and_bad_increments_are_refused():
     bad[123, 1] = np.nan
     with pytest.raises(ValueError, match=r"dvel_b sample 123 = \[.*nan.*\] m/s is not finite"):
         i0_align_nolat(rec.dtheta_b, bad, rec.dt)
+
+
+@pytest.mark.parametrize("freq_hz,aliased", [(1.01, True), (2.02, True), (0.7, False), (None, False)])
+def test_the_1_sigma_counts_the_sway_that_the_epochs_alias(freq_hz, aliased):
+    """A sway near a whole number of hertz, sampled by the 1 s epochs, swings the velocity loci slowly: on an
+    exact record (no sensor error, an error spec of zeros) i0's azimuth errs hundreds of arcsec, and its 1-sigma,
+    all sway term, is that error to 5 %; a sway between the grid's aliases (0.7 Hz) errs about an arcsec and so
+    does the term; a still base has neither."""
+    lat = D(45.0)
+    sway = STILL
+    if freq_hz is not None:
+        sway = Sway(rocking=((0, D(0.03), freq_hz, 0.4), (1, D(0.02), freq_hz, 1.0)), lever_arm_b=(0.3, -0.2, 0.7))
+    rec = sway_record(lat, 60.0, dt=0.005, sway=sway)
+    a = i0_align(rec.dtheta_b, rec.dvel_b, rec.dt, lat, errors=ImuErrors())
+    err, sigma = abs(float(misalignment(a.dcm, rec.dcm(60.0))[2])), a.sigma["azimuth"]
+    print(f"\nsway {freq_hz} Hz: i0 azimuth error {err / ARCSEC:.4g}, 1-sigma {sigma / ARCSEC:.4g} arcsec")
+    if aliased:
+        assert err > 300 * ARCSEC and sigma == pytest.approx(err, rel=0.05)
+    elif freq_hz is not None:
+        assert err < 3 * ARCSEC and sigma < 3 * ARCSEC
+    else:
+        assert err < 1e-3 * ARCSEC and sigma < 1e-3 * ARCSEC
+    assert a.sigma["latitude"] == 0.0
