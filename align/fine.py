@@ -78,7 +78,7 @@ import numpy as np
 from ins_testbed.align._inputs import check_not_polar
 from ins_testbed.align.errors import ImuErrors
 from ins_testbed.align.fine_blocks import Blocks, KfBlocks
-from ins_testbed.align.fine_results import KalmanAlignment, kalman_result
+from ins_testbed.align.fine_results import KalmanAlignment, KalmanUpdates, kalman_result
 from ins_testbed.align.fine_results import KalmanHistory as KalmanHistory  # re-exported with the results
 from ins_testbed.align.linalg import expm, inv3, rodrigues, skew
 from ins_testbed.align.loci import dcm_n_i0
@@ -169,8 +169,9 @@ class KfAligner:
     omega : float
         Earth rate, rad/s.
     history : bool
-        Keep every update for :attr:`KalmanAlignment.history` (about 1.5 kB an update); False keeps the last
-        one only (the history then holds it alone), so that the filter's memory does not grow with its run.
+        Keep every update for :attr:`KalmanAlignment.history` (about 0.5 kB an update: :class:`KalmanUpdates`
+        and the frames); False keeps the last one only (the history then holds it alone), so that the
+        filter's memory does not grow with its run.
     """
 
     def __init__(
@@ -251,7 +252,7 @@ class KfAligner:
             p[6:12, :3] = self._phi_bias0.T
         self._p = p
         self._end, self._n_updates = 0, 0  # sample count at the last update, updates so far
-        self._hist = []  # per update (the last one only without history): time, X, P, x, v
+        self._hist = KalmanUpdates(self.history)  # per update (the last one only without history)
         self._hist_frames = []  # per piece of updates: C_i0^n and C_b^b0 at its updates
 
     def update(self, dtheta_b, dvel_b) -> None:
@@ -340,11 +341,7 @@ class KfAligner:
         x[:6] = 0.0
         self._x, self._p = x, p
         self._n_updates += 1
-        entry = (t_end, self._x_att, p, x, self._v)
-        if self.history:
-            self._hist.append(entry)
-        else:
-            self._hist = [entry]
+        self._hist.append(t_end, self._x_att, p, x, self._v)
 
     def estimate(self) -> KalmanAlignment:
         """The alignment at the last update (the end of the last complete block of ``k`` samples)."""

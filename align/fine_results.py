@@ -77,18 +77,84 @@ class KalmanAlignment(SwayAlignment):
     history: KalmanHistory
 
 
-def kalman_result(latitude: float, dt: float, updates: list, frames: list) -> KalmanAlignment:
-    """The :class:`KalmanAlignment` of a filter's updates, its history those given (m of them).
+#: Updates gathered before :class:`KalmanUpdates` packs them into rows (1.9 kB each until then: 2 MB).
+UPDATE_BLOCK = 1024
+#: Columns of an update's row in :class:`KalmanUpdates`: epoch, X (9), P's phi block (9), P's diagonal (12),
+#: bias states (6).
+_T, _X, _PPHI, _PDIAG, _BIAS, _WIDTH = 0, slice(1, 10), slice(10, 19), slice(19, 31), slice(31, 37), 37
 
-    ``latitude`` rad, ``dt`` the sample interval, s; ``updates`` per update ``(t, X, P, x, v)``: its epoch
-    (s), ``X = C_b0^i0`` (3, 3), the covariance (12, 12), the state (12,) and the ENU velocity (3,), m/s;
+
+class KalmanUpdates:
+    """A filter's updates as :func:`kalman_result` forms its result of them, packed in rows.
+
+    Of each update (:meth:`append`) it keeps what the result and its :class:`KalmanHistory` are made of:
+    the epoch (s), ``X = C_b0^i0``, the misalignment block and the diagonal of the covariance, and the
+    bias states, 37 numbers (296 bytes), with the last update's ENU velocity (m/s); not the 12 x 12
+    covariance and the state (1.9 kB an update), so that a filter with its every update kept grows by
+    0.3 kB a second of 1 s updates.  The updates are gathered as given and packed by
+    :data:`UPDATE_BLOCK` at a time (whole arrays, no per-update array work).  ``keep_all`` False keeps the
+    last update only.  The numbers are copies of the filter's, so the result is the same, bit for bit,
+    as one formed of the whole covariances.
+    """
+
+    def __init__(self, keep_all: bool = True):
+        self.keep_all = bool(keep_all)
+        self._rows: list = []  # packed blocks of rows, (j, 37) each
+        self._packed = 0  # updates in self._rows
+        self._pending: list = []  # (t, X, P, x, v) not yet packed
+        self._velocity_n = np.zeros(3)  # ENU velocity after the last packed update, m/s
+
+    def __len__(self) -> int:
+        return self._packed + len(self._pending)
+
+    def append(self, t: float, x_att: np.ndarray, p: np.ndarray, x: np.ndarray, v: np.ndarray) -> None:
+        """One update: its epoch ``t`` (s), ``x_att`` = X (3, 3), the covariance ``p`` (12, 12), the state ``x``
+        (12,) and the ENU velocity ``v`` (3,), m/s (kept as given until packed: not to be changed after)."""
+        if not self.keep_all:
+            self._pending = [(t, x_att, p, x, v)]
+            return
+        self._pending.append((t, x_att, p, x, v))
+        if len(self._pending) >= UPDATE_BLOCK:
+            self._rows.append(_packed(self._pending))
+            self._packed += len(self._pending)
+            self._velocity_n = self._pending[-1][4]
+            self._pending = []
+
+    @property
+    def velocity_n(self) -> np.ndarray:
+        """The ENU velocity after the last update, m/s (3,)."""
+        return self._pending[-1][4] if self._pending else self._velocity_n
+
+    def columns(self) -> tuple:
+        """The updates' epochs (m,) s, X (m, 3, 3), phi covariances (m, 3, 3), covariance diagonals (m, 12)
+        and bias states (m, 6)."""
+        rows = np.concatenate([*self._rows, _packed(self._pending)])
+        m = len(rows)
+        x_att, pphi = rows[:, _X].reshape(m, 3, 3), rows[:, _PPHI].reshape(m, 3, 3)
+        return rows[:, _T], x_att, pphi, rows[:, _PDIAG], rows[:, _BIAS]
+
+
+def _packed(updates: list) -> np.ndarray:
+    """Rows (j, 37) of updates ``(t, X, P, x, v)`` (see :class:`KalmanUpdates`)."""
+    rows = np.empty((len(updates), _WIDTH))
+    if updates:
+        t, x_att, p, x = (np.array(c) for c in list(zip(*updates))[:4])
+        rows[:, _T], rows[:, _X], rows[:, _PPHI] = t, x_att.reshape(-1, 9), p[:, :3, :3].reshape(-1, 9)
+        rows[:, _PDIAG], rows[:, _BIAS] = np.diagonal(p, axis1=1, axis2=2), x[:, 6:]
+    return rows
+
+
+def kalman_result(latitude: float, dt: float, updates: KalmanUpdates, frames: list) -> KalmanAlignment:
+    """The :class:`KalmanAlignment` of a filter's updates, its history those kept (m of them).
+
+    ``latitude`` rad, ``dt`` the sample interval, s; ``updates`` the filter's :class:`KalmanUpdates`;
     ``frames`` pieces ``(C_i0^n, C_b^b0)`` of shape (j, 3, 3), which make (m, 3, 3) one after the other.
     """
-    t, x_att, p, x, vel = (np.array(c) for c in zip(*updates))
+    t, x_att, pphi, pdiag, bias = updates.columns()
+    t, pphi, bias, vel = t.copy(), pphi.copy(), bias.copy(), updates.velocity_n  # not views of the rows
     c_n_i0, c_b_b0 = (np.concatenate(c) for c in zip(*frames))
     dcm = np.swapaxes(c_n_i0, -1, -2) @ x_att @ c_b_b0
-    pphi, bias = p[:, :3, :3], x[:, 6:]
-    ssig = np.sqrt(np.diagonal(p, axis1=1, axis2=2))
+    ssig = np.sqrt(pdiag)
     az, pitch, roll = euler_from_dcm(dcm)
     m = np.swapaxes(misalignment_to_euler_error(dcm[:, None], np.eye(3)[None]), -1, -2)
     eul_sigma = np.sqrt(np.einsum("mij,mjk,mik->mi", m, pphi, m))
@@ -111,6 +177,6 @@ def kalman_result(latitude: float, dt: float, updates: list, frames: list) -> Ka
         accel_bias_b=bias[-1, 3:],
         gyro_bias_sigma_b=ssig[-1, 6:9],
         accel_bias_sigma_b=ssig[-1, 9:12],
-        velocity_n=vel[-1],
+        velocity_n=vel,
         history=hist,
     )

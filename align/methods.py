@@ -142,7 +142,7 @@ class WindowAligner:
         The window's length in samples if known, to space i0's loci epochs so that there are at most
         :data:`MAX_I0_EPOCHS` (1 s apart up to an hour).
     kf_history : bool
-        Whether kf's result holds its every update (:attr:`align.KalmanAlignment.history`, about 1.5 kB an
+        Whether kf's result holds its every update (:attr:`align.KalmanAlignment.history`, about 0.5 kB an
         update, formed at the window's end) or its last one only.
     latitude : float, optional
         A latitude prior, rad (a user's ``--lat``, a log's header): ``i0``, ``kf`` and ``auto``'s sway

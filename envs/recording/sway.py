@@ -70,7 +70,8 @@ class RunningEstimates:
     sample after the other, as ``numpy.cumsum`` of the whole window adds them), the i0 fits at the window
     ends passed, and the sim time and true attitude at those ends and at every kf update (40 bytes a
     second).  Samples beyond ``samples`` are ignored.  :meth:`tracks` then runs kf over the window with its
-    every update kept for its track (about 1.5 kB an update while the track is formed: 5 MB for an hour).
+    every update kept for its track (0.5 kB an update, :class:`ins_testbed.align.fine_results.KalmanUpdates`:
+    2 MB for an hour).
     """
 
     def __init__(self, spec, dt: float, samples: int, n_points: int = SWAY_POINTS, epoch_samples: int | None = None):
