@@ -24,7 +24,8 @@ figure (:func:`ins_testbed.report.plots.compare_figure`, the bound as a grey lin
 
     python benchmarks/bench_sigmas.py [--runs 50] [--duration 300] [--times 60 120 300] [--imu navigation]
         [--scenarios calm rocking settling] [--jobs 0] [--seed-start 2000] [--json FILE] [--figures DIR]
-    python benchmarks/bench_sigmas.py --from-json FILE [--figures DIR]     (the table and figures again)
+    python benchmarks/bench_sigmas.py --from-json FILE [--figures DIR]     (the table, with the run's wall time,
+                                                                            and figures again)
 """
 
 from __future__ import annotations
@@ -207,7 +208,7 @@ def main(argv=None) -> int:
             raw[sc] = (study.times_s, run_comparison(study, jobs=args.jobs))
             print(f"{sc}: {args.runs} runs done at {time.perf_counter() - t0:.0f} s", file=sys.stderr)
     cells = {sc: scenario_cells(results, times_s, args.times) for sc, (times_s, results) in raw.items()}
-    wall = None if args.from_json else time.perf_counter() - t0
+    wall = doc.get("wall_s") if args.from_json else time.perf_counter() - t0  # the run's own wall time
     print(markdown(cells, args.times, args.runs, args.imu, wall))
     if args.json and not args.from_json:
         doc = {"runs": args.runs, "imu": args.imu, "times_s": list(args.times), "wall_s": wall, "cells": cells}

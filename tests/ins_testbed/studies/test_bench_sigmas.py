@@ -38,7 +38,7 @@ def _run(i: int, err: float, sigma: float, methods) -> dict:
 def test_from_json_takes_a_file_without_a_later_method(tmp_path, capsys):
     old = [m for m in METHODS if m != "smooth"]  # a file written before smooth was compared
     results = [_run(0, 3.0, 5.0, old), _run(1, -4.0, 5.0, old)]
-    doc = {"runs": 2, "imu": "navigation", "times_s": [60.0, 120.0]}
+    doc = {"runs": 2, "imu": "navigation", "times_s": [60.0, 120.0], "wall_s": 1234.4}
     doc["raw"] = {"calm": {"times_s": [60.0, 120.0], "results": results}}
     path = tmp_path / "old.json"
     path.write_text(json.dumps(doc), encoding="utf-8")
@@ -51,6 +51,7 @@ def test_from_json_takes_a_file_without_a_later_method(tmp_path, capsys):
     az = next(r for r in rows if r.split("|")[2].strip() == "i0" and r.split("|")[3].strip() == "azimuth")
     assert f"**{5.0 / rms:.2f}**" in az  # 1-sigma / RMS: 5 / 3.54 = 1.41, beyond 1.25
     assert "OFF" not in az and "~" in az  # within two standard errors of the band (the RMS's SE here: 14 %)
+    assert text.rstrip().endswith("; 1234 s wall.")  # the run's own wall time, from the file
 
 
 @pytest.mark.parametrize("method", ["smooth"])
