@@ -17,16 +17,17 @@ velocity increment follows from three moments of the b0 increments about the blo
 (:meth:`KfAligner._cycle`), formed for all blocks at once: the per-sample work is vectorised, the filter
 runs once per block.
 
-Error states and model (12): ``x = (phi_n, dv_n, eps_b, nabla_b)``
-    phi'  = -w_ie^n x phi - C_b^n eps_b - C_b^n w_g             (w_g: gyro white noise, PSD ARW^2)
-    dv'   =  f^n x phi + C_b^n nabla_b + C_b^n w_a              (w_a: accelerometer white noise, PSD VRW^2)
+Error states and model (12, and 3 a drifting-bias term): ``x = (phi_n, dv_n, eps_b, nabla_b, d_1 .. d_m)``
+    phi'  = -w_ie^n x phi - C_b^n eps_b - sum d_gyro - C_b^n w_g  (w_g: gyro white noise, PSD ARW^2)
+    dv'   =  f^n x phi + C_b^n nabla_b + sum d_accel + C_b^n w_a  (w_a: accelerometer white noise, PSD VRW^2)
     eps', nabla' = 0                                             (random constants, prior bias sigmas)
+    d_j'  = -d_j / tau_j + w_j                                   (the spec's Gauss-Markov terms, ENU triads)
 ``F`` is constant, and so are its exact discretisation over a block (Van Loan's integrals,
-:meth:`KfAligner._precompute`) and ``Q_d``: its ``C_b^n`` is the start attitude and its ``f^n`` is
-``g up``.  A parked body turns only by its sway (tenths of a degree), which the model leaves out together
-with the little information that turn carries; any attitude that the filter computes instead would
-turn for no physical reason and read to the model as the body turning against its biases (the
-information of a multi-position alignment, which the body never had).  The fed-back estimate jumps
+:class:`align.fine_model.BlockModel`, which says why the drift needs its states) and ``Q_d``: its ``C_b^n``
+is the start attitude and its ``f^n`` is ``g up``. A parked body turns only by its sway (tenths of a degree),
+which the model leaves out together with the little information that turn carries; any attitude that the
+filter computes instead would turn for no physical reason and read to the model as the body turning against
+its biases (the information of a multi-position alignment, which the body never had).  The fed-back estimate jumps
 by up to the starting error while the filter converges (the tilt sigma then fell 14 % below its limit
 with a 0.6 deg start error), and the start attitude carried by the gyros drifts by that error times
 the Earth rate (the tilt sigma fell by 97 %).  Likewise the measured specific force: the accelerometer
@@ -46,7 +47,7 @@ Closed loop
     After each update ``phi`` is fed back into X (``X <- Rot(C_n^i0 phi) X``) and ``dv`` into ``v``, and
     both are reset; the biases stay in the state (the increments are not compensated, the model carries
     their effect).  The Joseph form keeps P symmetric and positive (with ``H = [0 I 0 0]`` it is
-    ``P - K H P - (K H P)^T + K S K^T``, S the innovation covariance: no 12x12 products with I - K H).
+    ``P - K H P - (K H P)^T + K S K^T``, S the innovation covariance: no n x n products with I - K H).
 
 What the covariance must show (and the tests check)
     At rest the east gyro bias cannot be told from an azimuth error (both tilt the east axis at the
@@ -78,9 +79,10 @@ import numpy as np
 from ins_testbed.align._inputs import check_not_polar
 from ins_testbed.align.errors import ImuErrors
 from ins_testbed.align.fine_blocks import Blocks, KfBlocks
+from ins_testbed.align.fine_model import BASE_STATES, BlockModel
 from ins_testbed.align.fine_results import KalmanAlignment, KalmanUpdates, kalman_result
 from ins_testbed.align.fine_results import KalmanHistory as KalmanHistory  # re-exported with the results
-from ins_testbed.align.linalg import expm, inv3, rodrigues, skew
+from ins_testbed.align.linalg import inv3, rodrigues, skew
 from ins_testbed.align.loci import dcm_n_i0
 from ins_testbed.align.strapdown import check_dt
 from ins_testbed.align.sway_result import check_method_latitude
@@ -215,8 +217,8 @@ class KfAligner:
         self._w_ie = earth_rate_n(self.latitude) * (self.omega / OMEGA_IE)
         self._f_n = np.array([0.0, 0.0, self.g])
         self._g_tau = np.array([0.0, 0.0, self.g * self.k * self.dt])
-        self._precompute()
-        self._phi, self._qd = self._discretise(self.start)
+        self._model = BlockModel(self._w_ie, self._f_n, self.k * self.dt, self.errors)
+        self._phi, self._qd = self._model.discretise(self.start)
         self._phi_t = self._phi.T.copy()
         self._r = np.eye(3) * self.zupt_sigma**2
         k = self.omega * skew(earth_rate_n(self.latitude) / OMEGA_IE)
@@ -239,14 +241,15 @@ class KfAligner:
         self._blocks.reset()
         self._x_att = self.start.copy()  # X = C_b0^i0
         self._v = np.zeros(3)
-        self._x = np.zeros(12)
+        n = self._model.n
+        self._x = np.zeros(n)
         e = self.errors
-        p = np.zeros((12, 12))
+        p = np.zeros((n, n))
         p[:3, :3] = self._phi_cov0
         p[3:6, 3:6] = np.eye(3) * self.zupt_sigma**2
-        var_g, var_a = e.markov_var()  # a drifting bias: its stationary spread, held constant over the window
-        p[6:9, 6:9] = np.diag(np.square(e.gyro_bias_sigma) + var_g)
-        p[9:12, 9:12] = np.diag(np.square(e.accel_bias_sigma) + var_a)
+        p[6:9, 6:9] = np.diag(np.square(e.gyro_bias_sigma))
+        p[9:12, 9:12] = np.diag(np.square(e.accel_bias_sigma))
+        p[BASE_STATES:, BASE_STATES:] = np.diag(self._model.prior())  # drifting biases: their stationary spread
         if self._phi_bias0 is not None:
             p[:3, 6:12] = self._phi_bias0
             p[6:12, :3] = self._phi_bias0.T
@@ -283,40 +286,6 @@ class KfAligner:
                 self._hist_frames = [(c_n_i0[-1:, 0].copy(), c_b_b0[-1:].copy())]
             self._end = int(ends[-1])
 
-    def _precompute(self) -> None:
-        """The constant parts of the discrete model over one block of tau = k dt seconds.
-
-        The 6 navigation-error states obey ``x6' = F6 x6 + G(C) (eps, nabla) + G(C) w`` with
-        ``F6 = [[-w_ie x, 0], [f x, 0]]`` constant (f = g up) and ``G(C) = diag(-C, C)``.  So
-        ``Phi = [[Phi6, Psi G], [0, I]]`` with ``Phi6 = e^(F6 tau)``, ``Psi = int_0^tau e^(F6 s) ds``, and
-        ``vec Q6 = L vec(G D G^T)`` with ``L = int_0^tau e^(F6 s) (x) e^(F6 s) ds`` (D: the white-noise
-        PSDs): three exponentials once per filter (Van Loan's integrals), none per block.
-        """
-        tau = self.k * self.dt
-        f6 = np.zeros((6, 6))
-        f6[:3, :3] = -skew(self._w_ie)
-        f6[3:, :3] = skew(self._f_n)
-        aug = np.zeros((12, 12))
-        aug[:6, :6], aug[:6, 6:] = f6 * tau, np.eye(6) * tau
-        e = expm(aug)
-        self._phi6, self._psi = e[:6, :6], e[:6, 6:]
-        kron = np.kron(f6, np.eye(6)) + np.kron(np.eye(6), f6)  # e^(F6 s) (x) e^(F6 s) = e^((F6 (+) F6) s)
-        aug = np.zeros((72, 72))
-        aug[:36, :36], aug[:36, 36:] = kron * tau, np.eye(36) * tau
-        self._lq = expm(aug)[:36, 36:]
-        self._psd = np.concatenate([np.square(self.errors.arw), np.square(self.errors.vrw)])
-
-    def _discretise(self, c_nb: np.ndarray):
-        """Phi (12, 12) and Q_d (12, 12) of one block at attitude ``c_nb`` (see :meth:`_precompute`)."""
-        g = np.zeros((6, 6))
-        g[:3, :3], g[3:, 3:] = -c_nb, c_nb
-        phi = np.eye(12)
-        phi[:6, :6] = self._phi6
-        phi[:6, 6:] = self._psi @ g
-        qd = np.zeros((12, 12))
-        qd[:6, :6] = (self._lq @ ((g * self._psd) @ g.T).reshape(36)).reshape(6, 6)
-        return phi, qd
-
     def _cycle(self, t_end, mom, c_n_i0, c_mid_i0, c_b_b0) -> None:
         """Propagate over one block, update with the zero-velocity measurement, feed back.
 
@@ -341,7 +310,7 @@ class KfAligner:
         x[:6] = 0.0
         self._x, self._p = x, p
         self._n_updates += 1
-        self._hist.append(t_end, self._x_att, p, x, self._v)
+        self._hist.append(t_end, self._x_att, p[:BASE_STATES, :BASE_STATES], x[:BASE_STATES], self._v)
 
     def estimate(self) -> KalmanAlignment:
         """The alignment at the last update (the end of the last complete block of ``k`` samples)."""

@@ -14,21 +14,20 @@ Methods, and what each is compared with
     (:func:`ins_testbed.align.i0_align`, :func:`ins_testbed.align.i0_align_nolat`): the attitude at the
     window's end, against the chassis attitude at that instant.
 ``kf``
-    Kalman fine alignment with the true latitude, started from ``i0`` (true latitude) on the first
-    :func:`kf_start_s` seconds of the window and run on the rest; its estimate at the window's end, against
-    the attitude then.  An ``i0`` start holds on a swaying base (a ``coarse`` start can be off by degrees
-    there, beyond the filter's linear error model), and the two stretches do not overlap, so the start is
-    independent of the data the filter then sees.  The filter's start covariance is its broad default
-    (:data:`ins_testbed.align.fine.DEFAULT_PHI_SIGMA`: 0.1, 0.1 and 1 deg), not ``i0``'s ``phi_cov``:
-    that first-order covariance misses the sway, and after a minute ``i0``'s azimuth errs 1.5 (calm) to
-    2.5 (rocking) times its own sigma (8 runs each, navigation IMU); started from it, the filter stayed
-    1.7 times over-confident at 300 s (290 against 167 arcsec on rocking).  Up to :func:`kf_start_s`, the
-    ``kf`` chain's estimate is ``i0``'s.  The filter assumes the IMU's velocity is
-    white noise of ``zupt_sigma`` m/s about zero (:class:`ins_testbed.align.KfAligner`); its biases and
-    noise come from the IMU's error spec (the navigation preset's for the ideal IMU, whose own spec is 0).
-    ``ins-testbed align --method kf`` (:mod:`ins_testbed.align.methods`) runs the filter differently: over
-    the whole window, from ``i0-nolat``'s attitude at its start, with a zero-velocity sigma from the sway's
-    rate; this module keeps the start's data apart from the filter's and gives ``kf`` the true latitude.
+    Kalman fine alignment with the true latitude, run over the whole window from the attitude at its start
+    that ``i0`` (true latitude) finds on the first :func:`kf_start_s` seconds: after them its estimate at
+    each time, against the attitude then (up to them, the ``kf`` chain's estimate is ``i0``'s).  An ``i0``
+    start holds on a swaying base (a ``coarse`` start can be off by degrees there, beyond the filter's
+    linear error model).  The filter's start covariance is its broad default
+    (:data:`ins_testbed.align.fine.DEFAULT_PHI_SIGMA`: 0.1, 0.1 and 1 deg), so the data that gave the start
+    counts in the filter alone (the start's share of the azimuth information is under 5 % at 60 s, 1.2 % at
+    120 s).  A filter started at the ``i0`` stretch's end lost that stretch to the broad start: at 120 s it
+    had filtered one minute (650 against ``i0``'s 453 arcsec RMS azimuth, 20 calm runs).  The filter
+    assumes the IMU's velocity is white noise of ``zupt_sigma`` m/s about zero
+    (:class:`ins_testbed.align.KfAligner`); its biases, their drift and its noise come from the IMU's error
+    spec (the navigation preset's for the ideal IMU, whose own spec is 0).  ``ins-testbed align --method
+    kf`` (:mod:`ins_testbed.align.methods`) runs the filter over the window too, from ``i0-nolat``'s attitude
+    on all of it, with a zero-velocity sigma from the sway's rate; this module gives ``kf`` the true latitude.
 
 ``smooth``
     The window smoothed at once, no latitude prior (:mod:`ins_testbed.align.smoother`): solved at every curve
@@ -213,28 +212,28 @@ def _from_estimates(truth: _Truth, estimates: list, times, latitude_given: bool)
 
 
 def _kf(rec: ImuRecord, truth: _Truth, exp: Experiment, spec, times, i0_estimates, zupt_sigma, f_mean, w_mean):
-    """``kf`` from an ``i0`` start on the first :func:`kf_start_s` seconds (see the module docstring)."""
+    """``kf`` over the window from an ``i0`` start on its first :func:`kf_start_s` seconds (module docstring)."""
     t0 = kf_start_s(exp.duration, rec.dt_out)
     n0 = int(round(t0 / rec.dt_out))
     t_end = len(rec) * rec.dt_out
     errors = imu_errors(spec, t_end, f_mean, w_mean)
     start = align.i0_align(rec.dtheta[:n0], rec.dvel[:n0], rec.dt_out, exp.site.lat_rad, errors=errors)
     filt = align.kf_align(
-        rec.dtheta[n0:],
-        rec.dvel[n0:],
+        rec.dtheta,
+        rec.dvel,
         rec.dt_out,
         exp.site.lat_rad,
-        start.dcm,
+        start.dcm_b0_i0,  # the attitude at the window's start
         errors=errors if errors is not None else DEFAULT_ERRORS,
         phi_sigma=DEFAULT_PHI_SIGMA,
         zupt_sigma=zupt_sigma,
     )
     h = filt.history
-    t_hist = t0 + h.time
+    t_hist, times = h.time, np.asarray(times, dtype=float)
     dcm = frames.dcm_from_euler(h.azimuth, h.pitch, h.roll)
-    # the estimate available at each curve time: i0's up to the start, then the filter's last update
-    pick = np.searchsorted(t_hist, np.asarray(times) + 1e-9 * rec.dt_out, side="right") - 1
-    early = pick < 0
+    # the estimate at each curve time: i0's up to the start's stretch's end, then the filter's last update
+    pick = np.searchsorted(t_hist, times + 1e-9 * rec.dt_out, side="right") - 1
+    early = (pick < 0) | (times <= t0 + 1e-9 * rec.dt_out)
     est_dcm = np.where(early[:, None, None], _dcm_lat(i0_estimates)[0], dcm[np.maximum(pick, 0)])
     t_est = np.where(early, times, t_hist[np.maximum(pick, 0)])
     err = truth.errors_at(t_est, est_dcm, np.full(len(times), exp.site.lat_rad))
