@@ -1,0 +1,110 @@
+"""What the AlignTiming oracle knows and an IMU measures: the turns of the stretches, on every day of a day bank.
+
+The oracle (:class:`~ins_testbed.envs.align_timing.baselines.Oracle`) collects a stretch where its true turn
+(the bank's ``rotation``, rad, IMU frame) lowers the expected ``z2``: the collected gyro mean is the Earth's rate
+plus the collected turns' sum over the collected time, so the turns enter the azimuth and latitude errors through
+the error Jacobian (``ScoringMixin._expected_z2``).  The gyro measures each stretch's turn too, but only against
+a reference rate, the Earth's rate plus the gyro's bias, which is what the alignment itself estimates.
+
+:func:`measured_turns` gives the gyro's measured turn of every stretch, ``(w_mean - reference) * T`` (``T`` the
+stretch's duration, s), the reference the per-axis median rate of the stretches up to it (``"causal"``: what a
+policy could know at that step) or of the whole day (``"day"``: not causal, a bound); :func:`play_greedy` plays
+the oracle's rule on any such turns on every day of a bank at once, with the oracle's target time, through the
+bank's vector env, so that a policy reading the gyro the way the oracle reads the truth is scored as the oracle
+is.  With the bank's own ``rotation`` it is the oracle, return for return (``tests/ins_testbed/rl/test_turns.py``).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ins_testbed.envs.align_timing.bank import Bank
+from ins_testbed.envs.align_timing.interface import COLLECT, FINISH, SKIP
+from ins_testbed.rl.bank_training import bank_vector_env
+from ins_testbed.rl.policies import FAILURE_Z2
+
+
+def _open(bank) -> Bank:
+    """An open ``Bank`` of ``bank`` (a folder, or an open one)."""
+    return bank if isinstance(bank, Bank) else Bank.open(bank)
+
+
+#: The references :func:`measured_turns` knows.
+REFERENCES = ("causal", "day")
+
+
+def measured_turns(bank, reference: str = "causal") -> np.ndarray:
+    """(D, S, 3) the gyro's measured turn of every stretch of every day of ``bank``, rad, IMU frame: the stretch's
+    mean rate less the reference rate (the per-axis median of the stretches' mean rates up to this one, or of the
+    whole day), times the stretch's duration."""
+    if reference not in REFERENCES:
+        raise ValueError(f"reference {reference!r} is not one of {', '.join(REFERENCES)}")
+    b = _open(bank)
+    w = b.arrays["w_mean"]  # (D, S, 3) rad/s
+    if reference == "day":
+        ref = np.broadcast_to(np.median(w, axis=1, keepdims=True), w.shape)
+    else:
+        ref = np.stack([np.median(w[:, : i + 1], axis=1) for i in range(w.shape[1])], axis=1)
+    return (w - ref) * (b.samples_per_stretch * b.dt)
+
+
+def expected_z2(a: dict, rows: np.ndarray, turn_sum: np.ndarray, j: np.ndarray, t_col: np.ndarray) -> np.ndarray:
+    """``ScoringMixin._expected_z2`` with the turns summed in ``turn_sum`` (D, 3), rad, over ``j`` collected
+    stretches (``t_col[j]`` s): the bank's Jacobian, sigmas and reference sigma of days ``rows``."""
+    with np.errstate(divide="ignore", invalid="ignore"):
+        v = turn_sum / t_col[j][:, None]
+    motion = np.matmul(a["jacobian"][rows], v[:, :, None])[:, :, 0]
+    z2 = 0.5 * np.sum((motion**2 + a["sigma"][rows, j] ** 2) / a["sigma_ref"][rows] ** 2, axis=1)
+    return np.where(j < 1, a["z2_none"][rows], z2)
+
+
+def play_actions(bank, act, env_id: str = "InsTestbed/AlignTiming-v1", env_kwargs=None) -> dict:
+    """Every day of ``bank`` played once, side by side, by ``act(obs, info) -> actions`` (the vector env's arrays;
+    ``info`` holds the truth too, for the oracle's rule): ``{"seed", "return", "z2", "failed", "collected_s",
+    "expected_z2_true"}`` in the bank's day order (the figures of :func:`~ins_testbed.rl.bank_training.play_bank`;
+    ``expected_z2_true``: the expected ``z2`` of the true turns of the stretches collected at the end, the figure
+    the oracle acts on, so that ``failed & (expected_z2_true > 100)`` are the days failed by a collected turn).
+    ``env_kwargs``: the environment's arguments, as for ``play_bank``."""
+    b = _open(bank)
+    venv = bank_vector_env(env_id, b, len(b.seeds), env_kwargs)
+    obs, info = venv.reset(seed=[int(s) for s in b.seeds])
+    out = {k: np.full(len(b.seeds), np.nan) for k in ("return", "z2", "collected_s", "expected_z2_true")}
+    out["return"][:] = 0.0
+    alive = np.ones(len(b.seeds), dtype=bool)
+    while alive.any():
+        actions = np.where(alive, np.asarray(act(obs, info), dtype=np.int64), SKIP)
+        obs, reward, term, trunc, info = venv.step(actions)
+        out["return"] += np.where(alive, reward, 0.0)
+        ending = alive & (term | trunc)
+        if ending.any():
+            out["z2"][ending] = info["truth_z2"][ending]
+            out["collected_s"][ending] = info["collected_s"][ending]
+            out["expected_z2_true"][ending] = info["truth_expected_z2"][ending]  # the final collected set's
+        alive &= ~ending
+    venv.close()
+    out["seed"] = b.seeds.copy()
+    out["failed"] = (out["collected_s"] <= 0) | ~(out["z2"] <= FAILURE_Z2)
+    return out
+
+
+def play_greedy(
+    bank, turns: np.ndarray, target_s: float = 30.0, env_id: str = "InsTestbed/AlignTiming-v1", env_kwargs=None
+) -> dict:
+    """The oracle's rule on ``turns`` (D, S, 3) on every day of ``bank`` at once (:func:`play_actions`' figures):
+    collect a stretch where adding its turn lowers the expected ``z2``, finish once ``target_s`` s are collected."""
+    b = _open(bank)
+    a, k, dt = b.arrays, b.samples_per_stretch, b.dt
+    t_col = np.arange(b.stretches + 2) * k * dt  # collected time over j stretches, s
+    rows = np.arange(len(b.seeds))
+    turn_sum, j = np.zeros((len(rows), 3)), np.zeros(len(rows), dtype=np.int64)
+
+    def act(obs, info):
+        i = np.minimum(info["step"], b.stretches - 1)
+        cand = turn_sum + turns[rows, i]
+        better = expected_z2(a, rows, cand, j + 1, t_col) < expected_z2(a, rows, turn_sum, j, t_col)
+        out = np.where(info["collected_s"] >= target_s - 1e-9, FINISH, np.where(better, COLLECT, SKIP))
+        collect = out == COLLECT  # a finished day's lane plays on masked (play_actions): its sums no longer count
+        turn_sum[collect], j[collect] = cand[collect], j[collect] + 1
+        return out
+
+    return play_actions(b, act, env_id, env_kwargs)

@@ -1,0 +1,55 @@
+"""The oracle's rule on given turns (``ins_testbed.rl.turns``): with the bank's true turns it is the oracle, return
+for return, on the single bank env; the gyro's measured turns differ from the true ones by the gyro's noise on
+still stretches, the noise the IMU model gives a stretch's mean rate."""
+
+import math
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+from ins_testbed.envs.align_timing.bank import Bank
+from ins_testbed.envs.align_timing.baselines import make_policy
+from ins_testbed.rl.policies import run_episode
+from ins_testbed.rl.turns import measured_turns, play_greedy
+from tests.envs.align_timing.test_bank import build_bank
+
+ENV_ID = "InsTestbed/AlignTiming-v1"
+#: Short days (40 steps): long enough to collect, skip and finish on the target.
+DAYS = {"disturbances": "busy", "max_time_s": 20.0, "settle_s": 1.0}
+
+
+@pytest.fixture(scope="module")
+def bank(tmp_path_factory):
+    return Bank.open(build_bank(tmp_path_factory.mktemp("turns") / "b", range(4), DAYS, env_id=ENV_ID).folder)
+
+
+@pytest.mark.slow
+def test_the_rule_on_the_true_turns_is_the_oracle(bank):
+    played = play_greedy(bank, bank.arrays["rotation"], 8.0, ENV_ID, DAYS)
+    env = gym.make(ENV_ID, bank=bank, **DAYS)
+    oracle = make_policy("oracle", ENV_ID, target_s=8.0)
+    rows = [run_episode(env, oracle, int(s)) for s in bank.seeds]
+    np.testing.assert_array_equal(played["return"], [r["return"] for r in rows])
+    np.testing.assert_array_equal(played["z2"], [r["z2"] for r in rows])
+    np.testing.assert_array_equal(played["failed"], [r["failed"] for r in rows])
+    assert {r["ended"] for r in rows} == {"finish"}  # the target was reached: the finish rule was exercised too
+    skipped = [r["collected_s"] < r["time_s"] for r in rows]
+    assert any(skipped)  # and the skip rule: some stretch was left out
+
+
+@pytest.mark.slow
+def test_measured_turns_differ_from_the_truth_by_the_gyro_noise(bank):
+    a = bank.arrays
+    causal, day = measured_turns(bank, "causal"), measured_turns(bank, "day")
+    assert np.all(causal[:, 0] == 0.0)  # the first stretch is its own reference
+    still = a["still"] > 0.999
+    assert still.sum() >= 30
+    err = (day - a["rotation"])[still]  # (n, 3), rad
+    expected = a["scales"][0, 1] * bank.samples_per_stretch * bank.dt  # a stretch mean's rate sigma times T
+    n = err.size
+    # the sample standard deviation of n normal values is within 4 / sqrt(2 n) of sigma (relative) but for a
+    # chance under 1e-4; the day's median reference adds a common offset per day, far below the noise
+    assert abs(err.std() / expected - 1.0) < 4.0 / math.sqrt(2 * n) + 0.05
+    with pytest.raises(ValueError, match="reference 'x' is not one of causal, day"):
+        measured_turns(bank, "x")
