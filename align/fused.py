@@ -30,17 +30,25 @@ vector, so that the sway's own tilts, up to degrees, leave no second-order term)
 of the static method, made immune to the sway's tilts).  It is independent of the loci's latitude (other
 gyro axes, the accelerometers), and the two fused by inverse variance reach the bound at 45 deg.
 
-Where the vehicle yaws
-----------------------
-A yaw of the body relative to the ground (a vehicle that slides as its load shifts) is read as Earth
-rate: 1 arcsec of yaw over a 60 s window at 45 deg moves this latitude by 330 arcsec.  The window says how
-much it holds: the track ``z(t_k; lat)`` at every 1 s epoch, 0 at both ends by construction, wanders about
-its chord by the gyro's random walk (a Brownian bridge, mean square ``N_z^2 T / 6``) and by any yaw
-the body makes; the excess of its mean square over the bridge's is taken as the variance of the yaw the
-window's end may hold (:attr:`LatitudeFusion.yaw_wander`), added to this latitude's variance.  Likewise
-the loci's latitude carries, besides i0-nolat's own white-noise 1-sigma, the a-posteriori spread of its
-fit (the loci residuals' mean square times the least-squares covariance of the latitude): the sway's
-lever-arm velocity that the white-noise model leaves out.
+Where the body tilts and yaws
+-----------------------------
+A parked body tilts about axes fixed in it (its suspension's), and they need not be normal to the IMU's
+z axis (a mounting error, a roll axis that is not level): each tilt then turns the IMU about its z axis by a
+fixed share ``k`` of its turn about x and y.  On the testbed's ``settling`` preset (a passenger's slides
+tilt the body by 0.05-0.3 deg and the tilt stays) ``k`` is about 0.003, so the slides turn the IMU about z by
+1-4 arcsec over 60 s, and 1 arcsec of such a turn over a 60 s window at 45 deg moves this latitude by 330
+arcsec.  So the increments of the track over the 1 s epochs are fitted as ``d_z = k . d_xy + w`` for the
+latitude and ``k`` together (:func:`vertical_fit`; the gyros measure ``d_xy``, the tilts, to far better than
+``k`` needs), which costs the latitude only the variance of the few epochs that fix ``k``
+(:attr:`VerticalFit.inflation`).  A yaw of the body that no tilt explains (a vehicle that slides as its load
+shifts) is read as Earth rate; the epochs whose residual increment stands out are left out (yaw events),
+and the residual track ``sum (d_z - k . d_xy)`` at every epoch, 0 at both ends by construction, wanders
+about its chord by the gyro's random walk (a Brownian bridge, mean square ``N_z^2 T / 6``) and by any yaw
+left: the excess of its mean square over the bridge's is taken as the variance of the yaw the window's end
+may hold (:attr:`LatitudeFusion.yaw_wander`), added to this latitude's variance.  Likewise the loci's
+latitude carries, besides i0-nolat's own white-noise 1-sigma, the a-posteriori spread of its fit (the loci
+residuals' mean square times the least-squares covariance of the latitude): the sway's lever-arm velocity
+that the white-noise model leaves out.
 
 What it gives
 -------------
@@ -81,6 +89,8 @@ YAW_EVENT_SIGMAS = 5.0
 MAX_LAG = 120
 #: Latitude step of the numerical derivative of ``z(lat)``, rad.
 DLAT = 1e-6
+#: Prior 1-sigma of the turn about the IMU's z per turn about its x and y (:func:`vertical_fit`'s ``k``).
+COUPLING_SIGMA = 0.05
 
 
 @dataclass(frozen=True)
@@ -117,42 +127,101 @@ class LatitudeFusion:
     quiet: np.ndarray | None = None
 
 
-def yaw_track(x: np.ndarray, q: np.ndarray, t: np.ndarray, lat: float, omega: float = OMEGA_IE) -> np.ndarray:
-    """``z(t_k; lat)``: the z component (IMU frame at t = 0) of the body's rotation relative to the Earth from
-    the window's start to each epoch, rad, (K,).
+def turn_track(x: np.ndarray, q: np.ndarray, t: np.ndarray, lat: float, omega: float = OMEGA_IE) -> np.ndarray:
+    """The body's rotation relative to the Earth from the window's start to each epoch, as a rotation vector
+    in the IMU frame at t = 0, rad, (K, 3).
 
     ``x`` is ``C_b0^i0`` (3, 3), ``q`` the unit quaternions (K, 4) of ``C_b^b0`` at the epochs ``t`` (K,), s.
     """
     p = x.T @ np.array([0.0, math.cos(lat), math.sin(lat)])
     earth = quat_from_rotvec(-omega * np.asarray(t, dtype=float)[:, None] * p[None, :])
-    return quat_to_rotvec(quat_mul(earth, q))[:, 2]
+    return quat_to_rotvec(quat_mul(earth, q))
+
+
+def yaw_track(x: np.ndarray, q: np.ndarray, t: np.ndarray, lat: float, omega: float = OMEGA_IE) -> np.ndarray:
+    """``z(t_k; lat)``: the z component of :func:`turn_track`, rad, (K,)."""
+    return turn_track(x, q, t, lat, omega)[:, 2]
+
+
+@dataclass(frozen=True)
+class VerticalFit:
+    """What :func:`vertical_fit` found (rad, rad/rad).
+
+    Attributes
+    ----------
+    latitude, slope : float, float
+        The latitude at which the turn about z that the tilts do not explain is nil, and the derivative of
+        the kept increments' sum with respect to the latitude.
+    kept : ndarray of bool (K,)
+        The epochs used (no yaw event).
+    coupling : ndarray (2,)
+        ``k``: the turn about z per turn about the IMU's x and y axes (the tilt axes' z component).
+    inflation : float
+        The latitude's variance over what it would be with ``k`` known (>= 1).
+    residual : ndarray (K,)
+        The kept epochs' increments of the turn about z less ``k`` times those about x and y, at the
+        latitude (0 at the epochs left out).
+    """
+
+    latitude: float
+    slope: float
+    kept: np.ndarray
+    coupling: np.ndarray
+    inflation: float
+    residual: np.ndarray
+
+
+def _events(r: np.ndarray, noise: float) -> np.ndarray:
+    """The epochs (K,) to keep: those whose increment ``r`` departs from the median by at most
+    :data:`YAW_EVENT_SIGMAS` times the larger of ``noise`` and the robust spread, and not next to one that does."""
+    dev = np.abs(r - np.median(r))
+    event = dev > YAW_EVENT_SIGMAS * max(noise, 1.4826 * float(np.median(dev)))
+    near = event.copy()  # an event's neighbouring epochs hold its edges
+    near[1:] |= event[:-1]
+    near[:-1] |= event[1:]
+    return ~near
+
+
+def vertical_fit(x, q, t, lat0: float, noise: float, omega: float = OMEGA_IE) -> VerticalFit:
+    """The latitude at which the body's turn about its z axis over the window, less what its tilts explain,
+    is nil.
+
+    A parked body tilts about axes fixed in it (its suspension's) that need not be normal to the IMU's z:
+    each tilt then turns the IMU about z by ``k`` times its turn about x and y (``k`` (2,) the axes' z
+    component; the testbed's ``settling`` preset: about 0.003, so a slide of 0.3 deg turns it by 3 arcsec,
+    which is 1000 arcsec of latitude).  The increments ``d`` (K, 3) of :func:`turn_track` over the epochs
+    are fitted by Gauss-Newton as ``d_z = k . d_xy + w`` (``w`` the gyro's random walk, independent from epoch
+    to epoch) for the latitude and ``k`` together (``k`` with a prior of :data:`COUPLING_SIGMA`, so that a
+    still base, whose ``d_xy`` is noise, leaves it near 0).  Epochs whose residual increment departs from the
+    median by more than :data:`YAW_EVENT_SIGMAS` times the larger of ``noise`` (the gyro's random walk over
+    one epoch, rad) and the residuals' robust spread (a yaw of the body: a slide), and their neighbours, are
+    left out.  ``x``, ``q``, ``t`` as in :func:`turn_track`; ``lat0`` the start, rad.
+    """
+    lat, k = float(lat0), np.zeros(2)
+    kept = np.ones(len(t), dtype=bool)
+    slope, inflation = 0.0, 1.0
+    prior = np.diag([0.0, 1.0, 1.0]) * (max(noise, 1e-30) / COUPLING_SIGMA)
+    for step in range(NEWTON_STEPS):
+        d, d_up, d_down = (np.diff(turn_track(x, q, t, lat + s, omega), axis=0, prepend=0.0) for s in (0, DLAT, -DLAT))
+        jac = (d_up - d_down) @ np.array([-k[0], -k[1], 1.0]) / (2.0 * DLAT)  # of d_z - k . d_xy
+        if step > 0:
+            kept = _events(d[:, 2] - d[:, :2] @ k, noise)
+        a = np.column_stack([jac, d[:, :2]])[kept]
+        if not np.any(a[:, 0]):
+            break
+        sol = np.linalg.lstsq(np.vstack([a, prior]), np.concatenate([d[kept, 2], np.zeros(3)]), rcond=None)[0]
+        k, slope = sol[1:], float(np.sum(jac[kept]))
+        inflation = float(np.linalg.inv(a.T @ a + prior.T @ prior)[0, 0] * np.sum(a[:, 0] ** 2))
+        lat = float(np.clip(lat - sol[0], -0.5 * math.pi, 0.5 * math.pi))
+    d = np.diff(turn_track(x, q, t, lat, omega), axis=0, prepend=0.0)
+    r = np.where(kept, d[:, 2] - d[:, :2] @ k, 0.0)
+    return VerticalFit(lat, slope, kept, k, max(inflation, 1.0), r)
 
 
 def vertical_latitude(x, q, t, lat0: float, noise: float, omega: float = OMEGA_IE):
-    """The latitude at which the body's turn about its z axis over the window's quiet epochs is nil.
-
-    ``x``, ``q``, ``t`` as in :func:`yaw_track`; ``lat0`` the start of the Newton steps, rad; ``noise`` the
-    gyro's random walk over one epoch, rad.  Epochs whose increment of the track departs from the median
-    increment by more than :data:`YAW_EVENT_SIGMAS` times the larger of ``noise`` and the increments' robust
-    spread (a yaw of the body: a slide), and their neighbours, are left out, each with its share of the Earth
-    rate.  Returns ``(lat, slope, kept)``: ``slope`` the derivative of the kept increments' sum with respect
-    to the latitude (rad/rad), ``kept`` the mask of the epochs used (K,).
-    """
-    lat, slope, kept = float(lat0), 0.0, np.ones(len(t), dtype=bool)
-    for _ in range(NEWTON_STEPS):
-        d, d_up, d_down = (np.diff(yaw_track(x, q, t, lat + s, omega), prepend=0.0) for s in (0.0, DLAT, -DLAT))
-        dev = np.abs(d - np.median(d))
-        scale = max(noise, 1.4826 * float(np.median(dev)))
-        event = dev > YAW_EVENT_SIGMAS * scale
-        near = event.copy()  # an event's neighbouring epochs hold its edges
-        near[1:] |= event[:-1]
-        near[:-1] |= event[1:]
-        kept = ~near
-        slope = float(np.sum((d_up - d_down)[kept])) / (2.0 * DLAT)
-        if slope == 0.0:
-            break
-        lat = float(np.clip(lat - float(np.sum(d[kept])) / slope, -0.5 * math.pi, 0.5 * math.pi))
-    return lat, slope, kept
+    """:func:`vertical_fit`'s ``(latitude, slope, kept)``."""
+    fit = vertical_fit(x, q, t, lat0, noise, omega)
+    return fit.latitude, fit.slope, fit.kept
 
 
 def loci_spread(x, gravity: float, lat: float, t, v, omega: float = OMEGA_IE) -> float:
@@ -167,11 +236,11 @@ def loci_spread(x, gravity: float, lat: float, t, v, omega: float = OMEGA_IE) ->
     cols = [-skew(z), -gravity * loci_i0_dlat(basis, lat)[..., None], -loci_i0(basis, lat)[..., None]]
     jac = np.concatenate(cols, axis=-1).reshape(-1, 5)
     dof = max(res.size - 8, 1)
-    cov = np.linalg.pinv(jac.T @ jac) * float(np.sum(res * res)) / dof * _correlation_factor(res)
+    cov = np.linalg.pinv(jac.T @ jac) * float(np.sum(res * res)) / dof * correlation_factor(res)
     return math.sqrt(max(float(cov[3, 3]), 0.0))
 
 
-def _correlation_factor(res: np.ndarray) -> float:
+def correlation_factor(res: np.ndarray) -> float:
     """Variance inflation of a mean over residuals (K, 3) correlated from epoch to epoch: ``1 + 2 sum rho_j``
     over the lags j whose autocorrelation rho_j (pooled over the axes) is positive up to the first that is
     not (the effective number of independent epochs is K over it); at least 1."""
@@ -188,12 +257,12 @@ def _correlation_factor(res: np.ndarray) -> float:
     return total
 
 
-def _vertical_sigma(errors: ImuErrors, duration: float, slope: float, wander: float) -> float:
-    """1-sigma (rad) of the vertical latitude: the z gyro's white noise and constant (and drifting) bias over
-    the window, and the yaw wander."""
+def _vertical_sigma(errors: ImuErrors, duration: float, slope: float, wander: float, inflation: float = 1.0) -> float:
+    """1-sigma (rad) of the vertical latitude: the z gyro's white noise (its variance times ``inflation``, the
+    share the tilt coupling's fit takes) and constant (and drifting) bias over the window, and the yaw wander."""
     var_markov, _ = errors.markov_var()
     bias_var = float(np.square(errors.gyro_bias_sigma)[2]) + var_markov
-    var = float(np.square(errors.arw)[2]) * duration + bias_var * duration**2 + wander**2
+    var = float(np.square(errors.arw)[2]) * duration * inflation + bias_var * duration**2 + wander**2
     return math.sqrt(var) / abs(slope)
 
 
@@ -211,18 +280,19 @@ def fuse_latitude(nl, blocks: Blocks, dt: float, errors: ImuErrors | None, weigh
     v = np.cumsum(blocks.mom[:, 0], axis=0)  # v^b0 at each block's end, m/s
     x = nl.dcm_b0_i0
     tau = float(np.median(np.diff(t, prepend=0.0)))
-    lat_v, slope, kept = vertical_latitude(x, blocks.q, t, nl.latitude, float(weights.arw[2]) * math.sqrt(tau))
+    fit = vertical_fit(x, blocks.q, t, nl.latitude, float(weights.arw[2]) * math.sqrt(tau))
+    lat_v, slope, kept = fit.latitude, fit.slope, fit.kept
     quiet = tau * float(np.count_nonzero(kept))  # s of window that the vertical latitude uses
-    track = np.cumsum(np.where(kept, np.diff(yaw_track(x, blocks.q, t, lat_v), prepend=0.0), 0.0))
+    track = np.cumsum(fit.residual)
     bridge = float(np.square(weights.arw)[2]) * quiet / 6.0
     wander = math.sqrt(BRIDGE_FACTOR * max(float(np.mean(track[kept] ** 2)) - bridge, 0.0))
     lat_l = math.copysign(abs(nl.latitude), lat_v)
     spread = loci_spread(x, nl.gravity, nl.latitude, t, v)
     own = 0.0 if nl.sigma is None else nl.sigma["latitude"]
-    w_l, w_v = math.hypot(own, spread), _vertical_sigma(weights, quiet, slope, wander)
+    w_l, w_v = math.hypot(own, spread), _vertical_sigma(weights, quiet, slope, wander, fit.inflation)
     lat = lat_v if w_v == 0.0 else (lat_l if w_l == 0.0 else (lat_l / w_l**2 + lat_v / w_v**2) / (w_l**-2 + w_v**-2))
     s_l = s_v = sigma = None
     if errors is not None and nl.sigma is not None:
-        s_l, s_v = w_l, _vertical_sigma(errors, quiet, slope, wander)
+        s_l, s_v = w_l, _vertical_sigma(errors, quiet, slope, wander, fit.inflation)
         sigma = min(s_l, s_v) if 0.0 in (s_l, s_v) else s_l * s_v / math.hypot(s_l, s_v)
     return LatitudeFusion(float(lat), sigma, lat_l, s_l, lat_v, s_v, wander, w_l, w_v, kept)

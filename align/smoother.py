@@ -12,21 +12,32 @@ an azimuth error ``psi`` turns the Earth rate into a tilt rate ``Omega cos(lat) 
 measurement too, with a noise wide enough for the sway, which throws the signal away.  The displacement
 grows as ``t^3`` (26 mm at 60 s for the same 300 arcsec) while the sway's stays at millimetres.
 
-The estimator ------------- The linear error model of :mod:`align.fine` with the position error and the
-latitude added, 16 states ``a = (phi, dv, dp, eps, nabla, d_lat)`` (ENU misalignment, velocity and position
-errors, the IMU-frame biases, the latitude's error), about a reference solution: the strapdown solution of a
-parked IMU ``C_b^n(t) = C_i0^n(t; lat_r) X C_b^b0(t)`` (``X``, ``lat_r`` from :mod:`align.fused`), whose ENU
-position ``p_c(t)`` is integrated from the window's 1 s blocks (:mod:`align.fine_blocks`).  A wrong latitude
-is a wrong Earth rate: ``phi' = -w_ie x phi - C eps + Omega (0, -sin lat, cos lat) d_lat``, so the latitude is
-a state like a bias.  The true IMU moves only as the sway swings it about its pivot: by ``(C_b^n(t) -
+The estimator
+-------------
+The linear error model of :mod:`align.fine` with the position error and the latitude added, 16 states
+``a = (phi, dv, dp, eps, nabla, d_lat)`` (ENU misalignment, velocity and position errors, the IMU-frame
+biases, the latitude's error; and the drifting accelerometer bias's, below), about a reference solution: the
+strapdown solution of a parked IMU ``C_b^n(t) = C_i0^n(t; lat_r) X C_b^b0(t)`` (``X``, ``lat_r`` from
+:mod:`align.fused`), whose ENU position ``p_c(t)`` is integrated from the window's 1 s blocks
+(:mod:`align.fine_blocks`).  A wrong latitude is a wrong Earth rate:
+``phi' = -w_ie x phi - C eps + Omega (0, -sin lat, cos lat) d_lat``, so the latitude is a state like a bias.
+The true IMU moves only as the sway swings it about its pivot: by ``(C_b^n(t) -
 C_b^n(0)) l`` for a lever arm ``l`` (IMU frame, 3 more unknowns, prior 3 m each), whose attitude history the
 gyros give in full (the testbed's ``rocking`` preset moves its IMU by 0.3 mm RMS from one epoch to the next;
 with the lever arm fitted, 0.03 mm remain).  So the horizontal computed position at every epoch is a
 measurement of ``dp + (C_b^n(t) - C_b^n(0)) l``, its noise the displacement the lever arm leaves unexplained,
 taken white with the spread the data show (the second differences of ``p_c`` after the lever arm's, in which
 the slow error terms vanish; at least :data:`MIN_SWAY_M`).  The latitude of the body's vertical turn
-(:func:`align.fused.vertical_latitude`, the z gyro: information the positions barely hold) is one more
-measurement, of ``d_lat``.
+(:func:`align.fused.vertical_fit`, the z gyro less the share of the tilts' turn that their axes give it:
+information the positions barely hold) is one more measurement, of ``d_lat``.
+
+The accelerometer's drifting bias (the spec's flicker terms, :attr:`align.ImuErrors.accel_markov`) is no
+constant over a short window: the navigation preset's terms of 3 micro-g each with correlation times of 3.6 s
+to 10 h move the velocity more over 60 s than its white noise does, and the tilt they leave is read as
+azimuth.  Each term whose correlation time is within :data:`MARKOV_SPLIT` times of the window's length is
+three more states (first-order Markov, IMU frame, :func:`_accel_terms`); faster ones add their low-frequency
+density ``2 sigma^2 tau`` to the white noise, slower ones their variance to the constant bias.  Without them
+smooth's 1-sigma fell short of its Monte Carlo RMS by 1.4-1.8 times at 60-120 s on the testbed's presets.
 
 The whole window is solved at once, as the Bayesian least squares of the start state ``a(0)`` (prior: the
 broad start of :mod:`align.fine`, the spec's biases, a 1 deg latitude) and of the gyro and accelerometer noise
@@ -37,9 +48,12 @@ hundredths of a millimetre in one covariance would lose every digit).  That is w
 and the Rauch-Tung-Striebel backward pass give together (the smoothed state at every epoch; here the end), in
 one linear solve of ``2 K + 1`` measurements for ``K`` epochs.  The solve is repeated once about the corrected
 reference (the backtracking scheme: the second pass starts from the first pass's start attitude and latitude),
-which removes the first pass's linearisation error.  At most :data:`MAX_EPOCHS` epochs are used (a longer
-window's epochs are spaced wider: each is an exact cumulative position).  The model is a parked vehicle's: one
-driven during the window breaks it.  Without an error spec (a log) the model's noise is the white noise
+which removes the first pass's linearisation error; the second pass takes the sway's variance times what the
+first pass's whitened position residuals say of it (their mean square per degree of freedom times their
+correlation factor from epoch to epoch, :func:`_residual_factor`, at least 1): the displacement the lever
+arm leaves is not white.  At most :data:`MAX_EPOCHS` epochs are used (a longer window's epochs are spaced
+wider: each is an exact cumulative position).  The model is a parked vehicle's: one driven during the window
+breaks it.  Without an error spec (a log) the model's noise is the white noise
 measured on the window (:meth:`align.WindowAligner.measured_errors`), which the sway inflates: the estimate is
 then sound but weighs the data less than it could, and reports no 1-sigma.
 
@@ -57,7 +71,7 @@ import numpy as np
 from ins_testbed.align.errors import ImuErrors, misalignment_to_euler_error
 from ins_testbed.align.fine import DEFAULT_PHI_SIGMA
 from ins_testbed.align.fine_blocks import Blocks
-from ins_testbed.align.fused import fuse_latitude
+from ins_testbed.align.fused import correlation_factor, fuse_latitude
 from ins_testbed.align.linalg import expm, rodrigues, skew
 from ins_testbed.align.loci import dcm_n_i0, polar_axis_n
 from ins_testbed.align.method_result import MethodResult, arcsec, sway_method_result
@@ -76,6 +90,9 @@ MIN_SWAY_M = 1e-5
 MIN_VERTICAL_SIGMA = 1e-9
 #: Prior 1-sigma of each component of the IMU's lever arm from the pivot of the sway, m.
 LEVER_SIGMA_M = 3.0
+#: A drifting accelerometer bias term whose correlation time is under the window over this is taken as white
+#: noise, one whose correlation time is over the window times this as a constant bias; those between are states.
+MARKOV_SPLIT = 20.0
 #: Passes of the solve (the second about the first's corrected reference).
 PASSES = 2
 _PHI, _VEL, _POS, _EPS, _NAB, _LAT = slice(0, 3), slice(3, 6), slice(6, 8), slice(9, 12), slice(12, 15), 15
@@ -102,10 +119,29 @@ def positions(x, lat: float, blocks: Blocks, dt: float, omega: float) -> np.ndar
     return np.cumsum(dp, axis=0)
 
 
-def _model(c_nb, lat: float, g: float, errors: ImuErrors, step: float, omega: float):
-    """``Phi`` (16, 16) and ``Q_d`` (16, 16) of one epoch step (s) of the 16-state model (module docstring),
-    by Van Loan's integrals."""
-    f = np.zeros((16, 16))
+def _accel_terms(errors: ImuErrors, duration: float):
+    """The drifting accelerometer bias terms (:attr:`align.ImuErrors.accel_markov`) as the model takes them over a
+    window of ``duration`` s: ``(states, white, constant)``, the ``(sigma, tau)`` terms that are states, the PSD
+    ((m/s^2)^2/Hz, ``2 sigma^2 tau`` each) of those far faster than the window, taken as white noise, and the
+    variance of those far slower, taken as a constant bias (:data:`MARKOV_SPLIT`)."""
+    states, white, constant = [], 0.0, 0.0
+    for sigma, tau in errors.accel_markov:
+        if tau * MARKOV_SPLIT < duration:
+            white += 2.0 * sigma * sigma * tau
+        elif tau > MARKOV_SPLIT * duration:
+            constant += sigma * sigma
+        else:
+            states.append((sigma, tau))
+    return states, white, constant
+
+
+def _model(c_nb, lat: float, g: float, errors: ImuErrors, step: float, omega: float, accel=((), 0.0, 0.0)):
+    """``Phi`` and ``Q_d`` (ns, ns) of one epoch step (s) of the model (module docstring): the 16 states and,
+    for each drifting accelerometer bias term of ``accel`` (:func:`_accel_terms`), three first-order Markov
+    states (IMU frame) added to the accelerometers; by Van Loan's integrals."""
+    terms, white = accel[0], accel[1]
+    ns = 16 + 3 * len(terms)
+    f = np.zeros((ns, ns))
     w_ie = omega * polar_axis_n(lat)
     f[_PHI, _PHI] = -skew(w_ie)
     f[_PHI, _EPS] = -c_nb
@@ -113,36 +149,44 @@ def _model(c_nb, lat: float, g: float, errors: ImuErrors, step: float, omega: fl
     f[_VEL, _PHI] = skew(np.array([0.0, 0.0, g]))
     f[_VEL, _NAB] = c_nb
     f[6:9, _VEL] = np.eye(3)
-    gd = np.zeros((16, 6))
-    gd[_PHI, :3], gd[_VEL, 3:] = -c_nb, c_nb
-    qc = gd @ np.diag(np.concatenate([np.square(errors.arw), np.square(errors.vrw)])) @ gd.T
-    m = np.zeros((32, 32))
-    m[:16, :16], m[:16, 16:], m[16:, 16:] = -f * step, qc * step, f.T * step
+    gd = np.zeros((ns, ns - 10))
+    gd[_PHI, :3], gd[_VEL, 3:6] = -c_nb, c_nb
+    psd = [np.square(errors.arw), np.square(errors.vrw) + white]
+    for j, (sigma, tau) in enumerate(terms):
+        k = slice(16 + 3 * j, 19 + 3 * j)
+        f[k, k], f[_VEL, k], gd[k, 6 + 3 * j : 9 + 3 * j] = -np.eye(3) / tau, c_nb, np.eye(3)
+        psd.append(np.full(3, 2.0 * sigma * sigma / tau))
+    qc = gd @ np.diag(np.concatenate(psd)) @ gd.T
+    m = np.zeros((2 * ns, 2 * ns))
+    m[:ns, :ns], m[:ns, ns:], m[ns:, ns:] = -f * step, qc * step, f.T * step
     e = expm(m)
-    phi = e[16:, 16:].T
-    return phi, phi @ e[:16, 16:]
+    phi = e[ns:, ns:].T
+    return phi, phi @ e[:ns, ns:]
 
 
-def _prior(errors: ImuErrors) -> np.ndarray:
-    """Prior covariance (16, 16) of the start state: broad attitude and velocity, the spec's biases, 1 deg of
-    latitude, a start position of 0."""
+def _prior(errors: ImuErrors, accel=None) -> np.ndarray:
+    """Prior covariance (ns, ns) of the start state: broad attitude and velocity, the spec's biases (the drifting
+    accelerometer terms of ``accel`` that are states apart, :func:`_accel_terms`; None: every term a constant),
+    1 deg of latitude, a start position of 0."""
     var_g, var_a = errors.markov_var()
+    accel = ((), 0.0, var_a) if accel is None else accel
     d = np.concatenate(
         [
             np.square(DEFAULT_PHI_SIGMA),
             np.full(3, V0_SIGMA**2),
             np.zeros(3),
             np.square(errors.gyro_bias_sigma) + var_g,
-            np.square(errors.accel_bias_sigma) + var_a,
+            np.square(errors.accel_bias_sigma) + accel[2],
             [LAT_SIGMA**2],
+            *(np.full(3, sigma * sigma) for sigma, _ in accel[0]),
         ]
     )
     return np.diag(d)
 
 
 def _covariances(phi: np.ndarray, qd: np.ndarray, n: int):
-    """``Phi^k`` (n + 1, 16, 16) and the noise's covariance ``Q_k`` at epochs 0..n (n + 1, 16, 16)."""
-    powers, q = [np.eye(16)], [np.zeros((16, 16))]
+    """``Phi^k`` (n + 1, ns, ns) and the noise's covariance ``Q_k`` at epochs 0..n (n + 1, ns, ns)."""
+    powers, q = [np.eye(phi.shape[0])], [np.zeros_like(phi)]
     for _ in range(n):
         powers.append(phi @ powers[-1])
         q.append(phi @ q[-1] @ phi.T + qd)
@@ -193,10 +237,12 @@ def _lever_fit(z: np.ndarray, lever: np.ndarray) -> np.ndarray:
     return np.linalg.lstsq(d2l, d2z, rcond=None)[0]
 
 
-def smooth_pass(x, lat: float, blocks: Blocks, dt: float, errors: ImuErrors, vertical, quiet, omega: float):
+def smooth_pass(x, lat: float, blocks: Blocks, dt: float, errors: ImuErrors, vertical, quiet, omega: float, scale=1.0):
     """One solve about the reference ``(X, lat)``: ``(phi_start, phi_end, cov_end (3, 3), d_lat, var_lat,
-    sway_m)``; ``vertical`` is ``(latitude, 1-sigma)`` of the vertical turn (rad) or None, ``quiet`` (nb,) the
-    blocks without a yaw event (:attr:`align.fused.LatitudeFusion.quiet`)."""
+    sway_m, factor)``; ``vertical`` is ``(latitude, 1-sigma)`` of the vertical turn (rad) or None, ``quiet``
+    (nb,) the blocks without a yaw event (:attr:`align.fused.LatitudeFusion.quiet`), ``scale`` the factor on the
+    sway's variance (a previous pass's ``factor``: the whitened position residuals' variance factor times their
+    correlation factor, :func:`_residual_factor`)."""
     nb = len(blocks)
     m = max(1, math.ceil(nb / MAX_EPOCHS))  # blocks per epoch
     sel = np.arange(m - 1, nb, m)
@@ -204,26 +250,37 @@ def smooth_pass(x, lat: float, blocks: Blocks, dt: float, errors: ImuErrors, ver
     step = float(blocks.ends[0]) * dt * m
     z = positions(x, lat, blocks, dt, omega)[sel, :2]
     c_nb = x  # the start attitude: the model's C_b^n is held at it (the sway's tilts are tenths of a degree)
-    phi, qd = _model(c_nb, lat, float(normal_gravity(lat)), errors, step, omega)
+    accel = _accel_terms(errors, step * n)
+    phi, qd = _model(c_nb, lat, float(normal_gravity(lat)), errors, step, omega, accel)
     powers, q = _covariances(phi, qd, n)
+    ns = phi.shape[0]
     quiet_sel = np.array([bool(np.all(quiet[max(0, b - m + 1) : b + 1])) for b in sel])
     lever = _lever_columns(x, lat, blocks, dt, sel, omega)
     sway = _sway_sigma(z - (lever @ _lever_fit(z, lever)).reshape(n, 2), quiet_sel)
     # the start state's free parts (a start position of 0, a bias the spec holds exactly: left out) and the
     # lever arm, against the horizontal positions and the vertical turn's latitude
-    p0 = np.diag(np.concatenate([np.diagonal(_prior(errors)), np.full(3, LEVER_SIGMA_M**2)]))
-    h = np.concatenate([powers[1:, _POS].reshape(2 * n, 16), lever], axis=1)
-    c = _noise_cov(powers, q, n) + np.eye(2 * n) * sway**2
+    p0 = np.diag(np.concatenate([np.diagonal(_prior(errors, accel)), np.full(3, LEVER_SIGMA_M**2)]))
+    h = np.concatenate([powers[1:, _POS].reshape(2 * n, ns), lever], axis=1)
+    c = _noise_cov(powers, q, n) + np.eye(2 * n) * (sway**2 * scale)
     c_ne = np.einsum("kab,kbc->akc", powers[n - np.arange(1, n + 1)][:, _PHI], q[1:, :, _POS]).reshape(3, 2 * n)
     zz = z.reshape(-1)
     if vertical is not None:
-        h = np.vstack([h, np.eye(19)[_LAT]])
+        h = np.vstack([h, np.eye(ns + 3)[_LAT]])
         c = np.block([[c, np.zeros((2 * n, 1))], [np.zeros((1, 2 * n)), np.array([[vertical[1] ** 2]])]])
         c_ne = np.hstack([c_ne, np.zeros((3, 1))])
         zz = np.append(zz, lat - vertical[0])
     a_end = np.concatenate([powers[n][_PHI], np.zeros((3, 3))], axis=1)
-    x_hat, post, phi_end, cov_end = _solve(h, c, np.diagonal(p0), a_end, c_ne, q[n][_PHI, _PHI], zz)
-    return x_hat[_PHI], phi_end, cov_end, float(x_hat[_LAT]), float(post[_LAT, _LAT]), sway
+    x_hat, post, phi_end, cov_end, res = _solve(h, c, np.diagonal(p0), a_end, c_ne, q[n][_PHI, _PHI], zz)
+    factor = _residual_factor(res[: 2 * n].reshape(n, 2), 2 * n - int(np.count_nonzero(np.diagonal(p0))))
+    return x_hat[_PHI], phi_end, cov_end, float(x_hat[_LAT]), float(post[_LAT, _LAT]), sway, factor * scale
+
+
+def _residual_factor(res: np.ndarray, dof: int) -> float:
+    """How much more the whitened position residuals (n, 2) vary than the model says: their mean square per
+    degree of freedom times their correlation factor (:func:`align.fused.correlation_factor`), at least 1."""
+    if dof <= 0:
+        return 1.0
+    return max(float(np.sum(res * res)) / dof * correlation_factor(res), 1.0)
 
 
 def _solve(h, c, p0_diag, a_end, c_ne, q_end, z):
@@ -232,7 +289,7 @@ def _solve(h, c, p0_diag, a_end, c_ne, q_end, z):
     in information form (the prior's huge and the sway's tiny variances kept apart, Cholesky-whitened):
     ``x_hat = (P0^-1 + H^T C^-1 H)^-1 H^T C^-1 z``, ``E[phi_T | z] = (A - G H) x_hat + G z`` with
     ``G = C_ne C^-1``, and its covariance ``(A - G H) P (A - G H)^T + Q - G C_ne^T``.
-    Returns ``(x_hat, P, phi_end, cov_end)``; the states of zero prior variance stay 0."""
+    Returns ``(x_hat, P, phi_end, cov_end, whitened residuals)``; the states of zero prior variance stay 0."""
     free = p0_diag > 0.0
     chol = np.linalg.cholesky(c)
     hw = np.linalg.solve(chol, h[:, free])
@@ -248,7 +305,7 @@ def _solve(h, c, p0_diag, a_end, c_ne, q_end, z):
     a_g = a_end[:, free] - gw @ hw
     phi_end = a_g @ x_free + gw @ zw
     cov_end = a_g @ post_free @ a_g.T + q_end - gw @ gw.T
-    return x_hat, post, phi_end, 0.5 * (cov_end + cov_end.T)
+    return x_hat, post, phi_end, 0.5 * (cov_end + cov_end.T), zw - hw @ x_free
 
 
 def _euler_sigma(dcm, cov) -> np.ndarray:
@@ -268,9 +325,10 @@ def smooth_estimate(nolat_aligner, nl, blocks: Blocks, errors: ImuErrors | None,
     lat = fusion.latitude
     ref = nolat_aligner.with_latitude(lat).estimate()
     x = ref.dcm_b0_i0
+    scale = 1.0
     for _ in range(PASSES):
-        out = smooth_pass(x, lat, blocks, dt, weights, vertical, fusion.quiet, omega)
-        phi0, phi_end, cov, d_lat, var_lat, sway = out
+        out = smooth_pass(x, lat, blocks, dt, weights, vertical, fusion.quiet, omega, scale)
+        phi0, phi_end, cov, d_lat, var_lat, sway, scale = out
         x, lat = rodrigues(phi0) @ x, float(np.clip(lat - d_lat, -0.5 * math.pi, 0.5 * math.pi))
     t_end = float(blocks.ends[-1]) * dt
     c_comp = dcm_n_i0(t_end, lat, omega).T @ x @ quat_to_dcm(blocks.q[-1])

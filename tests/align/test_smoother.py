@@ -11,14 +11,14 @@ import pytest
 from ins_testbed import align
 from ins_testbed.align.bound import alignment_bound
 from ins_testbed.align.fine_blocks import KfBlocks
-from ins_testbed.align.fused import vertical_latitude, yaw_track
+from ins_testbed.align.fused import vertical_fit, vertical_latitude, yaw_track
 from ins_testbed.align.methods import METHODS
 from ins_testbed.models.earth import OMEGA_IE
 from ins_testbed.models.frames import dcm_from_euler
 from ins_testbed.models.units import MICRO_G, wrap_pi
 
 from .static_support import static_stream
-from .sway_support import D, Sway, misalignment, sway_record
+from .sway_support import D, Sway, add_errors, misalignment, sway_record
 
 AS = 180.0 / math.pi * 3600.0
 NAV = align.ImuErrors(arw=np.deg2rad(0.002) / 60.0, vrw=5.0 * MICRO_G)
@@ -122,3 +122,58 @@ def test_agrees_with_kf_on_long_windows():
         assert kf.method == "kf"
         assert abs(wrap_pi(r.estimate.azimuth - kf.estimate.azimuth)) < 0.5 * kf.sigma["azimuth"]
         assert r.sigma["azimuth"] == pytest.approx(kf.sigma["azimuth"], rel=0.15)
+
+
+#: Two slow tilts of 0.2 deg about the body's x axis (8 s each, a suspension settling), each turning the body
+#: about z by COUPLING times as much: tilt axes that are not normal to the IMU's z axis.
+COUPLING = 0.003
+CREEP = Sway(
+    steps=tuple((axis, t0, 8.0, size) for t0 in (14.0, 38.0) for axis, size in ((0, D(0.2)), (2, COUPLING * D(0.2))))
+)
+
+
+def _creep_fit(rec, dth, dvl):
+    aligner = align.I0Aligner(rec.dt, None)
+    aligner.update(dth, dvl)
+    nl = aligner.estimate()
+    blocks = KfBlocks(rec.dt, round(1.0 / rec.dt)).update(dth, dvl)
+    t = blocks.ends * rec.dt
+    return nl, blocks, t
+
+
+def test_tilt_coupling_fitted_on_an_ideal_stream():
+    """Closed form: the tilts turn the IMU about z by ``COUPLING * 0.4 deg`` (4.3 arcsec), which the plain root
+    of the turn about z reads as ``4.3 / (Omega T cos lat)`` arcsec of latitude (1400 arcsec at 60 s, 45 deg);
+    the fit of the coupling finds it (``k`` about x to 1e-4; about y the tilts hold nothing to fix it) and leaves
+    the latitude exact."""
+    rec = sway_record(D(45.0), 60.0, dt=0.01, sway=CREEP)
+    nl, blocks, t = _creep_fit(rec, rec.dtheta_b, rec.dvel_b)
+    fit = vertical_fit(nl.dcm_b0_i0, blocks.q, t, nl.latitude, 1e-12)
+    assert abs(fit.latitude - rec.lat) * AS < 0.5
+    assert fit.coupling[0] == pytest.approx(COUPLING, abs=1e-4)
+    assert 1.0 <= fit.inflation < 1.5  # the epochs that fix k are lost to the latitude: a few of the 60
+    # the plain root, the tilts' turn read as Earth rate
+    x = nl.dcm_b0_i0
+    z_end = yaw_track(x, blocks.q[-1:], t[-1:], rec.lat)[0]
+    assert z_end * AS == pytest.approx(COUPLING * D(0.4) * AS, rel=0.02)
+    assert abs(z_end / (OMEGA_IE * 60.0 * math.cos(rec.lat))) * AS > 1300.0
+
+
+@pytest.mark.slow
+def test_smooth_latitude_on_a_creeping_noisy_stream():
+    """Navigation-grade white noise on the creeping stream: the tilts' turn (0.27 arcsec an epoch, 2 sigmas of
+    the gyro's random walk, no yaw event) would move the vertical latitude by 1400 arcsec; fitted, 24 seeded
+    runs of smooth's latitude have an RMS within 1.5 times the white-noise bound and within 0.7-1.4 of its own
+    1-sigma, as on a still base (standard error of an RMS over 24 runs: 15 %).  Without the fit: 2.3 times the
+    bound and 1.7 times its 1-sigma (12 runs)."""
+    rec = sway_record(D(45.0), 60.0, dt=0.01, sway=CREEP)
+    bound = alignment_bound(D(45.0), NAV, 60.0, rec.dcm(60.0)).white_noise["latitude"]
+    err, sig = [], []
+    for seed in range(24):
+        dth, dvl = add_errors(rec, np.random.default_rng(seed), arw=NAV.arw[0], vrw=NAV.vrw[0])
+        r = _smooth(dth, dvl, rec.dt, NAV)
+        err.append(r.estimate.latitude - rec.lat)
+        sig.append(r.sigma["latitude"])
+    rms, s = float(np.sqrt(np.mean(np.square(err)))), float(np.sqrt(np.mean(np.square(sig))))
+    assert rms < 1.5 * bound
+    assert 0.7 < rms / s < 1.4
