@@ -7,14 +7,15 @@ the record); with ``--rrd``, of the default ``auto`` with ``--rrd`` (the Rerun r
 the file as they are simulated, the estimates are formed on the stream, and the file is compacted in
 bounded groups); then of one ``montecarlo`` worker at the two durations (``--jobs 1``: the runs in the
 process, which is then the worker), and of the default method over ``--hours`` (default 8: 28,800 s;
-target under 200 MB).  Each command runs in a child of its own small measuring process, which reads the
-child's peak with ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` once it has exited, so each peak is that
-command's alone (its interpreter start included).  The physics timestep defaults to 5 ms to keep the long
-runs short; the IMU output (200 Hz), and hence what an alignment keeps, is the same as at 1 ms.
+target under 200 MB), with ``--rrd`` also recorded over ``--rrd-hours`` (default ``--hours``; same target;
+its file checked by ``rerun rrd verify``).  Each command runs in a child of its own small measuring
+process, which reads the child's peak with ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` once it has exited, so
+each peak is that command's alone (its interpreter start included).  The physics timestep defaults to 5 ms
+to keep the long runs short; the IMU output (200 Hz), and hence what an alignment keeps, is the same as at 1 ms.
 
     python benchmarks/bench_memory.py [--short 600] [--long 3600] [--hours 8] [--timestep 0.005]
                                       [--imu ideal] [--methods coarse i0 i0-nolat kf auto] [--rrd]
-                                      [--mc-runs 2]
+                                      [--mc-runs 2] [--rrd-hours H]
 """
 
 from __future__ import annotations
@@ -84,7 +85,9 @@ def main(argv=None) -> int:
     p.add_argument("--methods", nargs="*", default=list(METHODS), choices=METHODS, help="alignment methods")
     p.add_argument("--mc-runs", type=int, default=2, help="runs of the montecarlo worker (default 2; 0: none)")
     p.add_argument("--rrd", action="store_true", help="also align --rrd (the default auto) at both durations")
+    p.add_argument("--rrd-hours", type=float, help="with --rrd: the recording's long run, h (default --hours; 0: none)")
     a = p.parse_args(argv)
+    rrd_hours = (a.hours if a.rrd_hours is None else a.rrd_hours) if a.rrd else 0.0
     print(f"peak RSS, MB; --imu {a.imu} --timestep {a.timestep:g}; {os.cpu_count()} CPUs")
     print(f"| command | {a.short:g} s | {a.long:g} s | ratio | wall [s] |")
     print("|---|---:|---:|---:|---:|")
@@ -99,14 +102,25 @@ def main(argv=None) -> int:
             print(row(f"montecarlo --jobs 1 --runs {a.mc_runs} (one worker)", *runs), flush=True)
     print(f"ratio target: at most {RATIO_TARGET:.2f}")
     if a.hours > 0:
-        seconds = a.hours * 3600.0
-        peak, wall = peak_rss_mb(align_argv(seconds, a))
-        verdict = "under" if peak < HOURS_TARGET_MB else "OVER"
-        print(
-            f"align (default auto) --duration {seconds:g} ({a.hours:g} h): peak RSS {peak:.1f} MB, {verdict} the "
-            f"target of {HOURS_TARGET_MB:g} MB ({wall:.0f} s wall)"
-        )
+        print(hours_line("align (default auto)", a.hours, *peak_rss_mb(align_argv(a.hours * 3600.0, a))), flush=True)
+    if rrd_hours > 0:
+        with tempfile.TemporaryDirectory() as tmp:
+            path = os.path.join(tmp, "long.rrd")
+            run = peak_rss_mb(align_argv(rrd_hours * 3600.0, a, rrd=path))
+            verified = subprocess.run([os.path.join(os.path.dirname(sys.executable), "rerun"), "rrd", "verify", path])
+            size = os.path.getsize(path) / 1e6
+        line = hours_line("align (default auto) --rrd", rrd_hours, *run)
+        print(f"{line}; the file {size:.0f} MB, rerun rrd verify exit {verified.returncode}")
     return 0
+
+
+def hours_line(label: str, hours: float, peak: float, wall: float) -> str:
+    """The long run's line: its peak RSS (MB) against :data:`HOURS_TARGET_MB` and its wall time (s)."""
+    verdict = "under" if peak < HOURS_TARGET_MB else "OVER"
+    return (
+        f"{label} --duration {hours * 3600.0:g} ({hours:g} h): peak RSS {peak:.1f} MB, {verdict} the target of "
+        f"{HOURS_TARGET_MB:g} MB ({wall:.0f} s wall)"
+    )
 
 
 if __name__ == "__main__":
