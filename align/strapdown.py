@@ -37,6 +37,7 @@ The loci of the Earth in i0 that the alignment fits to ``v^b0`` and ``p^b0`` are
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -173,19 +174,22 @@ def _cross_cf(a, b):
     return a[_YZX] * b[_ZXY] - a[_ZXY] * b[_YZX]
 
 
-def _qmul_1(a, b) -> np.ndarray:
-    """Hamilton product of two quaternions (4,) in Python floats: the operations of
-    :func:`align.quaternions.quat_mul` in the same order (IEEE doubles both), without its array overhead."""
-    a0, a1, a2, a3 = a.tolist()
-    b0, b1, b2, b3 = b.tolist()
-    return np.array(
-        [
-            a0 * b0 - a1 * b1 - a2 * b2 - a3 * b3,
-            a0 * b1 + a1 * b0 + a2 * b3 - a3 * b2,
-            a0 * b2 - a1 * b3 + a2 * b0 + a3 * b1,
-            a0 * b3 + a1 * b2 - a2 * b1 + a3 * b0,
-        ]
-    )
+def _block_starts(q0: np.ndarray, ends: np.ndarray) -> list:
+    """The attitudes at the start of each block and after the last: ``q0`` (4,), then each one times the next
+    block's inclusive product ``ends`` (nb, 4), normalised.  A recurrence (each start needs the one before), so
+    in Python floats: the operations of :func:`align.quaternions.quat_mul` in its order, and of
+    ``s / np.sqrt(np.sum(s * s))`` (numpy adds four squares left to right), bit for bit, without an array per block."""
+    w, x, y, z = q0.tolist()
+    out = [[w, x, y, z]]
+    for e0, e1, e2, e3 in ends.tolist():
+        s0 = w * e0 - x * e1 - y * e2 - z * e3
+        s1 = w * e1 + x * e0 + y * e3 - z * e2
+        s2 = w * e2 - x * e3 + y * e0 + z * e1
+        s3 = w * e3 + x * e2 - y * e1 + z * e0
+        norm = math.sqrt(s0 * s0 + s1 * s1 + s2 * s2 + s3 * s3)
+        w, x, y, z = s0 / norm, s1 / norm, s2 / norm, s3 / norm
+        out.append([w, x, y, z])
+    return out
 
 
 def _block_scan(r: np.ndarray) -> np.ndarray:
@@ -298,12 +302,7 @@ class StrapdownB0:
         r[:, :lead] = self._pending
         r[:, lead:cols] = quat_from_rotvec(phi.T).T
         pre = _block_scan(r)
-        starts = np.empty((nb + 1, 4))
-        starts[0] = self._q_block
-        ends = pre[:, BLOCK - 1 :: BLOCK].T
-        for b in range(nb):  # one product per block of BLOCK samples, not per sample
-            s = _qmul_1(starts[b], ends[b])
-            starts[b + 1] = s / np.sqrt(np.sum(s * s))
+        starts = np.array(_block_starts(self._q_block, pre[:, BLOCK - 1 :: BLOCK].T))
         after = _qmul_cf(starts[:nb].T[:, :, None], pre.reshape(4, nb, BLOCK)).reshape(4, -1)
         before = np.concatenate([starts[:1].T, after[:, :-1]], axis=1)
         before[:, ::BLOCK] = starts[:nb].T  # each block starts from its normalised start

@@ -178,8 +178,13 @@ class Scene:
 
         The Earth has turned by ``OMEGA_IE * t`` about the polar axis through the site.
         """
-        half = 0.5 * earth.OMEGA_IE * np.asarray(t_s, dtype=float)[..., None]
-        return np.concatenate([np.cos(half), np.sin(half) * self.axis_n], axis=-1)
+        half = 0.5 * earth.OMEGA_IE * np.asarray(t_s, dtype=float)
+        sin = np.sin(half)
+        out = np.empty((*half.shape, 4))
+        out[..., 0] = np.cos(half)
+        for i in range(3):  # column by column: the products of sin (..., 1) * axis (3,), without the broadcast
+            out[..., i + 1] = sin * self.axis_n[i]
+        return out
 
     def gravity_world(self, t_s) -> np.ndarray:
         """Gravity in the inertial world frame at times ``t_s`` (s), m/s^2, (..., 3).

@@ -139,7 +139,10 @@ class ParkedVehicle(RunLoop):
         #: Bodies riding rigidly on the chassis (payload: seats, boot), the sprung mass.
         self.sprung_bodies = np.nonzero(m.body_weldid == m.body_weldid[self._chassis])[0]
         #: The other massive bodies that move (the wheels, loose objects): each gets its own gravity correction.
-        others = np.setdiff1d(np.arange(1, m.nbody), self.sprung_bodies)
+        # (a mask, not np.setdiff1d: its np.unique loads numpy.ma, 17 ms of every start)
+        moving = np.ones(m.nbody, dtype=bool)
+        moving[0] = moving[self.sprung_bodies] = False  # the world body, the sprung ones
+        others = np.flatnonzero(moving)
         self._unsprung = others[(m.body_mocapid[others] < 0) & (m.body_mass[others] > 0)]
         self._chassis_inertia = m.body_inertia[self._chassis].copy()
         self._mass0, self._inertia0 = m.body_mass.copy(), m.body_inertia.copy()  # payload empty

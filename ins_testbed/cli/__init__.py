@@ -21,7 +21,9 @@ ends a command with ``interrupted`` (exit 130), SIGTERM with ``terminated`` (exi
 from __future__ import annotations
 
 import argparse
+import contextlib
 import importlib
+import os
 import re
 import sys
 
@@ -86,6 +88,28 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: The commands that may draw MuJoCo's scene with OpenGL (the gym environment's ``rgb_array`` image).
+_MAY_RENDER = ("rl",)
+
+
+@contextlib.contextmanager
+def _no_opengl(command: str):
+    """While ``command`` runs, a first ``import mujoco`` loads no OpenGL backend (``MUJOCO_GL=disable``): MuJoCo
+    otherwise loads GLFW at import, whose library check starts a second Python: about 0.09 s CPU of every start
+    (``align --duration 1 --settle 0``: 0.49 -> 0.40 s, best of 9), for commands that never draw.
+    Left alone where ``MUJOCO_GL`` is set, MuJoCo is loaded already, or the command may render
+    (:data:`_MAY_RENDER`); the variable is removed again afterwards (its children, e.g. ``--jobs`` workers, run
+    within the command and inherit it)."""
+    if command in _MAY_RENDER or "MUJOCO_GL" in os.environ or "mujoco" in sys.modules:
+        yield
+        return
+    os.environ["MUJOCO_GL"] = "disable"
+    try:
+        yield
+    finally:
+        os.environ.pop("MUJOCO_GL", None)
+
+
 def main(argv=None) -> int:
     prog = "ins-testbed"
     with sigterm_as_interrupt():
@@ -96,7 +120,8 @@ def main(argv=None) -> int:
                 parser.print_help()
                 return 2
             prog = f"ins-testbed {args.command}"
-            return int(args.func(args) or 0)
+            with _no_opengl(args.command):
+                return int(args.func(args) or 0)
         except BrokenPipeError:  # output piped into `head` and closed: not an error of ours
             import os
 

@@ -1,0 +1,47 @@
+"""What a command's start loads: ``ins-testbed align`` draws nothing, so it loads no OpenGL backend (MuJoCo's import
+would load GLFW and its library) and no ``numpy.ma``; a ``MUJOCO_GL`` the user set is left as it is."""
+
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+
+#: Run the command line on ``sys.argv[1:]``; print its exit code, the modules it loaded and ``MUJOCO_GL`` after it.
+_PROBE = """
+import contextlib, io, json, os, sys
+from ins_testbed.cli import main
+with contextlib.redirect_stdout(io.StringIO()):
+    code = main(sys.argv[1:])
+print(json.dumps({"code": code, "modules": sorted(sys.modules), "gl": os.environ.get("MUJOCO_GL")}))
+"""
+
+ALIGN = ["align", "--duration", "1", "--settle", "0", "--json"]
+
+
+def _run(argv: list[str], gl: str | None) -> dict:
+    """What ``ins-testbed ARGV`` loads in a fresh interpreter whose ``MUJOCO_GL`` is ``gl`` (None: unset)."""
+    env = {k: v for k, v in os.environ.items() if k != "MUJOCO_GL"}
+    if gl is not None:
+        env["MUJOCO_GL"] = gl
+    done = subprocess.run([sys.executable, "-c", _PROBE, *argv], capture_output=True, text=True, timeout=120, env=env)
+    assert done.returncode == 0, done.stderr
+    return json.loads(done.stdout.splitlines()[-1])
+
+
+def test_align_loads_no_opengl_and_no_masked_arrays():
+    out = _run(ALIGN, None)
+    assert out["code"] == 0
+    assert "mujoco" in out["modules"]  # it did simulate
+    loaded = [m for m in ("glfw", "mujoco.glfw", "mujoco.egl", "mujoco.osmesa", "numpy.ma") if m in out["modules"]]
+    assert loaded == [], f"align loaded {loaded}"
+    assert out["gl"] is None  # MUJOCO_GL is not left set behind the command
+
+
+def test_a_mujoco_gl_the_user_set_is_kept():
+    """``MUJOCO_GL=glfw`` set by the user: MuJoCo loads the backend it names, and the variable stays."""
+    out = _run(ALIGN, "glfw")
+    assert out["code"] == 0
+    assert "mujoco.glfw" in out["modules"]
+    assert out["gl"] == "glfw"
