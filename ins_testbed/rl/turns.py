@@ -61,18 +61,23 @@ def expected_z2(a: dict, rows: np.ndarray, turn_sum: np.ndarray, j: np.ndarray, 
 def play_actions(bank, act, env_id: str = "InsTestbed/AlignTiming-v1", env_kwargs=None) -> dict:
     """Every day of ``bank`` played once, side by side, by ``act(obs, info) -> actions`` (the vector env's arrays;
     ``info`` holds the truth too, for the oracle's rule): ``{"seed", "return", "z2", "failed", "collected_s",
-    "expected_z2_true"}`` in the bank's day order (the figures of :func:`~ins_testbed.rl.bank_training.play_bank`;
+    "expected_z2_true", "steps", "collects"}`` in the bank's day order (the figures of
+    :func:`~ins_testbed.rl.bank_training.play_bank`;
     ``expected_z2_true``: the expected ``z2`` of the true turns of the stretches collected at the end, the figure
-    the oracle acts on, so that ``failed & (expected_z2_true > 100)`` are the days failed by a collected turn).
+    the oracle acts on, so that ``failed & (expected_z2_true > 100)`` are the days failed by a collected turn;
+    ``steps`` and ``collects``: the steps that did not finish, and those of them that collected).
     ``env_kwargs``: the environment's arguments, as for ``play_bank``."""
     b = _open(bank)
     venv = bank_vector_env(env_id, b, len(b.seeds), env_kwargs)
     obs, info = venv.reset(seed=[int(s) for s in b.seeds])
     out = {k: np.full(len(b.seeds), np.nan) for k in ("return", "z2", "collected_s", "expected_z2_true")}
     out["return"][:] = 0.0
+    out["steps"], out["collects"] = (np.zeros(len(b.seeds), dtype=np.int64) for _ in range(2))
     alive = np.ones(len(b.seeds), dtype=bool)
     while alive.any():
         actions = np.where(alive, np.asarray(act(obs, info), dtype=np.int64), SKIP)
+        out["steps"] += alive & (actions != FINISH)
+        out["collects"] += alive & (actions == COLLECT)
         obs, reward, term, trunc, info = venv.step(actions)
         out["return"] += np.where(alive, reward, 0.0)
         ending = alive & (term | trunc)

@@ -36,6 +36,9 @@ def test_the_rule_on_the_true_turns_is_the_oracle(bank):
     assert {r["ended"] for r in rows} == {"finish"}  # the target was reached: the finish rule was exercised too
     skipped = [r["collected_s"] < r["time_s"] for r in rows]
     assert any(skipped)  # and the skip rule: some stretch was left out
+    np.testing.assert_array_equal(played["steps"], [r["steps"] - 1 for r in rows])  # all but the finishing step
+    dt = bank.samples_per_stretch * bank.dt
+    np.testing.assert_allclose(played["collects"] * dt, [r["collected_s"] for r in rows], rtol=1e-12)
 
 
 @pytest.mark.slow
