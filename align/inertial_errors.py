@@ -164,6 +164,14 @@ def sway_loci(t, v, p, x, lat, g, omega):
     return (v - mean_v) @ x.T - (r_v - mean_r)
 
 
+def sway_share(observation, lam, t, v, p, x, lat, g, omega) -> np.ndarray:
+    """The parameters' error (q,) from the sway the velocity loci alias, ``sum_k lam_k s_k`` (module docstring;
+    ``s`` of :func:`sway_loci`, projected as the data); zeros for the position loci."""
+    if observation != "velocity":
+        return np.zeros(lam.shape[1])
+    return np.einsum("kqi,ki->q", lam, drift_projector(t, observation)(sway_loci(t, v, p, x, lat, g, omega)))
+
+
 def predicted_errors(errors, observation, omega, latitude_fitted, t, q, loci, basis, lat, g, x, dcm, c_end):
     """sigma, bias_error, phi_cov and start_cov by first-order propagation (module docstring);
     ``latitude_fitted``: the latitude is a parameter of the fit (method ``"i0-nolat"``); ``loci``: the epochs'
@@ -187,9 +195,7 @@ def predicted_errors(errors, observation, omega, latitude_fitted, t, q, loci, ba
     lam = -np.einsum("qr,kir->kqi", np.linalg.inv(normal), jac)
     del jac, r_tilde  # (K, 3, q) temporaries: gone before the next ones (a long window's peak memory)
     v, p = loci
-    theta_s = np.zeros(lam.shape[1])  # the sway's share (module docstring), projected as the data
-    if observation == "velocity":
-        theta_s = np.einsum("kqi,ki->q", lam, drift_projector(t, observation)(sway_loci(t, v, p, x, lat, g, omega)))
+    theta_s = sway_share(observation, lam, t, v, p, x, lat, g, omega)
     interval, R, F = epoch_intervals(t, q, v, x)
     j_g, j_a, j_eps, j_nab, psi_g, psi_eps = sensitivities(interval, R, F, lam, observation)
     del lam
