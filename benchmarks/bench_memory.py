@@ -107,7 +107,8 @@ def main(argv=None) -> int:
         with tempfile.TemporaryDirectory() as tmp:
             path = os.path.join(tmp, "long.rrd")
             run = peak_rss_mb(align_argv(rrd_hours * 3600.0, a, rrd=path))
-            verified = subprocess.run([os.path.join(os.path.dirname(sys.executable), "rerun"), "rrd", "verify", path])
+            rerun = os.path.join(os.path.dirname(sys.executable), "rerun")
+            verified = subprocess.run([rerun, "rrd", "verify", path], capture_output=True)
             size = os.path.getsize(path) / 1e6
         line = hours_line("align (default auto) --rrd", rrd_hours, *run)
         print(f"{line}; the file {size:.0f} MB, rerun rrd verify exit {verified.returncode}")
