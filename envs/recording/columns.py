@@ -144,8 +144,8 @@ class ColumnsMixin:
         document and the final errors as events (short lines, named by the method)."""
         values = {}
         for part in ("estimate", "truth", "error", "predicted_sigma"):  # keys carry their units (_deg, _arcsec)
-            for key, v in result.get(part, {}).items():
-                values[f"{part}_{key}"] = float(v)
+            for key, v in result.get(part, {}).items():  # a withheld 1-sigma's KEY_note is text, kept as it is
+                values[f"{part}_{key}"] = v if isinstance(v, str) else float(v)
         for key, v in result.get("window", {}).items():
             values[f"window_{key}"] = v
         method = result.get("method") or {}

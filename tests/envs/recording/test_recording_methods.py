@@ -137,3 +137,15 @@ def test_one_colour_per_method_in_every_panel(settling_rrd):
     for m in METHOD_ORDER:  # each sigma is its method's colour towards white
         assert all(s >= c for s, c in zip(sigma_color(m), method_color(m))) and sigma_color(m) != method_color(m)
     assert np.all(np.diff([METHOD_ORDER.index(m) for m in METHOD_ORDER]) > 0)
+
+
+def test_a_withheld_sigma_is_recorded_with_its_note(tmp_path_factory, verify_rrd):
+    """``coarse`` on a swaying window withholds its latitude and azimuth 1-sigma: the recording holds the note
+    beside the NaN (the recording no longer fails on the text)."""
+    path, result = _record(tmp_path_factory, "coarse_rocking", scenario="rocking", method="coarse", settle=1.0)
+    verify_rrd(path)
+    note = result["predicted_sigma"]["azimuth_arcsec_note"]
+    assert "window not still" in note
+    rec = load_recording(path)
+    assert rec.static("/align/final", "predicted_sigma_azimuth_arcsec_note") == note
+    assert rec.static("/align/final", "predicted_sigma_roll_arcsec") > 0
