@@ -38,7 +38,7 @@ def write_runs_csv(results: list[dict], path: Path, runs=None) -> None:
                     s["seed"],
                 ]
                 + [r["error"][f"{q}_arcsec"] for q in quantities]
-                + [r["predicted_sigma"][f"{q}_arcsec"] for q in quantities]
+                + [_csv_number(r["predicted_sigma"][f"{q}_arcsec"]) for q in quantities]  # withheld: empty
             )
 
 

@@ -79,10 +79,13 @@ def monte_carlo_table(mc, stats: dict, failed: tuple = ()) -> str:
         f"{'std(err/sigma)':>15s}",
     ]
     for k, s in stats.items():
-        ratio = s["std"] / s["predicted_sigma"] if s["std"] is not None and s["predicted_sigma"] > 0 else None
+        sigma = s["predicted_sigma"]  # None, or of some runs only (predicted_sigma_note), where it was withheld
+        whole = s["std"] is not None and sigma is not None and sigma > 0 and "predicted_sigma_note" not in s
+        ratio = s["std"] / sigma if whole else None
         std = "n/a" if s["std"] is None else f"{s['std']:.4g}"
+        model = "n/a" if sigma is None else f"{sigma:.4g}"
         lines.append(
-            f"{k.replace('_arcsec', ''):16s} {s['mean']:12.4g} {std:>12s} {s['predicted_sigma']:14.4g} "
+            f"{k.replace('_arcsec', ''):16s} {s['mean']:12.4g} {std:>12s} {model:>14s} "
             f"{_ratio(ratio):>10s} {_ratio(s['normalized_std']):>15s}"
         )
     notes = {s["normalized_std_note"] for s in stats.values() if s.get("normalized_std_note")}

@@ -212,21 +212,28 @@ def statistics(results: list[dict]) -> dict:
     ``normalized_std`` the standard deviation of each run's error divided by its own predicted 1-sigma: 1
     when the model is right, whatever the mix of latitudes (the pooled ``std`` is dominated by the few runs
     with the largest sigma, e.g. longitude near the poles).  Where it is undefined (one run; a run predicted
-    0, an ideal IMU) it is None and ``normalized_std_note`` says why: JSON has no NaN.
+    0, an ideal IMU; a run whose method withheld its 1-sigma, ``coarse`` on a swaying window) it is None and
+    ``normalized_std_note`` says why: JSON has no NaN.  ``predicted_sigma`` is then the RMS over the runs that
+    gave one (None if none did), with ``predicted_sigma_note``.
     """
     out = {}
     for q in QUANTITIES:
         key = f"{q}_arcsec"
         e = np.array([r["error"][key] for r in results])
-        s = np.array([r["predicted_sigma"][key] for r in results])
-        n = len(e)
+        s = np.array([r["predicted_sigma"][key] for r in results], dtype=float)
+        n, given = len(e), np.isfinite(s)
         out[key] = {
             "mean": float(e.mean()),
             "std": float(e.std(ddof=1)) if n > 1 else None,
-            "predicted_sigma": float(np.sqrt(np.mean(s**2))),
+            "predicted_sigma": float(np.sqrt(np.mean(s[given] ** 2))) if given.any() else None,
             "normalized_std": None,
         }
-        if n < 2:
+        if not given.all():  # the method withheld it (coarse on a swaying window): its output says why
+            why = next(r["predicted_sigma"].get(f"{key}_note", "no 1-sigma") for r, g in zip(results, given) if not g)
+            note = f"withheld in {n - int(given.sum())} of {n} runs ({why})"
+            out[key]["predicted_sigma_note"] = note + ("; the RMS of the others" if given.any() else "")
+            out[key]["normalized_std_note"] = note
+        elif n < 2:
             out[key]["std_note"] = "needs at least 2 runs"
             out[key]["normalized_std_note"] = "needs at least 2 runs"
         elif not np.all(s > 0):

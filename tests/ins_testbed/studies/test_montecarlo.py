@@ -293,3 +293,28 @@ def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
     assert rc == 2
     err = capsys.readouterr().err
     assert message in err and err.count("\n") == 1
+
+
+def test_statistics_say_where_a_method_withheld_its_sigma():
+    """A run whose method withheld a 1-sigma (NaN with ``KEY_note``, ``coarse`` on a swaying window): the
+    predicted 1-sigma is the RMS of the runs that gave one, and the normalised spread is undefined, both with a
+    note naming how many runs withheld it and why; the other quantities are as before."""
+    q = ("latitude", "longitude", "azimuth", "roll", "pitch")
+    why = "window not still"
+
+    def run(err, sig):
+        sigma = {f"{k}_arcsec": (sig if k == "azimuth" else 2.0) for k in q}
+        if math.isnan(sig):
+            sigma["azimuth_arcsec_note"] = why
+        return {"error": {f"{k}_arcsec": err for k in q}, "predicted_sigma": sigma}
+
+    st = statistics([run(3.0, 4.0), run(-1.0, math.nan), run(2.0, 3.0)])
+    az = st["azimuth_arcsec"]
+    assert az["predicted_sigma"] == pytest.approx(math.sqrt((16 + 9) / 2))
+    assert az["normalized_std"] is None
+    assert az["normalized_std_note"] == f"withheld in 1 of 3 runs ({why})"
+    assert az["predicted_sigma_note"].startswith("withheld in 1 of 3 runs")
+    roll = st["roll_arcsec"]
+    assert roll["predicted_sigma"] == 2.0 and roll["normalized_std"] == pytest.approx(np.std([1.5, -0.5, 1.0], ddof=1))
+    none = statistics([run(1.0, math.nan), run(2.0, math.nan)])["azimuth_arcsec"]
+    assert none["predicted_sigma"] is None and none["predicted_sigma_note"] == f"withheld in 2 of 2 runs ({why})"
