@@ -148,11 +148,21 @@ def _log_result(whole, log, f_mean, w_mean, ran, settle_s, duration_s) -> dict:
         "log_attitude": log_attitude,
         "difference": difference,
         "method": ran.describe(),
-        "predicted_sigma": None
-        if ran.sigma is None
-        else {f"{k}_arcsec": math.degrees(ran.sigma[k]) * 3600.0 for k in ("latitude", "azimuth", "roll", "pitch")},
+        "predicted_sigma": _predicted_sigma(ran),
         "psins": _psins_attitudes(log, a.dcm),
     }
+
+
+def _predicted_sigma(ran) -> dict | None:
+    """The result's ``predicted_sigma`` (arcsec; None without an error spec), with ``KEY_note`` beside each
+    1-sigma the method withheld (NaN: ``coarse``'s latitude and azimuth on a swaying window), saying why, as
+    ``align``'s simulated runs write it."""
+    if ran.sigma is None:
+        return None
+    out = {f"{k}_arcsec": math.degrees(ran.sigma[k]) * 3600.0 for k in ("latitude", "azimuth", "roll", "pitch")}
+    if ran.sigma_note:
+        out |= {f"{k}_note": ran.sigma_note for k, v in list(out.items()) if not math.isfinite(v)}
+    return out
 
 
 def _against_the_log(log, estimate):

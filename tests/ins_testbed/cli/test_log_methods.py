@@ -3,7 +3,8 @@ IMU, written to the testbed's CSV log format, read back with ``align --log`` and
 windows of 60, 120 and 300 s (``--settle`` and ``--duration``).
 
 The heading errors of ``i0`` and ``kf`` stay within 3 of their own predicted 1-sigma (the still-vehicle
-bound: white noise and biases), which shrinks with the window; ``coarse`` is off by many times its own.
+bound: white noise and biases), which shrinks with the window; ``coarse`` withholds its still-base 1-sigma
+on these swaying windows and is off by many times it.
 The truth is the IMU's attitude at the epoch each method reports (window end, or the window's mean).
 """
 
@@ -80,10 +81,8 @@ def test_log_windows_every_method(swaying_log, capsys):
     with capsys.disabled():
         print("\nmethod    window  ran       azimuth error (1-sigma)   latitude error (1-sigma), arcsec")
         for (method, duration), (ran, err, lat_err, sig) in rows.items():
-            print(
-                f"{method:9s} {duration:5.0f} s  {ran:9s} {err:10.1f} ({sig['azimuth_arcsec']:6.1f})"
-                f"  {lat_err:10.1f} ({sig['latitude_arcsec']:6.1f})"
-            )
+            az, lat = (_sigma_text(sig[f"{q}_arcsec"]) for q in ("azimuth", "latitude"))  # withheld: n/a
+            print(f"{method:9s} {duration:5.0f} s  {ran:9s} {err:10.1f} ({az})  {lat_err:10.1f} ({lat})")
     for method in ("i0", "kf"):
         sig = [rows[method, d][3]["azimuth_arcsec"] for d in WINDOWS]
         err = [abs(rows[method, d][1]) for d in WINDOWS]
@@ -91,9 +90,17 @@ def test_log_windows_every_method(swaying_log, capsys):
         assert all(e < 3 * s for e, s in zip(err, sig)), method  # within the still-vehicle bound
     for d in WINDOWS:
         _, err, _, sig = rows["coarse", d]
-        assert abs(err) > 20 * sig["azimuth_arcsec"]  # the static method is far off
+        # the static method withholds its still-base 1-sigma on this swaying window, and is far off: 10 times
+        # i0's 1-sigma, which on a still base is about twice the one coarse withheld (20 times that, as before)
+        assert sig["azimuth_arcsec"] is None and "window not still" in sig["azimuth_arcsec_note"]
+        assert abs(err) > 10 * rows["i0", d][3]["azimuth_arcsec"]
         assert rows["auto", d][0] in ("i0", "i0-nolat", "kf")  # auto sees the sway
         assert abs(rows["auto", d][1]) < 3 * rows["auto", d][3]["azimuth_arcsec"]
     for d in WINDOWS[1:]:  # i0-nolat's latitude, its hemisphere settled
         _, _, lat_err, sig = rows["i0-nolat", d]
         assert abs(lat_err) < 3 * sig["latitude_arcsec"]
+
+
+def _sigma_text(v) -> str:
+    """A 1-sigma (arcsec) for the printed table; ``n/a`` where the method withheld it (JSON null)."""
+    return "   n/a" if v is None else f"{v:6.1f}"
