@@ -44,9 +44,9 @@ The rule of ``auto`` (the most accurate method that suits the window)
    default start sigma (0.1, 0.1, 1 deg), so that the window's data, which gave the start, is not counted
    twice (a 1/4000 share at most), and a zero-velocity sigma that covers the lever-arm speed of the sway,
    ``max(1 mm/s, 1.5 m x rms body rate about its mean)`` (an IMU up to 1.5 m from the sway's pivot).
-   ``kf`` wins when it predicts a smaller azimuth 1-sigma (both 1-sigmas agree with Monte Carlo: spread /
-   sigma 0.92-1.00 for i0, 0.99-1.04 for kf); under strong sway the wide zero-velocity sigma makes it the
-   weaker one (the README's rocking row: kf 197 arcsec against i0's 161).  It is not tried without an
+   ``kf`` wins when it predicts a smaller azimuth 1-sigma (both 1-sigmas are checked against Monte Carlo:
+   the table of honest sigmas in docs/results/methods.md); under strong sway the wide zero-velocity sigma
+   makes it the weaker one.  It is not tried without an
    error spec (nothing to compare) or on a window under :data:`MIN_KF_S`.  Its start is known only at the
    window's end, so the filter runs then, on what it needs of each of its 1 s blocks of increments: 13
    numbers that depend on neither the start nor the latitude (:mod:`align.fine_blocks`), kept as the
