@@ -91,6 +91,10 @@ MAX_LAG = 120
 DLAT = 1e-6
 #: Prior 1-sigma of the turn about the IMU's z per turn about its x and y (:func:`vertical_fit`'s ``k``).
 COUPLING_SIGMA = 0.05
+#: A vertical fit whose kept residuals' mean square exceeds this many times the gyro's random walk over an
+#: epoch squared is no solution (it began in the wrong hemisphere, and took the Earth rate for yaw events):
+#: :func:`vertical_fit` begins again from the equator.
+MAX_FIT_CHI2 = 25.0
 
 
 @dataclass(frozen=True)
@@ -183,6 +187,27 @@ def _events(r: np.ndarray, noise: float) -> np.ndarray:
 
 
 def vertical_fit(x, q, t, lat0: float, noise: float, omega: float = OMEGA_IE) -> VerticalFit:
+    """:func:`_fit_from` ``lat0``; where that is no solution (its kept residuals' mean square over ``noise``
+    squared above :data:`MAX_FIT_CHI2`, or a latitude clipped at a pole: a start in the wrong hemisphere,
+    whose first step overshoots, and whose Earth rate the event test may then leave out as yaw), the better of
+    it and :func:`_fit_from` the equator (the one from the equator, after a pole; from there the first
+    step, over every epoch, lands near the latitude whatever its sign).  The other arguments and the
+    result as :func:`_fit_from`."""
+    fit = _fit_from(x, q, t, lat0, noise, omega)
+    at_pole = abs(fit.latitude) >= 0.5 * math.pi  # a step from the wrong hemisphere clipped there: no slope
+    if lat0 == 0.0 or (_chi2(fit, noise) <= MAX_FIT_CHI2 and not at_pole):
+        return fit
+    again = _fit_from(x, q, t, 0.0, noise, omega)
+    return again if at_pole or _chi2(again, noise) < _chi2(fit, noise) else fit
+
+
+def _chi2(fit: VerticalFit, noise: float) -> float:
+    """The mean square of a fit's kept residuals over ``noise`` (rad) squared."""
+    n = max(int(np.count_nonzero(fit.kept)), 1)
+    return float(np.sum(fit.residual**2)) / n / max(noise, 1e-30) ** 2
+
+
+def _fit_from(x, q, t, lat0: float, noise: float, omega: float = OMEGA_IE) -> VerticalFit:
     """The latitude at which the body's turn about its z axis over the window, less what its tilts explain,
     is nil.
 

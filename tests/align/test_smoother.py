@@ -141,6 +141,23 @@ def _creep_fit(rec, dth, dvl):
     return nl, blocks, t
 
 
+@pytest.mark.parametrize("lat_deg", [30.0, 45.0, 60.0])
+def test_vertical_fit_from_the_other_hemisphere(lat_deg):
+    """Begun at minus the latitude (``i0-nolat``'s, where its hemisphere is uncertain): the first Newton step
+    overshoots, at 60 deg to the pole, where the turn's slope vanishes (the fit ended at 90 deg), at 45 deg to
+    a point whose residuals are 70 times the noise (34 arcsec off; on a noisy settling run the event test then
+    left the Earth rate out as yaw and ended 90 deg off); the fit begins again from the equator and finds the
+    latitude, as from the right side."""
+    dth, dvl, _ = static_stream(D(lat_deg), 60.0, np.random.default_rng(0), dt=0.05, euler=(0.5, 0.0, 0.0))
+    aligner = align.I0Aligner(0.05, D(lat_deg))
+    aligner.update(dth, dvl)
+    blocks = KfBlocks(0.05, 20).update(dth, dvl)
+    t = blocks.ends * 0.05
+    for start in (-lat_deg, lat_deg):
+        fit = vertical_fit(aligner.estimate().dcm_b0_i0, blocks.q, t, D(start), 1e-9)
+        assert abs(fit.latitude - D(lat_deg)) * AS < 0.1, start
+
+
 def test_tilt_coupling_fitted_on_an_ideal_stream():
     """Closed form: the tilts turn the IMU about z by ``COUPLING * 0.4 deg`` (4.3 arcsec), which the plain root
     of the turn about z reads as ``4.3 / (Omega T cos lat)`` arcsec of latitude (1400 arcsec at 60 s, 45 deg);
