@@ -88,8 +88,12 @@ def monte_carlo_table(mc, stats: dict, failed: tuple = ()) -> str:
             f"{k.replace('_arcsec', ''):16s} {s['mean']:12.4g} {std:>12s} {model:>14s} "
             f"{_ratio(ratio):>10s} {_ratio(s['normalized_std']):>15s}"
         )
-    notes = {s["normalized_std_note"] for s in stats.values() if s.get("normalized_std_note")}
-    lines += [f"std(err/sigma) n/a: {note}" for note in sorted(notes)]
+    notes = {
+        f"std(err/sigma){' n/a' if s['normalized_std'] is None else ''}: {s['normalized_std_note']}"
+        for s in stats.values()
+        if s.get("normalized_std_note")
+    }
+    lines += sorted(notes)
     return "\n".join(lines)
 
 

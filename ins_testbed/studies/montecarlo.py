@@ -213,8 +213,8 @@ def statistics(results: list[dict]) -> dict:
     when the model is right, whatever the mix of latitudes (the pooled ``std`` is dominated by the few runs
     with the largest sigma, e.g. longitude near the poles).  Where it is undefined (one run; a run predicted
     0, an ideal IMU; a run whose method withheld its 1-sigma, ``coarse`` on a swaying window) it is None and
-    ``normalized_std_note`` says why: JSON has no NaN.  ``predicted_sigma`` is then the RMS over the runs that
-    gave one (None if none did), with ``predicted_sigma_note``.
+    ``normalized_std_note`` says why: JSON has no NaN.  Where some runs withheld it, ``predicted_sigma`` and
+    ``normalized_std`` are over the runs that gave one (None if fewer than one or two did), each with its note.
     """
     out = {}
     for q in QUANTITIES:
@@ -232,7 +232,11 @@ def statistics(results: list[dict]) -> dict:
             why = next(r["predicted_sigma"].get(f"{key}_note", "no 1-sigma") for r, g in zip(results, given) if not g)
             note = f"withheld in {n - int(given.sum())} of {n} runs ({why})"
             out[key]["predicted_sigma_note"] = note + ("; the RMS of the others" if given.any() else "")
-            out[key]["normalized_std_note"] = note
+            if np.count_nonzero(given) >= 2 and np.all(s[given] > 0):
+                out[key]["normalized_std"] = float((e[given] / s[given]).std(ddof=1))
+                out[key]["normalized_std_note"] = f"over the {int(given.sum())} runs that gave one: {note}"
+            else:
+                out[key]["normalized_std_note"] = note
         elif n < 2:
             out[key]["std_note"] = "needs at least 2 runs"
             out[key]["normalized_std_note"] = "needs at least 2 runs"

@@ -13,6 +13,7 @@ closed form of the azimuth's white-noise bound.
 import dataclasses
 import json
 import math
+import re
 from pathlib import Path
 
 import numpy as np
@@ -38,6 +39,10 @@ def test_error_statistics_match_the_error_models(tmp_path):
     results = run_monte_carlo(mc, jobs=2, also_imus=("tactical-fog", str(white)))
     for imu, runs in (("navigation", results), ("tactical-fog", [r["others"][0] for r in results])):
         for key, s in statistics(runs).items():
+            # coarse withholds its 1-sigma where auto's still test finds the window swaying: on these calm runs
+            # the tactical FOG's test judges 1 of the 200 so (8.5 deg latitude); the spread is then over the 199
+            withheld = re.search(r"withheld in (\d+) of", s.get("normalized_std_note", ""))
+            assert withheld is None or int(withheld.group(1)) <= 2, (imu, key, s)
             assert s["normalized_std"] == pytest.approx(1.0, rel=0.15), (imu, key, s)
             rel = 0.2 if key == "longitude_arcsec" else 0.15
             assert s["std"] == pytest.approx(s["predicted_sigma"], rel=rel), (imu, key, s)
@@ -297,8 +302,8 @@ def test_montecarlo_bad_input(argv, message, capsys, tmp_path):
 
 def test_statistics_say_where_a_method_withheld_its_sigma():
     """A run whose method withheld a 1-sigma (NaN with ``KEY_note``, ``coarse`` on a swaying window): the
-    predicted 1-sigma is the RMS of the runs that gave one, and the normalised spread is undefined, both with a
-    note naming how many runs withheld it and why; the other quantities are as before."""
+    predicted 1-sigma and the normalised spread are over the runs that gave one (undefined under two), each with
+    a note naming how many runs withheld it and why; the other quantities are as before."""
     q = ("latitude", "longitude", "azimuth", "roll", "pitch")
     why = "window not still"
 
@@ -311,10 +316,12 @@ def test_statistics_say_where_a_method_withheld_its_sigma():
     st = statistics([run(3.0, 4.0), run(-1.0, math.nan), run(2.0, 3.0)])
     az = st["azimuth_arcsec"]
     assert az["predicted_sigma"] == pytest.approx(math.sqrt((16 + 9) / 2))
-    assert az["normalized_std"] is None
-    assert az["normalized_std_note"] == f"withheld in 1 of 3 runs ({why})"
+    assert az["normalized_std"] == pytest.approx(np.std([3.0 / 4.0, 2.0 / 3.0], ddof=1))  # the two that gave one
+    assert az["normalized_std_note"] == f"over the 2 runs that gave one: withheld in 1 of 3 runs ({why})"
     assert az["predicted_sigma_note"].startswith("withheld in 1 of 3 runs")
     roll = st["roll_arcsec"]
     assert roll["predicted_sigma"] == 2.0 and roll["normalized_std"] == pytest.approx(np.std([1.5, -0.5, 1.0], ddof=1))
     none = statistics([run(1.0, math.nan), run(2.0, math.nan)])["azimuth_arcsec"]
     assert none["predicted_sigma"] is None and none["predicted_sigma_note"] == f"withheld in 2 of 2 runs ({why})"
+    one = statistics([run(1.0, math.nan), run(2.0, 3.0)])["azimuth_arcsec"]
+    assert one["normalized_std"] is None and one["normalized_std_note"] == f"withheld in 1 of 2 runs ({why})"
