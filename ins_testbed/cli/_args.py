@@ -322,6 +322,22 @@ def add_log_reading_options(g) -> None:
     )
 
 
+def read_log_option(args):
+    """The log of ``--log``, read with the options :func:`add_log_reading_options` added
+    (:func:`ins_testbed.formats.read_any_log`: any format, a one-line ``ValueError`` for a bad one)."""
+    from ins_testbed.formats import read_any_log
+
+    return read_any_log(
+        args.log,
+        rate_hz=args.log_rate,
+        units=args.log_units,
+        allow_gaps=args.allow_gaps,
+        log_format=args.log_format,
+        topic=args.topic,
+        axes=args.log_axes,
+    )
+
+
 def recorded_imu(log, log_format, command: str) -> str | None:
     """The error spec of the IMU that recorded ``log`` where it is a folder ``ins-testbed record`` wrote (its
     ``imu.toml``), for a ``--log`` given without ``--imu``, said on stderr; None for any other log."""

@@ -10,7 +10,7 @@ import math
 import sys
 from pathlib import Path
 
-from ins_testbed.cli._args import given, recorded_imu
+from ins_testbed.cli._args import given, read_log_option, recorded_imu
 from ins_testbed.cli._cluster import check_jobs, executor
 from ins_testbed.cli._json import dumps as strict_json
 from ins_testbed.cli._paths import out_file, out_folder
@@ -86,7 +86,6 @@ def run_log_evaluate(args) -> int:
     """``rl evaluate --log``: every policy on every episode of the log (its start offsets, in order), paired by
     episode against the reference; the summary as the table or JSON, and ``--out``'s files, as for seeds."""
     from ins_testbed.envs.align_timing.log_env import LogEnv
-    from ins_testbed.formats import read_any_log
     from ins_testbed.rl.evaluation import evaluate
 
     if args.log == "":
@@ -109,15 +108,7 @@ def run_log_evaluate(args) -> int:
             f"policy {truthful[0]} reads the truth of each stretch (its turns), which a recorded log does not have"
         )
     kwargs = _log_env_kwargs(args)
-    log = read_any_log(
-        args.log,
-        rate_hz=args.log_rate,
-        units=args.log_units,
-        allow_gaps=args.allow_gaps,
-        log_format=args.log_format,
-        topic=args.topic,
-        axes=args.log_axes,
-    )
+    log = read_log_option(args)
     try:
         env = LogEnv(log, args.imu, stride_s=args.log_stride, latitude_deg=args.lat, **kwargs)
     except TypeError as exc:  # an argument the constructor does not take

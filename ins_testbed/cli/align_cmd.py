@@ -15,6 +15,7 @@ from ins_testbed.cli._args import (
     finite_float,
     given,
     rate_hz,
+    read_log_option,
     recorded_imu,
     seed,
     settle_s,
@@ -272,7 +273,6 @@ def _given_with_flags(args) -> dict[str, str]:
 def _run_log(args) -> int:
     """Align the recorded log of ``--log`` on the window ``--settle`` and ``--duration`` choose."""
     from ins_testbed.align.logs import align_log
-    from ins_testbed.formats import read_any_log
 
     if args.log == "":
         raise ValueError("--log is empty: give the path of a recorded IMU log (a file or a folder)")
@@ -294,15 +294,7 @@ def _run_log(args) -> int:
         from ins_testbed.models.imu import resolve_imu
 
         errors_for = functools.partial(imu_errors, resolve_imu(imu))  # (duration, f_mean, w_mean) -> errors
-    log = read_any_log(
-        args.log,
-        rate_hz=args.log_rate,
-        units=args.log_units,
-        allow_gaps=args.allow_gaps,
-        log_format=args.log_format,
-        topic=args.topic,
-        axes=args.log_axes,
-    )  # every format read here, once; align_log and record_log take the log read
+    log = read_log_option(args)  # every format read here, once; align_log and record_log take the log read
     window = {
         "settle_s": args.settle if "settle" in options else 0.0,
         "duration_s": args.duration if "duration" in options else None,
