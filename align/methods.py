@@ -65,7 +65,7 @@ import math
 import numpy as np
 
 from ins_testbed.align.coarse import Alignment, coarse_align
-from ins_testbed.align.errors import ImuErrors, net_rotation_bias
+from ins_testbed.align.errors import ImuErrors
 from ins_testbed.align.fine import DEFAULT_PHI_SIGMA, KfAligner
 from ins_testbed.align.fine_blocks import BlockStore, KfBlocks
 from ins_testbed.align.inertial import I0Aligner, LatitudeSaturated
@@ -79,16 +79,15 @@ from ins_testbed.align.method_result import (
     sway_method_result,
 )
 from ins_testbed.align.smoother import smooth_result
+from ins_testbed.align.still_test import STILL_FLOOR_RAD as STILL_FLOOR_RAD  # its home is align.still_test
+from ins_testbed.align.still_test import STILL_SIGMAS as STILL_SIGMAS
+from ins_testbed.align.still_test import still_test
 from ins_testbed.align.strapdown import check_dt, check_increments
 from ins_testbed.align.sway_result import check_method_latitude
 
 METHODS = ("auto", "coarse", "i0", "i0-nolat", "kf", "smooth")
 #: The methods that integrate every increment: they need the window's samples contiguous.
 SWAY_METHODS = ("i0", "i0-nolat", "kf", "smooth")
-#: A window is still when coarse's azimuth bias from its net rotation is within this many of coarse's 1-sigma.
-STILL_SIGMAS = 4.0
-#: ... or, for noise-free data, under this azimuth bias, rad (0.01 arcsec).
-STILL_FLOOR_RAD = np.deg2rad(0.01 / 3600.0)
 #: Distance of the IMU from the pivot of the sway that kf's zero-velocity sigma assumes, m.
 ZUPT_LEVER_ARM_M = 1.5
 #: Smallest zero-velocity sigma, m/s (the filter's default: a still base with residual vibration).
@@ -279,14 +278,12 @@ class WindowAligner:
 
     def _still_test(self, nl, coarse: Alignment) -> tuple[float, float]:
         """``(e_sway, limit)`` of ``auto``'s still test (rule 2), rad: the window is still where ``e_sway <= limit``."""
-        e_sway = net_rotation_bias(nl.dcm_b0_i0, nl.dcm, nl.duration, nl.latitude)
         s_coarse, s_lat = coarse.sigma, nl.sigma
         if self.errors is None:  # steer by white noise measured on the data (not reported)
             measured = self.measured_errors()
             s_coarse = coarse_align(coarse.f_mean, coarse.w_mean, errors=measured, averaging_time=nl.duration).sigma
             s_lat = self._nolat_with(measured).sigma
-        noise = math.hypot(s_coarse["azimuth"], s_lat["latitude"] / math.cos(nl.latitude))
-        return e_sway, max(STILL_FLOOR_RAD, STILL_SIGMAS * noise)
+        return still_test(nl, s_coarse["azimuth"], s_lat["latitude"])
 
     def _saturated(self, exc: LatitudeSaturated, coarse: Alignment) -> MethodResult:
         """The rule where i0-nolat's latitude saturated at a pole: ``auto`` falls back to ``coarse``; the sway

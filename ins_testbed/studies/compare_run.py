@@ -59,12 +59,11 @@ import numpy as np
 
 from ins_testbed import align
 from ins_testbed.align.bound import alignment_bound
-from ins_testbed.align.errors import net_rotation_bias
 from ins_testbed.align.fine import DEFAULT_ERRORS, DEFAULT_PHI_SIGMA
 from ins_testbed.align.fine_blocks import BlockStore, KfBlocks
 from ins_testbed.align.method_result import HEMISPHERE_Z_MIN
-from ins_testbed.align.methods import STILL_FLOOR_RAD, STILL_SIGMAS
 from ins_testbed.align.smoother import smooth_estimate
+from ins_testbed.align.still_test import still_test
 from ins_testbed.align.window import coarse_align_batch, predicted_sigma_batch
 from ins_testbed.envs.testbed.align_result import align_record
 from ins_testbed.envs.testbed.error_spec import imu_errors
@@ -367,9 +366,7 @@ def _sway_note(nl, coarse_sigma: dict, j: int):
     swaying), or None; ``nl`` is i0-nolat's estimate on that window (None: refused)."""
     if nl is None or nl.sigma is None or not np.isfinite(coarse_sigma["azimuth"][j]):
         return None
-    e_sway = net_rotation_bias(nl.dcm_b0_i0, nl.dcm, nl.duration, nl.latitude)
-    noise = math.hypot(coarse_sigma["azimuth"][j], nl.sigma["latitude"] / math.cos(nl.latitude))
-    limit = max(STILL_FLOOR_RAD, STILL_SIGMAS * noise)
+    e_sway, limit = still_test(nl, coarse_sigma["azimuth"][j], nl.sigma["latitude"])
     if e_sway <= limit:
         return None
     return (
