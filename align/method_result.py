@@ -62,6 +62,14 @@ class MethodResult:
     hemisphere_p_wrong: float | None = None
     sigma_note: str | None = None
 
+    def with_notes(self, sigma: dict) -> dict:
+        """``sigma`` (a result's 1-sigmas by key, any unit) with ``KEY_note`` beside each one withheld (NaN:
+        ``coarse``'s latitude and azimuth on a swaying window, and what they make), saying why
+        (:attr:`sigma_note`); as it is where nothing was withheld."""
+        if self.sigma_note:
+            sigma.update({f"{k}_note": self.sigma_note for k, v in list(sigma.items()) if not math.isfinite(v)})
+        return sigma
+
     def describe(self) -> dict:
         """JSON-ready: ``asked, ran, reason, attitude_epoch, attitude_epoch_s, latitude_source, hemisphere_z``,
         ``hemisphere`` (``"certain"``: z >= :data:`HEMISPHERE_Z_MIN`; ``"uncertain"``; None where i0-nolat's

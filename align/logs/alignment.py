@@ -159,10 +159,9 @@ def _predicted_sigma(ran) -> dict | None:
     ``align``'s simulated runs write it."""
     if ran.sigma is None:
         return None
-    out = {f"{k}_arcsec": math.degrees(ran.sigma[k]) * 3600.0 for k in ("latitude", "azimuth", "roll", "pitch")}
-    if ran.sigma_note:
-        out |= {f"{k}_note": ran.sigma_note for k, v in list(out.items()) if not math.isfinite(v)}
-    return out
+    return ran.with_notes(
+        {f"{k}_arcsec": math.degrees(ran.sigma[k]) * 3600.0 for k in ("latitude", "azimuth", "roll", "pitch")}
+    )
 
 
 def _against_the_log(log, estimate):

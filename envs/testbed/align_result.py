@@ -122,13 +122,5 @@ def align_window(sums: WindowAccumulator, exp: Experiment, spec=None, rng=None) 
         "truth": _deg(truth),
         "estimate": _deg(estimate),
         "error": _arcsec(error),
-        "predicted_sigma": _withheld_notes(_arcsec(_predicted_sigma(ran.sigma, errors, exp, lat0, course_t)), ran),
+        "predicted_sigma": ran.with_notes(_arcsec(_predicted_sigma(ran.sigma, errors, exp, lat0, course_t))),
     }
-
-
-def _withheld_notes(sigma: dict, ran) -> dict:
-    """``sigma`` (arcsec) with ``KEY_note`` beside each 1-sigma the method withheld (NaN: ``coarse``'s latitude
-    and azimuth on a swaying window, and the longitude they make), saying why (:attr:`MethodResult.sigma_note`)."""
-    if ran.sigma_note:
-        sigma.update({f"{k}_note": ran.sigma_note for k, v in list(sigma.items()) if not math.isfinite(v)})
-    return sigma
