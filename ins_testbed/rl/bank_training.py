@@ -27,7 +27,7 @@ from ins_testbed.envs.align_timing.bank_vector import BankVectorEnv
 from ins_testbed.envs.align_timing.registration import register as register_envs
 from ins_testbed.report.files import write_text_atomic
 from ins_testbed.rl.learning_curve import CURVE_COLUMNS, curve_row
-from ins_testbed.rl.policies import FAILURE_Z2, require_sb3
+from ins_testbed.rl.policies import FAILURE_Z2, require_sb3, save_model
 from ins_testbed.rl.seeds import EVAL_SEED_START, VALIDATION_SEED_START
 from ins_testbed.rl.training import GAMMA
 
@@ -295,7 +295,7 @@ class _BankTraining:
         self.validations.append({"steps": steps, "return": mean, "se": se, "failures": float(played["failed"].mean())})
         if mean > self.best["return"]:
             self.best.update(steps=steps, **{"return": mean, "se": se})
-            self.model.save(str(self.out / "model_best.zip"))
+            save_model(self.model, self.out / "model_best.zip")
         return mean, se
 
     def callback(self, progress=None):
@@ -342,9 +342,9 @@ class _BankTraining:
     def finish(self, recipe: dict, seed: int, train_days, val_days) -> dict:
         """Save the final model (and, without validation, as ``model_best.zip``); the ``train.json`` object."""
         model, wall = self.model, time.time() - self.t0
-        model.save(str(self.out / "model.zip"))
+        save_model(model, self.out / "model.zip")
         if val_days is None:
-            model.save(str(self.out / "model_best.zip"))
+            save_model(model, self.out / "model_best.zip")
             self.best["steps"] = int(model.num_timesteps)
         best = self.best
         return {

@@ -44,6 +44,22 @@ def normalizer_path(model_path) -> Path:
     return model_path.with_name(model_path.stem + "_vecnormalize.pkl")
 
 
+def save_model(model, path, normalizer=None) -> None:
+    """A stable-baselines3 ``model`` into the ``.zip`` at ``path``, whole or not at all (a temporary file renamed
+    onto it: an interrupted or concurrent save leaves the old model or the new one, never half a zip), and the
+    observation statistics ``normalizer`` (a ``VecNormalize``, or None) beside it the same way
+    (:func:`normalizer_path`; the pickle ``VecNormalize.save`` writes)."""
+    import pickle
+
+    from ins_testbed.report.atomic import atomic_output
+
+    with atomic_output(path, binary=True) as fh:
+        model.save(fh)
+    if normalizer is not None:
+        with atomic_output(normalizer_path(path), binary=True) as fh:
+            pickle.dump(normalizer, fh)
+
+
 class ModelPolicy:
     """A saved stable-baselines3 model (``.zip``) playing with the baselines' interface (deterministic)."""
 

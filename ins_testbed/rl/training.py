@@ -26,7 +26,7 @@ import numpy as np
 from ins_testbed.envs.align_timing.registration import register as register_envs
 from ins_testbed.report.files import write_text_atomic
 from ins_testbed.rl.learning_curve import curve_callback, curve_row
-from ins_testbed.rl.policies import ModelPolicy, normalizer_path, require_sb3, run_episode
+from ins_testbed.rl.policies import ModelPolicy, require_sb3, run_episode, save_model
 from ins_testbed.rl.seeds import VALIDATION_SEED_START
 from ins_testbed.rl.wrappers import SHAPINGS, TrainingSeeds, TruthShaping, check_days
 
@@ -208,9 +208,7 @@ class _Training:
 
     def save(self, path: Path) -> None:
         """The model into ``path``, its observation statistics beside it."""
-        self.model.save(str(path))
-        if self.normalizer is not None:
-            self.normalizer.save(str(normalizer_path(path)))
+        save_model(self.model, path, self.normalizer)
 
     def check(self, num_timesteps) -> tuple[float, float]:
         """Validate the current policy; keep it as ``model_best.zip`` if it is the best so far."""
