@@ -54,7 +54,7 @@ def errors_figure(results: list[dict], stats: dict, title: str) -> Figure:
         q = key.removesuffix("_arcsec")
         e = np.array([r["error"][key] for r in results], dtype=float)
         st = stats[key]
-        s = st["predicted_sigma"]
+        s = st["predicted_sigma"] or 0.0  # None where every run withheld it (coarse on windows not still): n/a
         linear = 0 < s < NONLINEAR_ARCSEC  # a first-order model past 180 deg says only: far beyond linear
         spread = max(float(np.max(np.abs(e))), 1e-9)
         half = 1.05 * max(spread, min(4 * s, 2 * spread) if linear else 0.0)  # the data fill at least half

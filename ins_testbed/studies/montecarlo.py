@@ -228,6 +228,8 @@ def statistics(results: list[dict]) -> dict:
             "predicted_sigma": float(np.sqrt(np.mean(s[given] ** 2))) if given.any() else None,
             "normalized_std": None,
         }
+        if n < 2:
+            out[key]["std_note"] = "needs at least 2 runs"
         if not given.all():  # the method withheld it (coarse on a swaying window): its output says why
             why = next(r["predicted_sigma"].get(f"{key}_note", "no 1-sigma") for r, g in zip(results, given) if not g)
             note = f"withheld in {n - int(given.sum())} of {n} runs ({why})"
@@ -238,7 +240,6 @@ def statistics(results: list[dict]) -> dict:
             else:
                 out[key]["normalized_std_note"] = note
         elif n < 2:
-            out[key]["std_note"] = "needs at least 2 runs"
             out[key]["normalized_std_note"] = "needs at least 2 runs"
         elif not np.all(s > 0):
             out[key]["normalized_std_note"] = "a run's predicted 1-sigma is 0 (an ideal IMU): no error to divide by"
