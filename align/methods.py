@@ -22,7 +22,9 @@ The rule of ``auto`` (the most accurate method that suits the window)
    rate out of the gyro's rotation, its latitude error over ``cos lat`` (an axis error ``d lat`` leaves
    ``Omega T d lat`` of rotation about east).  If ``e_sway`` is within :data:`STILL_SIGMAS` times
    ``hypot(sigma_azimuth(coarse), sigma_lat(i0-nolat) / cos lat)`` (or under :data:`STILL_FLOOR_RAD` when
-   both are 0), the base is still as far as this window can tell.  Without an error spec (a log) the two
+   both are 0), and, with an error spec, the accelerometers' net tilt between the window's first and last
+   second is within :data:`STILL_SIGMAS` of its noise (:func:`align.still_test.tilt_test`: the shifts that nearly
+   return the body, hidden by i0-nolat's polar axis), the base is still.  Without an error spec (a log) the two
    sigmas come from white noise measured on the data (:meth:`WindowAligner.measured_errors`: the
    sample-to-sample spread of rate and specific force, which sway at 0.5-2 Hz barely has); they steer
    the rule only and are not reported (biases unknown), and there the static method is the better one: exact for an
@@ -81,7 +83,7 @@ from ins_testbed.align.method_result import (
 from ins_testbed.align.smoother import smooth_result
 from ins_testbed.align.still_test import STILL_FLOOR_RAD as STILL_FLOOR_RAD  # its home is align.still_test
 from ins_testbed.align.still_test import STILL_SIGMAS as STILL_SIGMAS
-from ins_testbed.align.still_test import still_test
+from ins_testbed.align.still_test import TiltEnds, still_test
 from ins_testbed.align.strapdown import check_dt, check_increments
 from ins_testbed.align.sway_result import check_method_latitude
 
@@ -170,13 +172,13 @@ class WindowAligner:
         epoch_s = max(1.0, samples * self.dt / MAX_I0_EPOCHS) if samples else 1.0
         # coarse too keeps i0-nolat on a contiguous window: its still test says whether its 1-sigma holds
         self._nolat = I0Aligner(self.dt, None, errors=errors, epoch_s=epoch_s) if contiguous else None
+        self._tilt = TiltEnds(self.dt) if contiguous else None  # the accelerometers' net tilt: rule 2
         self.kf_history = bool(kf_history)
         kf = sway and method in ("kf", "auto", "smooth")  # smooth reads the blocks' attitudes and velocities
         k = max(1, int(round(KF_UPDATE_S / self.dt)))  # samples per kf update, as KfAligner rounds them
         self._kf_blocks = KfBlocks(self.dt, k) if kf else None
         self._kf_store = BlockStore(k) if kf else None
-        self._n = 0
-        self._w_sum, self._w2_sum = np.zeros(3), 0.0
+        self._n, self._w_sum, self._w2_sum = 0, np.zeros(3), 0.0
         self._dw2_sum, self._df2_sum, self._last = 0.0, 0.0, None
 
     @property
@@ -194,6 +196,7 @@ class WindowAligner:
         if self._nolat is None:
             return
         th, dv = check_increments(dtheta_b, dvel_b, allow_empty=True)
+        self._tilt.update(dv / self.dt)
         # kf's blocks from i0-nolat's strapdown solution: one integration of the increments for both
         self._nolat.update(th, dv, steps=None if self._kf_store is None else self._kf_feed)
         self._n += th.shape[0]
@@ -271,9 +274,10 @@ class WindowAligner:
             except ValueError:  # too short for i0-nolat, or its latitude at a pole: nothing to test with
                 pass
         e_sway, limit = (0.0, 0.0) if nl is None else self._still_test(nl, coarse)
-        if e_sway <= limit:
+        tilt = None if nl is None or e_sway > limit else self._tilt.why(coarse.f_mean, self.errors, self._n)
+        if e_sway <= limit and tilt is None:
             return coarse_result("coarse", coarse, "asked for")
-        why = f"static azimuth bias of the net rotation {arcsec(e_sway)} > {arcsec(limit)} arcsec"
+        why = tilt or f"static azimuth bias of the net rotation {arcsec(e_sway)} > {arcsec(limit)} arcsec"
         return coarse_result("coarse", coarse, "asked for", withheld=f"window not still ({why})")
 
     def _still_test(self, nl, coarse: Alignment) -> tuple[float, float]:
@@ -328,13 +332,13 @@ class WindowAligner:
     def _auto(self, nl, coarse: Alignment, start, src: str, flip: str) -> MethodResult:
         e_sway, limit = self._still_test(nl, coarse)
         still = f"static azimuth bias of the net rotation {arcsec(e_sway)} arcsec"
-        if e_sway <= limit:
+        tilt = self._tilt.why(coarse.f_mean, self.errors, self._n) if e_sway <= limit else None
+        if e_sway <= limit and tilt is None:
             return coarse_result("auto", coarse, f"auto: still window ({still} <= {arcsec(limit)})", nl.hemisphere_z)
         best, z = start, nl.hemisphere_z
-        why = f"auto: swaying window ({still} > {arcsec(limit)}): {best.method}"
+        why = f"auto: swaying window ({tilt or f'{still} > {arcsec(limit)}'}): {best.method}"
         why += (f" (hemisphere z = {z:.2f})" if z is not None else "") + flip
-        if best is nl:
-            src = "estimated by i0-nolat"
+        src = "estimated by i0-nolat" if best is nl else src
         if self.errors is None or best.sigma is None:
             return self._sway(best, f"{why}; kf not tried: no IMU error spec to compare 1-sigmas", nl, src)
         if self._n * self.dt < MIN_KF_S:

@@ -63,7 +63,7 @@ from ins_testbed.align.fine import DEFAULT_ERRORS, DEFAULT_PHI_SIGMA
 from ins_testbed.align.fine_blocks import BlockStore, KfBlocks
 from ins_testbed.align.method_result import HEMISPHERE_Z_MIN
 from ins_testbed.align.smoother import smooth_estimate
-from ins_testbed.align.still_test import still_test
+from ins_testbed.align.still_test import still_test, tilt_why_prefixes
 from ins_testbed.align.window import coarse_align_batch, predicted_sigma_batch
 from ins_testbed.envs.testbed.align_result import align_record
 from ins_testbed.envs.testbed.error_spec import imu_errors
@@ -355,24 +355,25 @@ def compare_record(rec: ImuRecord, exp: Experiment, spec=None, times=None, zupt_
     except ValueError as exc:
         out["smooth"] = _nan_result(str(exc), times)
     if nolat_est is not None:
-        sway = [_sway_note(e, out["coarse"]["curve_sigma"], j) for j, e in enumerate(nolat_est)]
+        ends, errors = np.round(times / rec.dt_out).astype(int), imu_errors(spec, float(times[-1]))
+        tilt = tilt_why_prefixes(rec.specific_force, ends, rec.dt_out, errors)  # the accelerometers' net tilt
+        sway = [_sway_note(e, out["coarse"]["curve_sigma"], j, tilt[j]) for j, e in enumerate(nolat_est)]
         _withhold(out["coarse"], sway, ("latitude", "azimuth"))
         _withhold(out["i0-nolat"], [_hemisphere_note(e) for e in nolat_est], ("latitude", "azimuth"))
     return out
 
 
-def _sway_note(nl, coarse_sigma: dict, j: int):
+def _sway_note(nl, coarse_sigma: dict, j: int, tilt: str | None):
     """Why ``coarse``'s 1-sigma at curve time ``j`` is not valid (``auto``'s still test, rule 2, finds the window
-    swaying), or None; ``nl`` is i0-nolat's estimate on that window (None: refused)."""
+    swaying), or None; ``nl`` is i0-nolat's estimate on that window (None: refused), ``tilt`` why the
+    accelerometers' net tilt over it says it is not still (or None)."""
     if nl is None or nl.sigma is None or not np.isfinite(coarse_sigma["azimuth"][j]):
         return None
     e_sway, limit = still_test(nl, coarse_sigma["azimuth"][j], nl.sigma["latitude"])
     if e_sway <= limit:
-        return None
-    return (
-        f"window not still (static azimuth bias of the net rotation {e_sway / ARCSEC:.0f} > {limit / ARCSEC:.0f} "
-        "arcsec): the still-base 1-sigma does not hold"
-    )
+        return None if tilt is None else f"window not still ({tilt}): the still-base 1-sigma does not hold"
+    why = f"static azimuth bias of the net rotation {e_sway / ARCSEC:.0f} > {limit / ARCSEC:.0f} arcsec"
+    return f"window not still ({why}): the still-base 1-sigma does not hold"
 
 
 def _hemisphere_note(nl):
