@@ -92,13 +92,15 @@ def _scene_args(a: argparse.Namespace) -> tuple[Site, ImuMount, float]:
 def rollouts_alone(a: argparse.Namespace) -> float:
     """CPU seconds of MuJoCo's rollouts alone in the run loop over ``settle + duration`` simulated s (a: the
     align options): the vehicle of the bare loop's scene (no disturbance), stepped chunk by chunk as ``align``
-    steps it, with its per-step controls (the Earth's turn, the gravity corrections); only the rollout calls
-    are timed (thread CPU), none of the Python around them.  Bare over this is the ratio the command would
-    reach with no start and no Python at all: the cost of the controls and the rollout itself."""
+    steps it (chunks of :data:`~ins_testbed.envs.testbed.experiment.RUN_CHUNK_S`), with its per-step controls
+    (the Earth's turn, the gravity corrections); only the rollout calls are timed (thread CPU), none of the
+    Python around them.  Bare over this is the ratio the command would reach with no start and no Python at
+    all: the cost of the controls and the rollout itself."""
+    from ins_testbed.envs.testbed.experiment import RUN_CHUNK_S
     from ins_testbed.envs.testbed.sim import ParkedVehicle
 
     site, mount, timestep = _scene_args(a)
-    v = ParkedVehicle(site, mount, None, timestep, a.imu_rate, vehicle=a.vehicle)
+    v = ParkedVehicle(site, mount, None, timestep, a.imu_rate, vehicle=a.vehicle, chunk_s=RUN_CHUNK_S)
     left, cpu = int(round((a.settle + a.duration) / v.dt_out)), 0.0
     while left > 0:
         job = v._begin(v._next_outputs(left))

@@ -8,7 +8,7 @@ raised is forgotten.
 
 from __future__ import annotations
 
-from ins_testbed.envs.align_timing.episode import Episode
+from ins_testbed.envs.align_timing.episode import SIM_BLOCK_S, Episode
 from ins_testbed.envs.align_timing.interface import IMU_RATE_HZ
 from ins_testbed.envs.testbed.experiment import Experiment, Simulation
 from ins_testbed.models.scene import Site
@@ -80,4 +80,7 @@ class DaysMixin:
             scenario=self.scenario or "calm",
             vehicle=self.vehicle,
         )
-        return Simulation.of(exp) if self.scenario is not None else Simulation.of(exp, scenario=sc)
+        # the vehicle's chunks are the simulation's blocks (2 s), as the banks were made
+        if self.scenario is not None:
+            return Simulation.of(exp, chunk_s=SIM_BLOCK_S)
+        return Simulation.of(exp, scenario=sc, chunk_s=SIM_BLOCK_S)

@@ -37,6 +37,8 @@ __all__ = [
     "DETECT_WINDOW_S",
     "FALSE_ALARM_P",
     "QUANTITIES",
+    "DISTURBED_CHUNK_S",
+    "RUN_CHUNK_S",
     "Experiment",
     "Simulation",
     "WindowAccumulator",
@@ -51,6 +53,20 @@ __all__ = [
     "stillness_mask",
     "truth_attitude",
 ]
+
+
+#: Simulated seconds per rollout chunk of an undisturbed :class:`Simulation` (``chunk_s`` of its vehicle),
+#: unless :meth:`Simulation.of` is told otherwise: the run loop's work around each chunk (a few hundred
+#: microseconds of Python) is then paid five times less often than in 2 s chunks, and the readings are those of
+#: gravity updated at every step whatever the chunk (:mod:`.run_loop`; ``tools/chunk_length.py``: on ``calm``
+#: the 10 s chunks' increments are those of 2 s ones to 3e-14 rad and 2e-12 m/s).  A scenario with
+#: disturbances keeps :data:`DISTURBED_CHUNK_S`: its forces take their points of application and axes from the
+#: chassis's pose at each chunk's start, which a longer chunk leaves further behind (on ``busy`` 10 s chunks
+#: moved single increments by up to 3.4e-6 rad and 5e-4 m/s, the alignment by 0.4 arcsec).  The gymnasium
+#: environment keeps 2 s chunks, its decision blocks.
+RUN_CHUNK_S = 10.0
+#: Simulated seconds per rollout chunk of a :class:`Simulation` whose scenario has disturbances.
+DISTURBED_CHUNK_S = 2.0
 
 
 @dataclass
@@ -80,17 +96,22 @@ class Simulation:
     also_imus: tuple = ()
 
     @classmethod
-    def of(cls, exp: Experiment, scenario: Scenario | None = None, imu=None, also_imus=()) -> Simulation:
+    def of(
+        cls, exp: Experiment, scenario: Scenario | None = None, imu=None, also_imus=(), chunk_s: float | None = None
+    ) -> Simulation:
         """Load the scenario and build the vehicle of ``exp`` (refusing a bad IMU, scenario, rate).
 
         ``scenario``, if given, is used instead of loading ``exp.scenario`` (e.g. a day drawn by the gym env);
         ``imu`` (an :class:`~ins_testbed.models.imu.ImuSpec`, or ``"ideal"``) instead of loading ``exp.imu``
         (e.g. a spec read once by a Monte Carlo's driver and sent to its workers); ``also_imus``, further
         IMUs on the same trajectory (each record's ``others``, see
-        :class:`~ins_testbed.envs.testbed.sim.ParkedVehicle`).
+        :class:`~ins_testbed.envs.testbed.sim.ParkedVehicle`); ``chunk_s``, the vehicle's simulated seconds per
+        rollout chunk (None: :data:`RUN_CHUNK_S`, or :data:`DISTURBED_CHUNK_S` where the scenario disturbs).
         """
         if scenario is None:
             scenario = load_scenario(exp.scenario, exp.settle + exp.duration, exp.seed)
+        if chunk_s is None:
+            chunk_s = DISTURBED_CHUNK_S if scenario.disturbances else RUN_CHUNK_S
         vehicle = ParkedVehicle(
             exp.site,
             exp.mount,
@@ -101,6 +122,7 @@ class Simulation:
             disturbances=scenario.disturbances,
             also_imus=also_imus,
             vehicle=exp.vehicle,
+            chunk_s=chunk_s,
         )
         names = tuple(x if isinstance(x, str) else getattr(x, "name", "ideal") for x in also_imus)
         return cls(exp, scenario, vehicle, names)

@@ -17,9 +17,10 @@ Per physics step the loop prescribes (through rollout's per-step controls):
   kinetic-energy spike of about 4e-12 J every chunk, ``tools/chunk_boundary.py``; their four
   Jacobians per step cost a few percent of the run loop's CPU time.)  MuJoCo's accelerometer subtracts
   ``opt.gravity``; the loop adds back ``R_ws^T (g_mid - g(t))`` (at most ``g OMEGA_IE T / 2`` for a
-  chunk of ``T`` s: 73 ug for the default 2 s chunk; rotated with the IMU attitude at mid-chunk: the
-  neglected term is that difference times the attitude change within the chunk) so that the reading
-  is the one MuJoCo would give with gravity updated at every step;
+  chunk of ``T`` s: 73 ug for the vehicle's default 2 s chunk, 365 ug for the commands' 10 s ones,
+  :data:`~ins_testbed.envs.testbed.experiment.RUN_CHUNK_S`; rotated with the IMU attitude at mid-chunk:
+  the neglected term is that difference times the attitude change within the chunk) so that the
+  reading is the one MuJoCo would give with gravity updated at every step;
 * the disturbance forces of :mod:`ins_testbed.envs.testbed.disturbances` (when given).
 
 A chunk has four parts (:class:`RunLoop`, run by :mod:`.pipeline`): ``_begin`` (the disturbances' model
@@ -53,8 +54,22 @@ CONTROL_SPEC = (
 STILL_RATE_RAD_S = 1e-5
 STILL_SPEED_M_S = 1e-4
 
+#: Multiply-adds of one matrix product that OpenBLAS runs on the calling thread alone (its threshold is 2^18).
+_BLAS_ONE_THREAD = 1 << 17
+
 #: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
 _YZX, _ZXY = [1, 2, 0], [2, 0, 1]
+
+
+@dataclass(frozen=True)
+class _Tables:
+    """What a chunk of ``n`` physics steps needs that depends on ``n`` (and the vehicle) alone, made once per
+    chunk length: with ``phi_k = OMEGA_IE (t_k - t_mid) = OMEGA_IE dt (k - n/2)``, the Earth's turn at step
+    ``k`` from the chunk's mid-time, rad."""
+
+    offsets: np.ndarray  # (n,) dt * arange(n): the steps' start times from the chunk's start, s
+    d_e: np.ndarray  # (n, 3) g_n turned by -phi, less g_n, m/s^2, Earth (ENU) frame: the accelerometer's correction
+    last: np.ndarray  # (n_out,) the index of each output interval's last step
 
 
 @dataclass
@@ -71,7 +86,19 @@ class _Chunk:
     warmstart: np.ndarray  # (1, nv) the solver's warm start at its start
     sensordata: np.ndarray  # (1, n, nsensordata), filled by the rollout
     m_sprung: float  # sprung mass during the chunk, kg
+    tables: _Tables  # what depends on the chunk's length alone
     caught: list = field(default_factory=list)  # MuJoCo's warning text
+
+
+def _rows_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """``a @ b`` for a tall ``a`` (n, k) and a small ``b`` (k, m), in blocks of rows: BLAS on one thread
+    (OpenBLAS spreads a product of more than 2^18 multiply-adds over threads that then spin, several times
+    the CPU time of the product itself)."""
+    out = np.empty((a.shape[0], b.shape[1]))
+    rows = max(1, _BLAS_ONE_THREAD // (a.shape[1] * b.shape[1]))
+    for s in range(0, a.shape[0], rows):
+        np.matmul(a[s : s + rows], b, out=out[s : s + rows])
+    return out
 
 
 class RunLoop:
@@ -99,14 +126,16 @@ class RunLoop:
         """Set up the chunk of ``n_out`` output intervals from the vehicle's current state: the
         disturbances' model changes, gravity, the per-step controls and MuJoCo's initial state."""
         n = n_out * self.steps_per_output
+        tables = self._tables(n)
         t0 = self.data.time
-        t_k = t0 + self._step_offsets(n)  # time at the start of each physics step
+        t_k = t0 + tables.offsets  # time at the start of each physics step
         for dist in self.disturbances:
             dist.before_chunk(t0, t0 + n * self.dt, self)
         t_mid = t0 + 0.5 * n * self.dt
         g_mid = self.scene.gravity_world(t_mid)
         self.model.opt.gravity[:] = g_mid
-        control, active = self._controls(t_k, g_mid)
+        control, sensordata = self._buffers(n)
+        active = self._controls(t_k, g_mid, control)[1]
         state = np.empty((1, self._nstate))
         mujoco.mj_getState(self.model, self.data, state[0], FULL_STATE)
         return _Chunk(
@@ -118,18 +147,41 @@ class RunLoop:
             active=active,
             state=state,
             warmstart=self.data.qacc_warmstart[None].copy(),
-            sensordata=np.empty((1, n, self.model.nsensordata)),
+            sensordata=sensordata,
             m_sprung=float(self._body_mass[self.sprung_bodies].sum()),
+            tables=tables,
         )
 
-    def _step_offsets(self, n: int) -> np.ndarray:
-        """``dt * arange(n)``, s: the physics steps' start times from a chunk's start (computed once per
-        chunk length; most chunks have the same)."""
-        cache = self.__dict__.setdefault("_offsets", {})
+    def _tables(self, n: int) -> _Tables:
+        """The :class:`_Tables` of a chunk of ``n`` physics steps (made once per chunk length; most chunks
+        have the same, and a model change cuts one short now and then)."""
+        cache = self.__dict__.setdefault("_tables_of", {})
         if n not in cache:
-            cache.clear()  # one chunk length at a time (a model change cuts one short now and then)
-            cache[n] = self.dt * np.arange(n)
+            if len(cache) > 2:
+                cache.clear()
+            # g_n turned by -phi, less g_n: (cos phi - 1) g_perp - sin(phi) k x g_n, cos phi - 1 as -2 sin^2(phi/2)
+            phi = earth.OMEGA_IE * self.dt * (np.arange(n) - 0.5 * n)
+            k, g_n = self.scene.axis_n, self.scene.gravity_turned(0.0)
+            g_perp = g_n - k * (k @ g_n)  # g_n's part across the polar axis
+            cos_1 = -2.0 * np.sin(0.5 * phi)[:, None] ** 2
+            spo = self.steps_per_output
+            cache[n] = _Tables(
+                offsets=self.dt * np.arange(n),
+                d_e=cos_1 * g_perp - np.sin(phi)[:, None] * np.cross(k, g_n),
+                last=np.arange(spo - 1, n, spo),
+            )
         return cache[n]
+
+    def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+        """A chunk's controls (1, n, ncontrol) and sensor rows (1, n, nsensordata), handed back by
+        :meth:`_finish` for a later chunk of the same length (new buffers come zeroed and unfaulted memory is
+        not touched again): :meth:`_controls` writes the controls (the columns it never writes stay 0), the
+        rollout every row, and the record keeps none of them."""
+        spare = self.__dict__.setdefault("_spare", {})
+        if spare.get(n):
+            return spare[n].pop()
+        m = self.model
+        return np.zeros((1, n, 6 * m.nbody + 7 * m.nmocap)), np.empty((1, n, m.nsensordata))
 
     def _roll(self, job: _Chunk) -> None:
         """Step MuJoCo through the chunk's controls into its ``sensordata`` (any thread; the GIL is
@@ -161,41 +213,52 @@ class RunLoop:
 
     def _finish(self, job: _Chunk) -> ImuRecord:
         """The chunk's IMU output and truth.  Reads nothing of MuJoCo's model or data (the next chunk
-        may be rolling out meanwhile): only ``job`` and the IMU's own state."""
+        may be rolling out meanwhile): only ``job`` and the IMU's own state.  Hands the chunk's buffers
+        back (:meth:`_buffers`): nothing may read them after this."""
         sd = job.sensordata[0]
-        w, f = self._sensed(sd, job.t_k, job.t_mid)
+        w, f = self._sensed(sd, job.tables)
         first, *more = (imu(w, f) for imu in self.imus)
         rec = self._record(sd, job.t0, job.active, *first, job.m_sprung)
         if more:
             rec.others = tuple(rec.with_imu(*out) for out in more)
+        pool = self.__dict__.setdefault("_spare", {})
+        if sd.shape[0] not in pool and len(pool) > 1:
+            pool.clear()  # buffers of two chunk lengths at most (a model change cuts one short now and then)
+        spare = pool.setdefault(sd.shape[0], [])
+        if len(spare) < 2:  # two are in use at most: one chunk finishing while the next rolls out
+            spare.append((job.control, job.sensordata))
         return rec
 
-    def _controls(self, t_k: np.ndarray, g_mid: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _controls(self, t_k: np.ndarray, g_mid: np.ndarray, control: np.ndarray | None = None):
         """Rollout's per-step controls for the physics steps starting at ``t_k`` (s), and whether any
-        disturbance acted at each step.
+        disturbance acted at each step: ``(control, active)``, written into ``control`` (1, n, ncontrol)
+        where given (zeros, or the controls of an earlier chunk of this vehicle: :meth:`_buffers`).
 
         The controls (1, n, 6 nbody + 7 nmocap) follow mjtState's bit order: XFRC_APPLIED, MOCAP_POS,
         MOCAP_QUAT.  They carry the Earth body's pose, the gravity correction ``m (g(t) - g_mid)`` on the sprung
         mass and on every other massive body (``g_mid``, m/s^2, is the gravity MuJoCo applies this
-        chunk) and the disturbance forces.
+        chunk) and the disturbance forces.  Each column is written in place, in one pass (numpy writes
+        columns strided by a whole row, so a temporary copied in would cost as much again).
         """
         m = self.model
         n = t_k.shape[0]
         nbody, nmocap = m.nbody, m.nmocap
-        control = np.zeros((1, n, 6 * nbody + 7 * nmocap))
+        if control is None:
+            control = np.zeros((1, n, 6 * nbody + 7 * nmocap))
+        elif self.disturbances:
+            control.fill(0.0)  # what they added to the chunk before (without them, what is not written stays 0)
         xfrc = control[0, :, : 6 * nbody].reshape(n, nbody, 6)
         mocap_pos = control[0, :, 6 * nbody : 6 * nbody + 3 * nmocap].reshape(n, nmocap, 3)
         quat = control[0, :, 6 * nbody + 3 * nmocap :].reshape(n, nmocap, 4)
         q_earth = self.scene.earth_quat(t_k)
         quat[:, self._mocap] = q_earth
         # Gravity correction on the whole sprung mass, as one force at its centre of mass.
-        g_k = self.scene.gravity_world(t_k)  # (n, 3)
+        dg = self.scene.gravity_world(t_k)  # (n, 3)
+        dg -= g_mid
         masses = self._body_mass[self.sprung_bodies]
         m_sprung = masses.sum()
         com = (masses[:, None] * self.data.xipos[self.sprung_bodies]).sum(axis=0) / m_sprung
-        dg = g_k - g_mid
-        force = m_sprung * dg
-        xfrc[:, self._chassis, :3] = force
+        force = np.multiply(m_sprung, dg, out=xfrc[:, self._chassis, :3])
         arm = com - self.data.xipos[self._chassis]
         # arm x force, written out: np.cross's own products and differences, without its overhead
         xfrc[:, self._chassis, 3:] = arm[_YZX] * force[:, _ZXY] - arm[_ZXY] * force[:, _YZX]
@@ -203,7 +266,7 @@ class RunLoop:
         # wheels feel a gravity step at every chunk boundary (see the module docstring).
         # (body by body: numpy broadcasts a (n, bodies, 3) product several times slower than it writes it)
         for body, mass in zip(self._unsprung, self._body_mass[self._unsprung]):
-            xfrc[:, body, :3] = mass * dg
+            np.multiply(mass, dg, out=xfrc[:, body, :3])
         active = np.zeros(n, dtype=bool)
         r_we = None  # the Earth body's attitude at each step, once per chunk and only if the ground moves
         for dist in self.disturbances:
@@ -222,27 +285,25 @@ class RunLoop:
                 active |= dist.active(t_k)
         return control, active
 
-    def _sensed(self, sd: np.ndarray, t_k: np.ndarray, t_mid: float) -> tuple[np.ndarray, np.ndarray]:
+    def _sensed(self, sd: np.ndarray, tables: _Tables) -> tuple[np.ndarray, np.ndarray]:
         """The ideal per-step IMU readings: angular rate (rad/s) and specific force (m/s^2), IMU axes, (n, 3).
 
         MuJoCo's accelerometer is referred to the instantaneous gravity (see the module docstring):
         f = R_ws^T (a - g_k) = reading + R_es^T R_we(t_k)^T (g_mid - g_k), and in the Earth frame
-        R_we(t_k)^T g_mid is g_n turned by OMEGA (t_mid - t_k).
+        R_we(t_k)^T g_mid - g_n is g_n turned by OMEGA (t_mid - t_k), less g_n (:attr:`_Tables.d_e`).
         """
         n = sd.shape[0]
         w = sd[:, self._sl["imu_gyro"]]
-        d_e = self.scene.gravity_turned(earth.OMEGA_IE * (t_mid - t_k)) - self.scene.gravity_turned(0.0)
         r_es_mid = frames.quat_to_dcm(sd[n // 2, self._sl["imu_quat_n"]])
-        f = sd[:, self._sl["imu_accel"]] + d_e @ r_es_mid
+        f = sd[:, self._sl["imu_accel"]] + _rows_product(tables.d_e, r_es_mid)
         return w, f
 
     def _record(self, sd, t0: float, active, dtheta, dvel, saturated, m_sprung: float) -> ImuRecord:
         """The chunk's record: the IMU output, and the truth read at the last physics step of each
         interval from the per-step sensor rows ``sd`` (n, nsensordata), disturbance flags ``active`` (n,)
         and the sprung mass ``m_sprung`` (kg) of the chunk."""
-        spo = self.steps_per_output
-        last = np.arange(spo - 1, sd.shape[0], spo)
-        sl = sd[last]
+        last = self._tables(sd.shape[0]).last
+        sl = sd[last]  # a copy: the rows' buffer is reused
         extras = self._stillness_truth(sl, active.reshape(last.shape[0], -1).any(axis=1), m_sprung)
         return ImuRecord(
             t=t0 + self.dt * (last + 1),

@@ -100,7 +100,7 @@ def test_the_warning_handler_is_mujocos_own_between_chunks_and_restored():
     try:
         v = _vehicles()[2]
         seen = []
-        for _ in v.stream(5.0):
+        for _ in v.stream(2.5 * v.outputs_per_chunk * v.dt_out):  # three chunks, whatever their length
             seen.append(mujoco.get_mju_user_warning() is not None)
             # the caller's code between chunks sees its own handler, not the run loop's
             assert mujoco.get_mju_user_warning() == mine.append
