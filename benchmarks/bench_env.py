@@ -48,6 +48,7 @@ import numpy as np
 
 import ins_testbed
 from ins_testbed.envs.align_timing.env import COLLECT
+from ins_testbed.envs.align_timing.episode import SIM_BLOCK_S
 from ins_testbed.envs.testbed.batch import default_threads
 from ins_testbed.envs.testbed.experiment import Experiment, Simulation
 
@@ -72,8 +73,9 @@ def _rates(count: float, start: tuple[float, float]) -> tuple[float, float]:
 
 
 def _bare_loop(timestep: float):
-    """The environment's model, a data at its parked state and the run loop's chunk (physics steps)."""
-    v = Simulation.of(Experiment(timestep=timestep)).vehicle
+    """The environment's model, a data at its parked state and the run loop's chunk (physics steps): the
+    environment's, :data:`SIM_BLOCK_S` (the commands' undisturbed runs step longer ones)."""
+    v = Simulation.of(Experiment(timestep=timestep), chunk_s=SIM_BLOCK_S).vehicle
     d = mujoco.MjData(v.model)
     v.scene.initial_state(d)
     return v.model, d, v.steps_per_chunk
