@@ -37,3 +37,28 @@ def test_a_save_that_fails_leaves_the_old_model(model, tmp_path, monkeypatch):
         save_model(model, path)
     assert path.read_bytes() == b"old"
     assert sorted(p.name for p in tmp_path.iterdir()) == ["model.zip"]
+
+
+def test_the_normalizer_is_saved_beside_the_model_and_loads_with_its_statistics(model, tmp_path):
+    """``save_model(..., normalizer)`` writes the pickle ``VecNormalize.load`` reads, beside the zip
+    (:func:`normalizer_path`), with its running mean and variance as they were."""
+    import gymnasium as gym
+    import numpy as np
+    from stable_baselines3.common.vec_env import DummyVecEnv, VecNormalize
+
+    from ins_testbed.rl.policies import normalizer_path
+
+    def venv():
+        return DummyVecEnv([lambda: gym.make("CartPole-v1")])
+
+    norm = VecNormalize(venv())
+    norm.reset()
+    for _ in range(20):
+        norm.step(np.array([norm.action_space.sample()]))
+    path = tmp_path / "model.zip"
+    save_model(model, path, norm)
+    again = VecNormalize.load(str(normalizer_path(path)), venv())
+    np.testing.assert_array_equal(again.obs_rms.mean, norm.obs_rms.mean)
+    np.testing.assert_array_equal(again.obs_rms.var, norm.obs_rms.var)
+    assert again.obs_rms.count == norm.obs_rms.count > 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["model.zip", normalizer_path(path).name]
