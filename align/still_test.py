@@ -47,7 +47,9 @@ def tilt_noise_sigma(errors, end_s: float, duration_s: float) -> float:
     of a ``duration_s`` s window; the turn-on bias, scale and misalignment errors are the same at both ends.  A
     Gauss-Markov term (sigma, tau) adds ``2 (V(a) - C)``: ``V(a)`` the variance of its mean over ``a = end_s``
     (:func:`align.errors.markov_mean_var`), ``C = sigma^2 (tau/a)^2 (1 - e^(-a/tau))^2 e^(-(T - 2a)/tau)`` the
-    covariance of its means over the two ends.  Over gravity, m/s^2 to rad."""
+    covariance of its means over the two ends.  Over gravity, m/s^2 to rad.  Left out: the bias's rate random
+    walk ``K`` (m/s^2/sqrt(s); ``ImuErrors`` folds it into the bias sigma), ``K^2 (T - 4a/3)`` more variance,
+    under 1 % for the presets up to 300 s (8 % for tactical-FOG at 1 h)."""
     a, t = float(end_s), float(duration_s)
     var = 2.0 * max(errors.vrw) ** 2 / a
     for s, tau in errors.accel_markov:
@@ -58,7 +60,10 @@ def tilt_noise_sigma(errors, end_s: float, duration_s: float) -> float:
 
 def tilt_test(f_start, f_end, f_mean, noise_sigma: float) -> tuple[float, float]:
     """``(tilt, limit)``, rad: the net tilt of the body over the window that its accelerometers show, against
-    :data:`STILL_SIGMAS` times its noise ``noise_sigma`` (:func:`tilt_noise_sigma`; 0: no test).  ``f_start``,
+    :data:`STILL_SIGMAS` times its noise ``noise_sigma`` (:func:`tilt_noise_sigma`, per horizontal axis; 0: no
+    test): the tilt has two horizontal components, so on a still base ``tilt^2 / noise_sigma^2`` is chi-square
+    with 2 degrees of freedom and a still window fails with probability ``exp(-STILL_SIGMAS^2 / 2)`` (3.4e-4
+    at 4).  ``f_start``,
     ``f_end``: mean specific force (m/s^2, body frame) over the window's first and last :data:`TILT_END_S`;
     ``f_mean`` over all of it.  The body's turn between them, ``-(f_start x f_end) / |f_mean|^2`` (its horizontal
     part; a turn about the vertical leaves gravity alone), is the net rotation whose mean rate biases ``coarse``
