@@ -100,6 +100,18 @@ def test_montecarlo_errors_figure_is_readable_at_every_magnitude(sigma):
             assert "beyond linear" in ax.get_title()
 
 
+def test_montecarlo_errors_figure_says_n_a_where_every_run_withheld_its_1_sigma():
+    """``predicted_sigma`` None (``coarse`` on windows not still in every run): the panel draws the histogram and
+    says ``model n/a``, with no model curve; the other panels keep theirs."""
+    results, stats = _mc_inputs(300.0)
+    stats["azimuth_arcsec"]["predicted_sigma"] = None
+    fig = plots.errors_figure(results, stats, "Monte Carlo")
+    assert_readable(fig, min_ticks=3)
+    axes = dict(zip(stats, fig.axes))
+    assert "model n/a" in axes["azimuth_arcsec"].get_title() and not axes["azimuth_arcsec"].get_lines()
+    assert "model n/a" not in axes["latitude_arcsec"].get_title() and axes["latitude_arcsec"].get_lines()
+
+
 def _compare_curves(scale):
     t = [10.0, 20.0, 30.0, 60.0, 120.0]
     curve = {}
