@@ -56,6 +56,24 @@ def test_a_still_window_keeps_coarses_1_sigma_and_an_uncertain_hemisphere_withho
     assert "curve_sigma_note" not in ideal["i0-nolat"] and "curve_sigma_note" not in ideal["coarse"]
 
 
+@pytest.mark.slow
+def test_coarse_withholds_where_the_net_tilt_shows_a_shift_that_the_net_rotation_lets_through():
+    """``settling`` run 2005 (300 s, navigation IMU): at 60 s the passenger's shifts have nearly returned the body,
+    the net rotation passes the still test, and only the accelerometers' net tilt (12.6 > 8.69 arcsec) withholds
+    ``coarse``'s 1-sigma, while it errs 2880 arcsec (its still-base 1-sigma there is about 300); later windows fail
+    the net rotation test itself."""
+    exp = Comparison(scenario="settling", imu="navigation", runs=1, seed_start=2005, duration=300.0)
+    exp = exp.monte_carlo().experiment(2005)
+    sim = Simulation.of(exp)
+    rec = sim.run()
+    coarse = compare_record(rec, exp, sim.vehicle.imu_spec, np.array([60.0, 120.0, 300.0]))["coarse"]
+    notes = coarse["curve_sigma_note"]
+    assert notes[0].startswith("window not still (net tilt of the accelerometers")
+    assert all(n.startswith("window not still (static azimuth bias of the net rotation") for n in notes[1:])
+    assert np.isnan(coarse["curve_sigma"]["azimuth"][0]) and np.isfinite(coarse["curve_sigma"]["roll"][0])
+    assert abs(coarse["curve_error"]["azimuth"][0]) > np.deg2rad(2000.0 / 3600.0)
+
+
 def test_statistics_keep_the_errors_of_runs_whose_1_sigma_was_withheld():
     """The RMS error counts every run; the 1-sigma only those that gave one, with a note of the others."""
     e = np.array([3.0, -4.0, 12.0, 0.0])
