@@ -44,8 +44,8 @@ The rule of ``auto`` (the most accurate method that suits the window)
    at 50 deg; a latitude error of 1 deg, 5 arcsec).
 4. Then ``kf`` is tried from that attitude at the window's start, with that latitude: the filter's weak
    default start sigma (0.1, 0.1, 1 deg), so that the window's data, which gave the start, is not counted
-   twice (a 1/4000 share at most), and a zero-velocity sigma that covers the lever-arm speed of the sway,
-   ``max(1 mm/s, 1.5 m x rms body rate about its mean)`` (an IMU up to 1.5 m from the sway's pivot).
+   twice (a 1/4000 share at most), and a zero-velocity sigma that is the lever-arm speed of the sway,
+   ``max(1 mm/s, 0.28 m x rms body rate about its mean / sqrt(2))`` per axis (:mod:`align.zupt`).
    ``kf`` wins when it predicts a smaller azimuth 1-sigma (both 1-sigmas are checked against Monte Carlo:
    the table of honest sigmas in docs/results/methods.md); under strong sway the wide zero-velocity sigma
    makes it the weaker one.  It is not tried without an
@@ -86,14 +86,11 @@ from ins_testbed.align.still_test import STILL_SIGMAS as STILL_SIGMAS
 from ins_testbed.align.still_test import TiltEnds, still_test
 from ins_testbed.align.strapdown import check_dt, check_increments
 from ins_testbed.align.sway_result import check_method_latitude
+from ins_testbed.align.zupt import rate_rms, sway_zupt_sigma
 
 METHODS = ("auto", "coarse", "i0", "i0-nolat", "kf", "smooth")
 #: The methods that integrate every increment: they need the window's samples contiguous.
 SWAY_METHODS = ("i0", "i0-nolat", "kf", "smooth")
-#: Distance of the IMU from the pivot of the sway that kf's zero-velocity sigma assumes, m.
-ZUPT_LEVER_ARM_M = 1.5
-#: Smallest zero-velocity sigma, m/s (the filter's default: a still base with residual vibration).
-MIN_ZUPT_SIGMA = 1e-3
 #: Most loci epochs i0 keeps for a window of known length: one a second up to an hour, sparser beyond, so
 #: that a long window's memory is bounded (the loci are smooth: 48 h at 48 s spacing loses nothing visible).
 MAX_I0_EPOCHS = 3600
@@ -222,10 +219,7 @@ class WindowAligner:
 
     def sway_rate_rms(self) -> float:
         """RMS of the body rate about its window mean, rad/s (sway, plus the gyro noise)."""
-        if self._n == 0:
-            return 0.0
-        mean = self._w_sum / self._n
-        return math.sqrt(max(self._w2_sum / self._n - float(mean @ mean), 0.0))
+        return rate_rms(self._n, self._w_sum, self._w2_sum)
 
     def measured_errors(self) -> ImuErrors:
         """White noise measured on the window: per-axis sigmas of rate and specific force from their
@@ -360,7 +354,7 @@ class WindowAligner:
             self._nolat.errors = saved
 
     def _zupt_sigma(self) -> float:
-        return max(MIN_ZUPT_SIGMA, ZUPT_LEVER_ARM_M * self.sway_rate_rms())
+        return sway_zupt_sigma(self.sway_rate_rms())
 
     def _kf_note(self) -> str:
         return f"kf started from i0-nolat, zero-velocity sigma {self._zupt_sigma() * 1e3:.3g} mm/s"

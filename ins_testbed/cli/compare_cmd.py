@@ -51,8 +51,8 @@ def add_parser(sub) -> None:
     p.add_argument(
         "--zupt-sigma",
         type=positive_float,
-        default=1e-3,
-        help="kf: 1-sigma of the IMU's velocity about zero, m/s (default 0.001; at least the sway's lever-arm speed)",
+        default=None,
+        help="kf: 1-sigma of the IMU's velocity about zero, m/s (default: the sway's lever-arm speed, as align's)",
     )
     add_jobs_option(p)
     add_ray_option(p)
@@ -153,7 +153,8 @@ def _study(args):
     steps_per_output(args.timestep, args.imu_rate)  # once here, not in every run
     from ins_testbed.align.fine import check_zupt_sigma
 
-    check_zupt_sigma(args.zupt_sigma, "--zupt-sigma")  # once here, not in every run
+    if args.zupt_sigma is not None:
+        check_zupt_sigma(args.zupt_sigma, "--zupt-sigma")  # once here, not in every run
     if args.duration < 6.0:
         raise ValueError(f"--duration {args.duration:g} s is too short: kf needs 3 s of i0 and 3 s of its own")
     study = Comparison(

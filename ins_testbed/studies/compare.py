@@ -28,7 +28,6 @@ from ins_testbed.envs.testbed.experiment import Simulation
 from ins_testbed.models.units import ARCSEC_PER_RAD
 from ins_testbed.studies.compare_run import (
     COMPARE_QUANTITIES,
-    DEFAULT_ZUPT_SIGMA,
     LATITUDE_GIVEN,
     METHODS,
     bound_record,
@@ -57,8 +56,9 @@ class Comparison:
         Uniform ranges of latitude and vehicle azimuth, deg.
     max_slope_deg : float
         Ground slope pitch and roll each uniform in +-this, deg.
-    zupt_sigma : float
-        ``kf``'s 1-sigma of the IMU's velocity about zero, m/s.
+    zupt_sigma : float or None
+        ``kf``'s 1-sigma of the IMU's velocity about zero, m/s (None: each run's sway's lever-arm speed, as
+        ``ins-testbed align --method kf`` takes it: :mod:`ins_testbed.align.zupt`).
     vehicle : str
         The vehicle parked (as :class:`~ins_testbed.envs.testbed.experiment.Experiment`'s ``vehicle``).
     """
@@ -74,13 +74,13 @@ class Comparison:
     lat_range_deg: tuple = (45.0, 45.0)
     azimuth_range_deg: tuple = (0.0, 360.0)
     max_slope_deg: float = 5.0
-    zupt_sigma: float = DEFAULT_ZUPT_SIGMA
+    zupt_sigma: float | None = None
     vehicle: str = "sedan"
 
     def __post_init__(self):
         if self.seed_start < 0:
             raise ValueError(f"seed start {self.seed_start!r} must be >= 0")
-        if not (math.isfinite(self.zupt_sigma) and self.zupt_sigma > 0):
+        if self.zupt_sigma is not None and not (math.isfinite(self.zupt_sigma) and self.zupt_sigma > 0):
             raise ValueError(f"zupt sigma {self.zupt_sigma!r} m/s must be finite and > 0")
         self.monte_carlo()  # checks the ranges, runs, slope
 

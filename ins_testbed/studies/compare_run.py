@@ -23,11 +23,11 @@ Methods, and what each is compared with
     counts in the filter alone (the start's share of the azimuth information is under 5 % at 60 s, 1.2 % at
     120 s).  A filter started at the ``i0`` stretch's end lost that stretch to the broad start: at 120 s it
     had filtered one minute (650 against ``i0``'s 453 arcsec RMS azimuth, 20 calm runs).  The filter
-    assumes the IMU's velocity is white noise of ``zupt_sigma`` m/s about zero
-    (:class:`ins_testbed.align.KfAligner`); its biases, their drift and its noise come from the IMU's error
-    spec (the navigation preset's for the ideal IMU, whose own spec is 0).  ``ins-testbed align --method
-    kf`` (:mod:`ins_testbed.align.methods`) runs the filter over the window too, from ``i0-nolat``'s attitude
-    on all of it, with a zero-velocity sigma from the sway's rate; this module gives ``kf`` the true latitude.
+    assumes the IMU's velocity is white noise of ``zupt_sigma`` m/s about zero (:class:`ins_testbed.align.KfAligner`):
+    by default the sway's lever-arm speed from the window's body rate (:mod:`ins_testbed.align.zupt`); its
+    biases, their drift and its noise come from the IMU's error spec (the navigation preset's for the ideal
+    IMU, whose own spec is 0).  ``ins-testbed align --method kf`` (:mod:`ins_testbed.align.methods`) takes
+    the same sigma and runs the filter over the window too, from ``i0-nolat``'s attitude on all of it.
 
 ``smooth``
     The window smoothed at once, no latitude prior (:mod:`ins_testbed.align.smoother`): solved at every curve
@@ -65,6 +65,7 @@ from ins_testbed.align.method_result import HEMISPHERE_Z_MIN
 from ins_testbed.align.smoother import smooth_estimate
 from ins_testbed.align.still_test import still_test, tilt_why_prefixes
 from ins_testbed.align.window import coarse_align_batch, predicted_sigma_batch
+from ins_testbed.align.zupt import record_zupt_sigma
 from ins_testbed.envs.testbed.align_result import align_record
 from ins_testbed.envs.testbed.error_spec import imu_errors
 from ins_testbed.envs.testbed.experiment import Experiment
@@ -80,8 +81,6 @@ COMPARE_QUANTITIES = ("latitude", "azimuth", "roll", "pitch")
 LATITUDE_GIVEN = ("i0", "kf")
 #: Longest ``i0`` stretch that starts ``kf``, s.
 KF_START_MAX_S = 60.0
-#: Default 1-sigma of the IMU's velocity about zero that ``kf`` assumes, m/s.
-DEFAULT_ZUPT_SIGMA = 1e-3
 
 
 def curve_times(duration_s: float) -> np.ndarray:
@@ -306,7 +305,7 @@ def bound_record(rec: ImuRecord, exp: Experiment, spec, times) -> dict:
     return {"final": {q: float(c[-1]) for q, c in curve.items()}, "curve": curve}
 
 
-def compare_record(rec: ImuRecord, exp: Experiment, spec=None, times=None, zupt_sigma=DEFAULT_ZUPT_SIGMA) -> dict:
+def compare_record(rec: ImuRecord, exp: Experiment, spec=None, times=None, zupt_sigma=None) -> dict:
     """Every method of :data:`METHODS` on one record (see the module docstring).
 
     Parameters
@@ -319,8 +318,9 @@ def compare_record(rec: ImuRecord, exp: Experiment, spec=None, times=None, zupt_
         The IMU's error spec (None: ideal), for the predicted 1-sigmas and the filter's model.
     times : array_like, optional
         Averaging times of the curves, s (default :func:`curve_times`); the last should be the window.
-    zupt_sigma : float
-        ``kf``'s 1-sigma of the IMU's velocity about zero, m/s.
+    zupt_sigma : float or None
+        ``kf``'s 1-sigma of the IMU's velocity about zero, m/s (None: the sway's lever-arm speed from the
+        window's body rate, :func:`ins_testbed.align.zupt.record_zupt_sigma`).
 
     Returns
     -------
@@ -347,7 +347,8 @@ def compare_record(rec: ImuRecord, exp: Experiment, spec=None, times=None, zupt_
     try:
         if i0_est is None:
             raise ValueError("kf starts from i0, which refused the data")
-        out["kf"] = _kf(rec, truth, exp, spec, times, i0_est, zupt_sigma, f_mean, w_mean)
+        zupt = record_zupt_sigma(rec.rate) if zupt_sigma is None else zupt_sigma
+        out["kf"] = _kf(rec, truth, exp, spec, times, i0_est, zupt, f_mean, w_mean)
     except ValueError as exc:
         out["kf"] = _nan_result(str(exc), times)
     try:
