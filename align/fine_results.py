@@ -79,6 +79,8 @@ class KalmanAlignment(SwayAlignment):
 
 #: Updates gathered before :class:`KalmanUpdates` packs them into rows (1.9 kB each until then: 2 MB).
 UPDATE_BLOCK = 1024
+#: Updates whose history :func:`kalman_result` forms at once (its temporaries, some 1 kB an update, bounded).
+RESULT_BLOCK = 2048
 #: Columns of an update's row in :class:`KalmanUpdates`: epoch, X (9), P's phi block (9), P's diagonal (12),
 #: bias states (6).
 _T, _X, _PPHI, _PDIAG, _BIAS, _WIDTH = 0, slice(1, 10), slice(10, 19), slice(19, 31), slice(31, 37), 37
@@ -125,13 +127,10 @@ class KalmanUpdates:
         """The ENU velocity after the last update, m/s (3,)."""
         return self._pending[-1][4] if self._pending else self._velocity_n
 
-    def columns(self) -> tuple:
-        """The updates' epochs (m,) s, X (m, 3, 3), phi covariances (m, 3, 3), covariance diagonals (m, 12)
-        and bias states (m, 6)."""
-        rows = np.concatenate([*self._rows, _packed(self._pending)])
-        m = len(rows)
-        x_att, pphi = rows[:, _X].reshape(m, 3, 3), rows[:, _PPHI].reshape(m, 3, 3)
-        return rows[:, _T], x_att, pphi, rows[:, _PDIAG], rows[:, _BIAS]
+    def blocks(self) -> list:
+        """The updates' rows in packed blocks, in order: arrays (j, 37) of the epoch (s), X (9), the phi
+        covariance (9), the covariance diagonal (12) and the bias states (6)."""
+        return [*self._rows, _packed(self._pending)]
 
 
 def _packed(updates: list) -> np.ndarray:
@@ -149,34 +148,68 @@ def kalman_result(latitude: float, dt: float, updates: KalmanUpdates, frames: li
 
     ``latitude`` rad, ``dt`` the sample interval, s; ``updates`` the filter's :class:`KalmanUpdates`;
     ``frames`` pieces ``(C_i0^n, C_b^b0)`` of shape (j, 3, 3), which make (m, 3, 3) one after the other.
+    The history is formed :data:`RESULT_BLOCK` updates at a time into its arrays (each update on its own:
+    the same numbers, bit for bit, as of all at once), so that only the history grows with m.
     """
-    t, x_att, pphi, pdiag, bias = updates.columns()
-    t, pphi, bias, vel = t.copy(), pphi.copy(), bias.copy(), updates.velocity_n  # not views of the rows
-    c_n_i0, c_b_b0 = (np.concatenate(c) for c in zip(*frames))
-    dcm = np.swapaxes(c_n_i0, -1, -2) @ x_att @ c_b_b0
-    ssig = np.sqrt(pdiag)
-    az, pitch, roll = euler_from_dcm(dcm)
-    m = np.swapaxes(misalignment_to_euler_error(dcm[:, None], np.eye(3)[None]), -1, -2)
-    eul_sigma = np.sqrt(np.einsum("mij,mjk,mik->mi", m, pphi, m))
-    hist = KalmanHistory(t, az, pitch, roll, *eul_sigma.T, pphi, bias[:, :3], bias[:, 3:], ssig)
-    sigma = {"latitude": 0.0, "azimuth": float(eul_sigma[-1, 0]), "roll": float(eul_sigma[-1, 2])}
-    sigma["pitch"] = float(eul_sigma[-1, 1])
+    rows, c_n_i0, c_b_b0 = _Pieces(updates.blocks()), _Pieces([f[0] for f in frames]), _Pieces([f[1] for f in frames])
+    m = rows.n
+    hist = KalmanHistory(*(np.empty(m) for _ in range(7)), *(np.empty(s) for s in ((m, 3, 3), (m, 3), (m, 3), (m, 12))))
+    for i in range(0, m, RESULT_BLOCK):
+        j = min(i + RESULT_BLOCK, m)
+        dcm = _history_block(hist, slice(i, j), rows.take(i, j), c_n_i0.take(i, j), c_b_b0.take(i, j))
+    sigma = {"latitude": 0.0, "azimuth": float(hist.sigma_azimuth[-1]), "roll": float(hist.sigma_roll[-1])}
+    sigma["pitch"] = float(hist.sigma_pitch[-1])
     return KalmanAlignment(
         method="kf",
         latitude=latitude,
-        azimuth=float(az[-1]),
-        pitch=float(pitch[-1]),
-        roll=float(roll[-1]),
-        dcm=dcm[-1],
+        azimuth=float(hist.azimuth[-1]),
+        pitch=float(hist.pitch[-1]),
+        roll=float(hist.roll[-1]),
+        dcm=dcm[-1].copy(),
         sigma=sigma,
         bias_error=None,
-        phi_cov=pphi[-1],
-        duration=float(t[-1]),
-        n_samples=int(round(t[-1] / dt)),
-        gyro_bias_b=bias[-1, :3],
-        accel_bias_b=bias[-1, 3:],
-        gyro_bias_sigma_b=ssig[-1, 6:9],
-        accel_bias_sigma_b=ssig[-1, 9:12],
-        velocity_n=vel,
+        phi_cov=hist.phi_cov[-1],
+        duration=float(hist.time[-1]),
+        n_samples=int(round(hist.time[-1] / dt)),
+        gyro_bias_b=hist.gyro_bias_b[-1],
+        accel_bias_b=hist.accel_bias_b[-1],
+        gyro_bias_sigma_b=hist.state_sigma[-1, 6:9],
+        accel_bias_sigma_b=hist.state_sigma[-1, 9:12],
+        velocity_n=updates.velocity_n,
         history=hist,
     )
+
+
+def _history_block(hist: KalmanHistory, at: slice, rows, c_n_i0, c_b_b0) -> np.ndarray:
+    """Fill ``hist[at]`` from those updates' rows (j, 37) and frames (j, 3, 3); returns their DCMs (j, 3, 3)."""
+    j = len(rows)
+    x_att, pphi = rows[:, _X].reshape(j, 3, 3), rows[:, _PPHI].reshape(j, 3, 3).copy()
+    dcm = np.swapaxes(c_n_i0, -1, -2) @ x_att @ c_b_b0
+    ssig = np.sqrt(rows[:, _PDIAG])
+    az, pitch, roll = euler_from_dcm(dcm)
+    mis = np.swapaxes(misalignment_to_euler_error(dcm[:, None], np.eye(3)[None]), -1, -2)
+    eul_sigma = np.sqrt(np.einsum("mij,mjk,mik->mi", mis, pphi, mis))
+    hist.time[at], hist.azimuth[at], hist.pitch[at], hist.roll[at] = rows[:, _T], az, pitch, roll
+    hist.sigma_azimuth[at], hist.sigma_pitch[at], hist.sigma_roll[at] = eul_sigma.T
+    hist.phi_cov[at], hist.state_sigma[at] = pphi, ssig
+    hist.gyro_bias_b[at], hist.accel_bias_b[at] = rows[:, _BIAS][:, :3], rows[:, _BIAS][:, 3:]
+    return dcm
+
+
+class _Pieces:
+    """Arrays taken as one, one after the other along their first axis, without joining them all."""
+
+    def __init__(self, pieces: list):
+        self.pieces = pieces
+        self.starts = np.cumsum([0, *(len(p) for p in pieces)])
+        self.n = int(self.starts[-1])
+
+    def take(self, i: int, j: int) -> np.ndarray:
+        """Items ``i`` to ``j`` (exclusive) of the whole, as one new contiguous array."""
+        k = int(np.searchsorted(self.starts, i, side="right")) - 1
+        out = []
+        while k < len(self.pieces) and self.starts[k] < j:
+            s = self.starts[k]
+            out.append(self.pieces[k][max(i - s, 0) : j - s])
+            k += 1
+        return np.concatenate(out)

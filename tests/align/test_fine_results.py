@@ -1,11 +1,13 @@
 """kf's results formed of its updates packed in rows (align/fine_results.py): the history at every update is the
-filter stopped there, bit for bit, across the blocks the rows are packed in, and it grows by about 0.5 kB an
-update where the covariance and state of each update kept as arrays took 2.1 kB."""
+filter stopped there, bit for bit, across the blocks the rows are packed in and those the history is formed
+in; it grows by about 0.5 kB an update where the covariance and state of each update kept as arrays took
+2.1 kB, and forming the history holds little more than the history itself."""
 
 import dataclasses
 import tracemalloc
 
 import numpy as np
+import pytest
 
 from ins_testbed.align import fine_results
 from ins_testbed.align.fine import KfAligner
@@ -19,11 +21,14 @@ def _record():
     return rec, *add_errors(rec, np.random.default_rng(3), arw=SPEC.arw, vrw=SPEC.vrw)
 
 
-def test_history_at_each_update_is_the_filter_stopped_there(monkeypatch):
-    """Packed 7 updates at a time (the ends and starts of blocks, the last updates not yet packed): the
-    history at update i is, bit for bit, the result of a filter fed the first i + 1 updates' samples
-    keeping its last update only."""
+@pytest.mark.parametrize("result_block", [fine_results.RESULT_BLOCK, 11])
+def test_history_at_each_update_is_the_filter_stopped_there(monkeypatch, result_block):
+    """Packed 7 updates at a time (the ends and starts of blocks, the last updates not yet packed) and formed
+    ``result_block`` at a time (11: blocks across the packed ones and the frames' pieces): the history at
+    update i is, bit for bit, the result of a filter fed the first i + 1 updates' samples keeping its last
+    update only."""
     monkeypatch.setattr(fine_results, "UPDATE_BLOCK", 7)
+    monkeypatch.setattr(fine_results, "RESULT_BLOCK", result_block)
     rec, dth, dvl = _record()
     lat, start = D(45.02), rec.dcm(0.0)
     whole = KfAligner(rec.dt, lat, start, errors=SPEC, zupt_sigma=0.01)
@@ -61,3 +66,23 @@ def test_history_grows_by_half_a_kilobyte_an_update(monkeypatch):
     assert (m1, m2) == (1500, 3000)
     per_update = (b2 - b1) / (m2 - m1)
     assert per_update < 600, per_update  # 511 measured
+
+
+def test_forming_the_history_holds_little_more_than_it(monkeypatch):
+    """The history of 3000 updates (0.27 kB each kept) formed 500 at a time: the peak while it is formed
+    (tracemalloc) is under 0.6 kB an update over what was kept before (0.54 measured: the history and one
+    block's temporaries; 1.29 kB formed at once)."""
+    monkeypatch.setattr(fine_results, "RESULT_BLOCK", 500)
+    rec, dth, dvl = _record()
+    kf = KfAligner(rec.dt, D(45.02), rec.dcm(0.0), errors=SPEC, zupt_sigma=0.01, update_s=0.1)
+    kf.update(dth, dvl)
+    tracemalloc.start()
+    try:
+        before = tracemalloc.get_traced_memory()[0]
+        tracemalloc.reset_peak()
+        h = kf.estimate().history
+        peak = tracemalloc.get_traced_memory()[1] - before
+    finally:
+        tracemalloc.stop()
+    assert len(h.time) == 3000
+    assert peak / 3000 < 600, peak / 3000
