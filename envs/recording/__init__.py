@@ -1,7 +1,8 @@
 """Every run reviewable in Rerun: the vehicle in 3D, the IMU stream, the estimates converging, the events.
 
 One job per module: :mod:`.writer` (:class:`RunRecorder`, one ``.rrd`` file per run, compacted on
-close by :mod:`.compaction`; what it writes comes from :mod:`.columns` (IMU, truth, the final result),
+close by :mod:`.compaction` where asked, its large temporaries given back by :mod:`.memory`; what it writes
+comes from :mod:`.columns` (IMU, truth, the final result),
 :mod:`.estimates` (each method's estimates against the truth), :mod:`.sway` (the sway methods' running
 estimates), :mod:`.units` and :mod:`.layout` (the units and y ranges chosen from the values),
 :mod:`.events` (events, state lanes), :mod:`.detectors`, :mod:`.window` (the alignment window

@@ -86,7 +86,7 @@ class RunningEstimates:
         self._rows: dict = {m: [] for m in self._aligners}
         self._f_sum = self._w_sum = None  # running sums after the last sample fed, (3,)
         self._n = 0
-        self._marks: list = []  # (counts, t, q_nb) of the samples whose truth is kept
+        self._marks = _Marks()  # counts, t and q_nb of the samples whose truth is kept
         self._last = None  # (count, t, q_nb) of the last sample
 
     @property
@@ -126,7 +126,7 @@ class RunningEstimates:
                 aligner.update(part.dtheta[prev:], part.dvel[prev:])
         keep = np.flatnonzero((counts % self._kf_k == 0) | np.isin(counts, self.ends))
         if keep.size:
-            self._marks.append((counts[keep], part.t[keep].copy(), part.q_nb[keep].copy()))
+            self._marks.append(counts[keep], part.t[keep], part.q_nb[keep])
         self._last = (int(counts[-1]), float(part.t[-1]), part.q_nb[-1].copy())
         self._n += k
 
@@ -147,9 +147,9 @@ class RunningEstimates:
 
     def _truth(self) -> tuple:
         """Counts, sim times (s) and true attitudes of the samples whose truth is kept, in order."""
-        parts = [*self._marks, tuple(np.atleast_1d(x) for x in self._last)]
-        counts, t = (np.concatenate([p[i] for p in parts]) for i in range(2))
-        q = np.concatenate([np.atleast_2d(p[2]) for p in parts])
+        kept = self._marks.arrays()
+        counts, t = (np.append(kept[i], self._last[i]) for i in range(2))
+        q = np.concatenate([kept[2], self._last[2][None]])
         order = np.unique(counts, return_index=True)[1]
         return counts[order], t[order], q[order]
 
@@ -165,6 +165,30 @@ class RunningEstimates:
         except ValueError:  # its start (the window's i0-nolat) refused
             return None
         return _kf_history(ran, self.dt)
+
+
+class _Marks:
+    """The sample counts, sim times (s) and true attitudes (w, x, y, z) kept by :class:`RunningEstimates`,
+    packed in arrays that double as they fill (56 bytes a mark, where a tuple of three arrays a chunk took
+    some 400 bytes for a chunk's one or two marks)."""
+
+    def __init__(self):
+        self._n = 0
+        self._a = (np.empty(0, np.int64), np.empty(0), np.empty((0, 4)))
+
+    def append(self, counts: np.ndarray, t: np.ndarray, q_nb: np.ndarray) -> None:
+        """Keep marks: sample counts (k,), sim times (k,) s, quaternions (k, 4) (copied)."""
+        n, k = self._n, len(counts)
+        if n + k > len(self._a[0]):
+            cap = max(2 * len(self._a[0]), n + k, 256)
+            self._a = tuple(np.concatenate([a[:n], np.empty((cap - n, *a.shape[1:]), a.dtype)]) for a in self._a)
+        for a, v in zip(self._a, (counts, t, q_nb)):
+            a[n : n + k] = v
+        self._n = n + k
+
+    def arrays(self) -> tuple:
+        """The marks kept, in order: counts (m,), sim times (m,) s, quaternions (m, 4)."""
+        return tuple(a[: self._n] for a in self._a)
 
 
 def _running(total, rows: np.ndarray) -> np.ndarray:

@@ -5,11 +5,16 @@ with the application id and default blueprint of its kind of recording (``align`
 ``montecarlo``, ``align-timing``), on the timeline ``sim_time`` (simulated seconds from the start of
 the run, settling included).  Data go in as whole columns with ``send_columns``: the chunks a
 :class:`ins_testbed.envs.testbed.sim.ParkedVehicle` streams, the events and a gym agent's steps are buffered
-for ``flush_every_s`` simulated seconds and then sent as one column per entity, so an hour of 200 Hz
-data costs a few hundred calls; on close the file is compacted (Rerun's own chunk optimiser).  The file is
-written under a hidden name of its own beside ``path`` (``.NAME.PID.RANDOM.part``) and renamed onto ``path``
-when it is closed, interrupted runs included: two runs writing one path leave the last one's whole file,
-never an interleaving of both.
+for ``flush_every_s`` simulated seconds (60) and then sent as one column per entity, so an hour of 200 Hz
+data costs a few hundred calls and each column is a chunk of the size Rerun's optimiser makes (12,000 rows,
+0.4 to 0.7 MB); the default blueprint, laid out with what was written, goes in when the file is closed,
+interrupted runs included.  The file is not rewritten on close (``compact`` asks for Rerun's chunk
+optimiser, :mod:`.compaction`, which holds some 35 MB more while it reads and writes).  Rerun's file
+sink keeps the footer's metadata of every chunk it writes (about 2 kB a chunk) until the file is closed:
+with 60 s columns about 1.3 MB an hour.  The file is written under a hidden name of its own beside
+``path`` (``.NAME.PID.RANDOM.part``) and renamed onto ``path`` when it is closed, interrupted runs
+included: two runs writing one path leave the last one's whole file, never an interleaving of both.  Large
+temporary arrays go back to the system when freed (:func:`.memory.map_large_allocations`).
 
 The same writer serves the gymnasium environment as its render mode: :meth:`RunRecorder.start_episode`,
 :meth:`RunRecorder.log_chunk` per simulated chunk, :meth:`RunRecorder.log_agent_step` per step (the
@@ -23,7 +28,7 @@ This module holds the file and its life (open, buffer, flush, close and compact,
 static metadata and the scene; the rest of :class:`RunRecorder` comes from one mixin per kind of content:
 :mod:`.columns` (IMU output, truth, estimates, the final result), :mod:`.events` (events and state
 lanes), :mod:`.detectors` (stillness detectors), :mod:`.window` (the alignment window streamed) and
-:mod:`.episode` (a gym episode).  :mod:`.compaction` rewrites the closed file.
+:mod:`.episode` (a gym episode).  :mod:`.compaction` rewrites a closed file where ``compact`` asks for it.
 """
 
 from __future__ import annotations
@@ -52,6 +57,7 @@ from ins_testbed.envs.recording.estimates import EstimatesMixin
 from ins_testbed.envs.recording.events import EventsMixin
 from ins_testbed.envs.recording.geometry import log_scene_geometry
 from ins_testbed.envs.recording.layout import PlotLayout
+from ins_testbed.envs.recording.memory import map_large_allocations
 from ins_testbed.envs.recording.window import WindowMixin
 from ins_testbed.envs.testbed.signals import Terminated
 from ins_testbed.envs.testbed.sim import ImuRecord
@@ -76,23 +82,26 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
     application_id : str, optional
         Rerun application id, overriding the kind's.
     blueprint : rerun.blueprint.Blueprint, optional
-        Default layout (:func:`default_blueprint` of the kind if None).  One of :func:`default_blueprint`'s
-        is made again on close with the units and y ranges of what was written (:attr:`layout`) and the
-        method that ran (:meth:`set_method`); another is written as given.
+        Default layout (:func:`default_blueprint` of the kind if None), written when the file is closed.
+        One of :func:`default_blueprint`'s is made again then with the units and y ranges of what was
+        written (:attr:`layout`) and the method that ran (:meth:`set_method`); another is written as given.
     flush_every_s : float
         Simulated seconds of chunks buffered by :meth:`log_chunk` before they are sent, s (default
-        20).  Larger means fewer, longer columns (faster); the buffer is always sent on
-        :meth:`flush` and :meth:`close`, so an interrupted run loses nothing it simulated.
+        60).  Larger means fewer, longer columns (fewer chunks: less of the footer's metadata kept while
+        the file is written) but more samples held; the buffer is always sent on :meth:`flush` and
+        :meth:`close`, so an interrupted run loses nothing it simulated.
     include_increments : bool
         Also write the IMU's raw increments (``imu/dtheta_rad``, ``imu/dvel_m_s``) and its
         saturation flag per sample (``imu/saturated``), which no view shows (default False:
         saturation is an event either way).
     compact : bool
-        On a normal close, rewrite the file with Rerun's chunk optimiser (fewer, larger chunks;
-        default True).  An interrupted run's file is left as written.
+        On a normal close, rewrite the file with Rerun's chunk optimiser (:func:`.compaction.compact_rrd`:
+        fewer, larger chunks where the columns sent are short; default False: the 60 s columns are
+        already of its size, and it holds up to some 35 MB while it reads and writes).  An interrupted
+        run's file is left as written.
 
     Use as a context manager: leaving the block (normally, by an exception or Ctrl-C) sends what is
-    buffered and closes the file with its footer, so it stays readable.
+    buffered and the blueprint and closes the file with its footer, so it stays readable.
     """
 
     def __init__(
@@ -102,9 +111,9 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
         kind: str | None = None,
         application_id: str | None = None,
         blueprint: rrb.Blueprint | None = None,
-        flush_every_s: float = 20.0,
+        flush_every_s: float = 60.0,
         include_increments: bool = False,
-        compact: bool = True,
+        compact: bool = False,
     ):
         self.path = Path(path)
         if not math.isfinite(flush_every_s) or flush_every_s < 0:
@@ -117,10 +126,11 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
         self.include_increments = bool(include_increments)
         self.compact = bool(compact)
         self._blueprint = blueprint or default_blueprint(kind=self.kind)
+        map_large_allocations()
         self._rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4(), send_properties=True)
         self._part = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.part")
         try:
-            self._rec.save(str(self._part), default_blueprint=self._blueprint)
+            self._rec.save(str(self._part))  # the blueprint is sent on close, laid out with what was written
         except RuntimeError as exc:  # Rerun reports I/O failures as RuntimeError
             raise OSError(f"cannot write the recording {self.path}: {exc}") from None
         self._closed = False
@@ -266,8 +276,8 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
         self._rec.flush()
 
     def close(self, compact: bool | None = None) -> None:
-        """Flush and close the file (writing its footer), then compact it (``compact``, default the
-        recorder's); idempotent."""
+        """Flush, write the default blueprint and close the file (writing its footer), then compact it
+        (``compact``, default the recorder's); idempotent."""
         if self._closed:
             return
         try:
@@ -275,13 +285,14 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
             self.finish_window()
             if self._scheduled:  # events the run did not reach: the scenario document lists those it did
                 self._log_scenario_doc(until_s=self._last_t)
+            remade = getattr(self._blueprint, "remade", None)
+            if remade is not None:  # one of default_blueprint's: laid out again with the units written
+                self._blueprint = remade(self.layout)
+            self._rec.send_blueprint(self._blueprint, make_active=False, make_default=True)
             self.flush()
         finally:
             self._closed = True
             self._rec.disconnect()
-        remade = getattr(self._blueprint, "remade", None)
-        if remade is not None:  # one of default_blueprint's: laid out again with the units written
-            self._blueprint = remade(self.layout)
         if self.compact if compact is None else compact:
             try:
                 compact_rrd(self._part, self._blueprint)

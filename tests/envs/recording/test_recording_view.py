@@ -1,7 +1,7 @@
 """What a reviewer sees when a recording opens in the Rerun viewer: each kind's application id and default
 blueprint, read back from the file as the viewer gets it (tabs, views, time ranges, state lanes,
 panels, the events' columns); the scenario and result documents; the optional increments; the
-compaction on close; and a gym episode recorded through RunRecorder's episode methods (actions,
+compaction on close where asked for; and a gym episode recorded through RunRecorder's episode methods (actions,
 rewards and observations as scalars, ``review``'s summary)."""
 
 from __future__ import annotations
@@ -255,7 +255,7 @@ def test_compaction_failure_leaves_the_file_as_written(verify_rrd, tmp_path, mon
     monkeypatch.setattr(writer, "compact_rrd", fail)
     path = tmp_path / "kept.rrd"
     with pytest.warns(UserWarning, match="kept.rrd left as written .not compacted.: disk full"):
-        _tiny_run(path)
+        _tiny_run(path, compact=True)  # compaction on close is asked for (RunRecorder's default is not to)
     verify_rrd(path)
     assert load_recording(path).times("imu/rate_deg_h").size == 400
 
