@@ -167,7 +167,11 @@ class _WindowFeed:
         recorder = self.recorder
         recorder.set_method(ran)
         if self.sway is not None:
+            # the stream written out before and after the tracks are formed (kf's history: 0.3 kB an update
+            # while its track is formed, 8 MB at 8 h): the file writer's queue is empty at their peak
+            recorder.flush()
             log_tracks(recorder, self.sway.tracks(), self.exp, ran)
+            recorder.flush()
         if self.detector is not None:
             self._send_decisions()
             if self.n:
