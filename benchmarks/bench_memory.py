@@ -4,9 +4,9 @@ Prints, from one run, a table of the peak resident set size (RSS, MB) of ``ins-t
 for each alignment method (``coarse``, ``i0``, ``i0-nolat``, ``kf``, ``auto``) at a short and a long T, and
 their ratio (target at most 1.10: the alignment keeps running sums and, for kf, 13 numbers a second, not
 the record); with ``--rrd``, of the default ``auto`` with ``--rrd`` (the Rerun recording: the chunks go to
-the file as they are simulated, the estimates are formed on the stream, and the file is compacted in
-bounded groups); then of one ``montecarlo`` worker at the two durations (``--jobs 1``: the runs in the
-process, which is then the worker), and of the default method over ``--hours`` (default 8: 28,800 s;
+the file as they are simulated, 60 s columns at a time, the estimates are formed on the stream, and the
+file is not rewritten on close); then of one ``montecarlo`` worker at the two durations (``--jobs 1``: the
+runs in the process, which is then the worker), and of the default method over ``--hours`` (default 8: 28,800 s;
 target under 200 MB), with ``--rrd`` also recorded over ``--rrd-hours`` (default ``--hours``; same target;
 its file checked by ``rerun rrd verify``).  Each command runs in a child of its own small measuring
 process, which reads the child's peak with ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` once it has exited, so
