@@ -4,7 +4,7 @@ Prints, from one run: the wall time of simulating ``--sim-seconds`` of the defau
 (``ParkedVehicle.stream``, chunks discarded) and of the same simulation logged by
 :class:`ins_testbed.envs.recording.RunRecorder` (static metadata and scene, every IMU sample with its truth
 pose and stillness truth, the growing-window estimates with their 1-sigma, the events, and the
-file closed with its footer; then, timed apart, the compaction :class:`RunRecorder` does on close),
+file closed with its footer; then, timed apart, the compaction ``RunRecorder(compact=True)`` does on close),
 and their ratio; CPU time of the process (all threads, Rerun's
 encoder included) is printed beside it, as it is less sensitive to a busy machine.  Target: ratio <= 1.20 for an hour
 (``--sim-seconds 3600``, the default).  With ``--repeat`` > 1 the two are interleaved and the best
