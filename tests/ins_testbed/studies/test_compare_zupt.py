@@ -43,7 +43,7 @@ def test_zero_velocity_sigma_is_the_imus_swing_in_align_and_compare(rocking, mon
     swing = _imu_swing_rms(exp, rec)
     assert swing > 1.5 * MIN_ZUPT_SIGMA  # the sway is above the still base's floor: the rule decides
     align_sigma = _align_sigma(rec)
-    assert align_sigma == pytest.approx(swing, rel=0.1)  # was 7.5 times it (1.5 m x body rate)
+    assert align_sigma == pytest.approx(swing, rel=0.1)  # was 7.6 times it (1.5 m x body rate)
     seen = []
     kf = compare_run._kf
 
