@@ -9,6 +9,7 @@ import pytest
 from ins_testbed.align import ImuErrors, WindowAligner, coarse_align, kf_align
 from ins_testbed.align.fine import DEFAULT_PHI_SIGMA, KfAligner
 from ins_testbed.align.fine_blocks import BlockStore, KfBlocks
+from ins_testbed.align.zupt import sway_zupt_sigma
 from ins_testbed.models.units import DEG_PER_H, MICRO_G
 
 from .sway_support import D, add_errors, cached_record
@@ -70,7 +71,7 @@ def test_window_kf_equals_kf_on_the_window_from_i0_nolat():
     nl = WindowAligner("i0-nolat", rec.dt, SPEC, samples=rec.n)
     nl.update(dth, dvl)
     start = nl.estimate(c).estimate
-    zupt = max(1e-3, 1.5 * a.sway_rate_rms())
+    zupt = sway_zupt_sigma(a.sway_rate_rms())  # the rule --method kf takes (align/zupt.py)
     # the start's prior: the default plus i0-nolat's own covariance, with its covariance with the biases
     prior = SimpleNamespace(
         dcm=start.dcm_b0_i0,
