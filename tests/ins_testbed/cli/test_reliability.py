@@ -237,6 +237,38 @@ def test_sigterm_finishes_the_recording_and_ends_the_workers(tmp_path, verify_rr
     assert not _alive(children), [c.pid for c in _alive(children)]
     if "--rrd" in argv:
         verify_rrd(rrd)
+        from rerun.chunk import RrdReader
+
+        assert len(RrdReader(rrd).blueprints()) == 1  # the default blueprint, written on close
+
+
+@pytest.mark.slow  # 4.4-4.7 s: the CLI's start and some 3 min of simulated time
+def test_sigkill_leaves_nothing_at_the_path_and_the_part_file_readable(tmp_path):
+    """A run killed outright cannot close its recording: nothing at ``--rrd``'s path, the part file beside it
+    readable (scanned whole) with the samples written until then, without the footer and the default
+    blueprint (both go in on close)."""
+    from rerun.chunk import RrdReader
+
+    from ins_testbed.report.reader import load_recording
+
+    rrd = tmp_path / "run.rrd"
+    argv = [EXE, "align", "--duration", "36000", "--settle", "0", "--rrd", str(rrd), "--json"]
+    p = subprocess.Popen(argv, stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        # the first 60 s columns written whole (about 2 MB), the next ones under way
+        while not any(f.stat().st_size > 4 * 2**20 for f in tmp_path.glob(".run.rrd.*.part")):
+            assert p.poll() is None and time.monotonic() < deadline, p.communicate()
+            time.sleep(0.1)
+    finally:
+        p.kill()
+        p.communicate(timeout=60)
+    assert p.returncode == -signal.SIGKILL
+    (part,) = tmp_path.iterdir()
+    assert part.name.startswith(".run.rrd.") and part.suffix == ".part"
+    with pytest.warns(match="no footer"):  # written on close; `rerun rrd verify` refuses the file without it
+        assert RrdReader(part).blueprints() == []
+        assert load_recording(part).times("imu/specific_force_m_s2")[-1] >= 59.0
 
 
 def test_workers_are_ended_when_the_parent_is_interrupted(monkeypatch):
