@@ -1,7 +1,8 @@
 """Compaction of a closed recording: :func:`compact_rrd` rewrites a ``.rrd`` file through Rerun's chunk optimiser
 (the same rows, on the same ``sim_time`` timeline, in fewer and larger chunks), in bounded memory.
 
-:class:`ins_testbed.envs.recording.writer.RunRecorder` calls it on a normal close.
+:class:`ins_testbed.envs.recording.writer.RunRecorder` calls it on a normal close where ``compact`` asks for it
+(not by default: its 60 s columns are already chunks of the optimiser's size).
 """
 
 from __future__ import annotations
@@ -17,7 +18,8 @@ import rerun.blueprint as rrb
 FLUSH_BYTES = 4 * 2**20
 #: Largest merged chunk, bytes: the ``OBJECT_STORE`` profile's 2 MB made 512 kB, since each entity's group of
 #: that size is held while the file is read (with the reader's and optimiser's copies, compaction of a
-#: 600 s recording took 75 MB at 2 MB and 34 MB at 512 kB), still 4 times the 20 s chunks written.
+#: 600 s recording took 75 MB at 2 MB and 34 MB at 512 kB), 4 times the 20 s chunks the recorder wrote then
+#: and about the size of its 60 s columns now (0.4 to 0.7 MB).
 GROUP_BYTES = 512 * 2**10
 
 

@@ -7,6 +7,12 @@ chunks Rerun encodes, kf's track formed at the end) come from the heap, whose fr
 fragment: the resident size of an 8 h recording then rose with its duration and by tens of MB at its end.
 Fixing the threshold (``mallopt(M_MMAP_THRESHOLD)``, which also stops its adjustment) keeps every block
 of 128 kB and more mapped and unmapped on its own, as the first ones were.
+
+The setting is the process's, for the rest of its life (a gym environment recording with
+``render_mode="rerun"`` makes it for its training too), and it costs time: each such block's pages are faulted
+in again every time it is allocated.  A 300 s ``rocking`` simulation took 450k minor page faults instead of 8k
+and about 1.5 times the CPU time, 7.1-7.2 s against 4.7-4.9 (``python tools/mmap_threshold.py``,
+docs/performance.md).
 """
 
 from __future__ import annotations
