@@ -154,7 +154,10 @@ def _add_run_options(p) -> None:
         default="auto",
         choices=ALIGN_METHODS,
         help="alignment method: coarse (static: mean f and w), i0 / i0-nolat (inertial frame, tracks sway; "
-        "i0 takes i0-nolat's latitude), kf (Kalman fine alignment started from i0-nolat), smooth (the whole "
+        "i0 takes i0-nolat's latitude), kf (Kalman fine alignment started from i0-nolat; its zero-velocity sigma "
+        "is the sway's lever-arm speed, max(1 mm/s, 0.28 m x the RMS of the body rate about its mean / sqrt(2)) per "
+        "axis, for a sedan's IMU 0.28 m from the sway's pivot, a --log of another vehicle's too: align/zupt.py), "
+        "smooth (the whole "
         "window solved at once with the sway's lever arm, for short windows), or auto (default: "
         "coarse on a still or scattered window, else i0-nolat, or kf where it predicts better; the rule is in "
         "align/methods.py)",
