@@ -1,11 +1,13 @@
-"""What glibc's fixed mmap threshold (:mod:`ins_testbed.envs.recording.memory`) costs the simulation.
+"""What a fixed glibc mmap threshold would cost the simulation (why the recorder trims the heap instead).
 
-:class:`ins_testbed.envs.recording.RunRecorder` fixes the threshold at 128 kB for the whole process when it
-opens a file, and it stays fixed after the file is closed.  Every block of at least that size is then mapped
-when allocated and unmapped when freed, so its pages are faulted in (and zeroed) again each time.  This script
-simulates 300 s of ``rocking`` and of ``calm`` (navigation IMU) in a fresh process with the threshold left to
-glibc (``0``) or fixed at ``BYTES``, and prints the CPU time and the minor page faults of each (the faults do
-not depend on how busy the machine is; the CPU time does).
+Fixing the threshold (``mallopt(M_MMAP_THRESHOLD)``) would keep a long recording's large temporary arrays out
+of the heap, but for the whole process and for good: every block of at least that size is then mapped when
+allocated and unmapped when freed, so its pages are faulted in (and zeroed) again each time.
+:class:`ins_testbed.envs.recording.RunRecorder` leaves the allocator as it is and hands the heap's free pages
+back after each flush (:mod:`ins_testbed.envs.recording.memory`).  This script simulates 300 s of ``rocking``
+and of ``calm`` (navigation IMU) in a fresh process with the threshold left to glibc (``0``) or fixed at
+``BYTES``, and prints the CPU time and the minor page faults of each (the faults do not depend on how busy
+the machine is; the CPU time does).
 
 Usage: ``python tools/mmap_threshold.py 0`` and ``python tools/mmap_threshold.py 131072`` (Linux, glibc).
 """

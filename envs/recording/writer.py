@@ -14,7 +14,7 @@ sink keeps the footer's metadata of every chunk it writes (about 2 kB a chunk) u
 with 60 s columns about 1.3 MB an hour.  The file is written under a hidden name of its own beside
 ``path`` (``.NAME.PID.RANDOM.part``) and renamed onto ``path`` when it is closed, interrupted runs
 included: two runs writing one path leave the last one's whole file, never an interleaving of both.  Large
-temporary arrays go back to the system when freed (:func:`.memory.map_large_allocations`).
+temporary arrays' freed pages go back to the system after each flush (:func:`.memory.release_free_memory`).
 
 The same writer serves the gymnasium environment as its render mode: :meth:`RunRecorder.start_episode`,
 :meth:`RunRecorder.log_chunk` per simulated chunk, :meth:`RunRecorder.log_agent_step` per step (the
@@ -57,7 +57,7 @@ from ins_testbed.envs.recording.estimates import EstimatesMixin
 from ins_testbed.envs.recording.events import EventsMixin
 from ins_testbed.envs.recording.geometry import log_scene_geometry
 from ins_testbed.envs.recording.layout import PlotLayout
-from ins_testbed.envs.recording.memory import map_large_allocations
+from ins_testbed.envs.recording.memory import release_free_memory
 from ins_testbed.envs.recording.window import WindowMixin
 from ins_testbed.envs.testbed.signals import Terminated
 from ins_testbed.envs.testbed.sim import ImuRecord
@@ -126,7 +126,6 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
         self.include_increments = bool(include_increments)
         self.compact = bool(compact)
         self._blueprint = blueprint or default_blueprint(kind=self.kind)
-        map_large_allocations()
         self._rec = rr.RecordingStream(self.application_id, recording_id=uuid.uuid4(), send_properties=True)
         self._part = self.path.with_name(f".{self.path.name}.{os.getpid()}.{uuid.uuid4().hex[:8]}.part")
         try:
@@ -274,6 +273,7 @@ class RunRecorder(ColumnsMixin, EstimatesMixin, EventsMixin, DetectorsMixin, Win
             return
         self._flush_pending()
         self._rec.flush()
+        release_free_memory()  # the columns just sent and encoded: their pages back to the system
 
     def close(self, compact: bool | None = None) -> None:
         """Flush, write the default blueprint and close the file (writing its footer), then compact it

@@ -252,7 +252,9 @@ def run(args) -> int:
     with progress_bar(exp.settle + exp.duration, "simulating", disable=args.json) as bar:
         if args.rrd is not None:
             from ins_testbed.envs.recording import record_experiment
+            from ins_testbed.envs.recording.memory import map_large_allocations
 
+            map_large_allocations()  # this process records one run and ends: memory flat over speed
             result, _ = record_experiment(exp, args.rrd, progress=bar)
         else:
             result, _ = run_experiment(exp, progress=bar, keep_record=False)
