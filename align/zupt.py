@@ -9,7 +9,7 @@ mean, all three axes, rad/s).  Sampled once a second by the filter's updates tha
 
 A sigma below the swing over-weights the zero-velocity updates and the filter claims more than it knows:
 1 mm/s on ``rocking`` (2.2 mm/s of swing) gave 0.74 of the Monte Carlo RMS azimuth error at 60 s; one far
-above it (``1.5 m x w_rms``, 16 mm/s) gave 2.4.  :data:`ZUPT_LEVER_ARM_M` is the sedan's: over 200 rocking
+above it (``1.5 m x w_rms``, 16 mm/s) gave 2.7.  :data:`ZUPT_LEVER_ARM_M` is the sedan's: over 200 rocking
 runs of 60 s (navigation IMU) each horizontal axis's velocity RMS of its IMU (0.6 m above the chassis
 origin) was ``0.198 w_rms`` to three digits (1.5-2.9 mm/s), a lever of 0.28 m from the pivot.  The truck
 sways a twentieth as much, under :data:`MIN_ZUPT_SIGMA`.  Both ``ins-testbed align --method kf`` and

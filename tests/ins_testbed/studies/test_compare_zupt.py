@@ -3,7 +3,7 @@
 
 A sigma below the swing made ``compare``'s ``kf`` over-confident on 60 s rocking windows (1 mm/s: 1-sigma
 0.74 of its RMS error over 200 runs), one far above it made ``align``'s under-confident (1.5 m x body rate,
-16 mm/s: 2.4)."""
+16 mm/s: 2.7 on 100 runs)."""
 
 import numpy as np
 import pytest
