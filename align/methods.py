@@ -267,21 +267,23 @@ class WindowAligner:
                 nl = self._nolat.estimate()
             except ValueError:  # too short for i0-nolat, or its latitude at a pole: nothing to test with
                 pass
-        e_sway, limit = (0.0, 0.0) if nl is None else self._still_test(nl, coarse)
-        tilt = None if nl is None or e_sway > limit else self._tilt.why(coarse.f_mean, self.errors, self._n)
+        e_sway, limit, tilt = (0.0, 0.0, None) if nl is None else self._still_test(nl, coarse)
         if e_sway <= limit and tilt is None:
             return coarse_result("coarse", coarse, "asked for")
         why = tilt or f"static azimuth bias of the net rotation {arcsec(e_sway)} > {arcsec(limit)} arcsec"
         return coarse_result("coarse", coarse, "asked for", withheld=f"window not still ({why})")
 
-    def _still_test(self, nl, coarse: Alignment) -> tuple[float, float]:
-        """``(e_sway, limit)`` of ``auto``'s still test (rule 2), rad: the window is still where ``e_sway <= limit``."""
+    def _still_test(self, nl, coarse: Alignment) -> tuple[float, float, str | None]:
+        """``(e_sway, limit, tilt)`` of ``auto``'s still test (rule 2): the window is still where ``e_sway <= limit``
+        (rad) and ``tilt``, why the accelerometers' net tilt says otherwise (asked only then), is None."""
         s_coarse, s_lat = coarse.sigma, nl.sigma
         if self.errors is None:  # steer by white noise measured on the data (not reported)
             measured = self.measured_errors()
             s_coarse = coarse_align(coarse.f_mean, coarse.w_mean, errors=measured, averaging_time=nl.duration).sigma
             s_lat = self._nolat_with(measured).sigma
-        return still_test(nl, s_coarse["azimuth"], s_lat["latitude"])
+        e_sway, limit = still_test(nl, s_coarse["azimuth"], s_lat["latitude"])
+        tilt = self._tilt.why(coarse.f_mean, self.errors, self._n) if e_sway <= limit else None
+        return e_sway, limit, tilt
 
     def _saturated(self, exc: LatitudeSaturated, coarse: Alignment) -> MethodResult:
         """The rule where i0-nolat's latitude saturated at a pole: ``auto`` falls back to ``coarse``; the sway
@@ -324,9 +326,8 @@ class WindowAligner:
         return sway_method_result(self.method, est, reason, nl, source)
 
     def _auto(self, nl, coarse: Alignment, start, src: str, flip: str) -> MethodResult:
-        e_sway, limit = self._still_test(nl, coarse)
+        e_sway, limit, tilt = self._still_test(nl, coarse)
         still = f"static azimuth bias of the net rotation {arcsec(e_sway)} arcsec"
-        tilt = self._tilt.why(coarse.f_mean, self.errors, self._n) if e_sway <= limit else None
         if e_sway <= limit and tilt is None:
             return coarse_result("auto", coarse, f"auto: still window ({still} <= {arcsec(limit)})", nl.hemisphere_z)
         best, z = start, nl.hemisphere_z
