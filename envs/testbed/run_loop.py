@@ -9,18 +9,16 @@ Per physics step the loop prescribes (through rollout's per-step controls):
 
 * the Earth body's orientation, turned by ``OMEGA_IE * t`` about the polar axis (a mocap body:
   infinitely heavy, so its rate is exact and the vehicle cannot change it);
-* gravity correction forces: ``opt.gravity`` is set once per chunk to the gravity at the chunk's
-  mid-time, the chassis gets ``M (g(t) - g_mid)`` at the centre of mass of the sprung mass (chassis
-  plus seated people and cargo) and each other massive body (the wheels) its own ``m (g(t) - g_mid)``,
-  so the dynamics feel gravity turning smoothly with the Earth.  (Without the wheels' share the
-  gravity they feel stepped at every chunk boundary: a 0.3-1 ug step in the specific force and a
-  kinetic-energy spike of about 4e-12 J every chunk, ``tools/chunk_boundary.py``; their four
-  Jacobians per step cost a few percent of the run loop's CPU time.)  MuJoCo's accelerometer subtracts
+* gravity correction forces (:mod:`.gravity_correction`): ``opt.gravity`` is set once per chunk to the gravity
+  at the chunk's mid-time, and every massive body gets ``m (g(t) - g_mid)`` at its centre of mass at every step,
+  so the dynamics feel gravity turning smoothly with the Earth;
+* MuJoCo's accelerometer subtracts
   ``opt.gravity``; the loop adds back ``R_ws^T (g_mid - g(t))`` (at most ``g OMEGA_IE T / 2`` for a
   chunk of ``T`` s: 73 ug for the vehicle's default 2 s chunk, 365 ug for the commands' 10 s ones,
   :data:`~ins_testbed.envs.testbed.experiment.RUN_CHUNK_S`; rotated with the IMU attitude at mid-chunk:
   the neglected term is that difference times the attitude change within the chunk) so that the
   reading is the one MuJoCo would give with gravity updated at every step;
+* the Earth body's pose (and a ground motion's offset);
 * the disturbance forces of :mod:`ins_testbed.envs.testbed.disturbances` (when given).
 
 A chunk has four parts (:class:`RunLoop`, run by :mod:`.pipeline`): ``_begin`` (the disturbances' model
@@ -36,23 +34,30 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
-from ins_testbed.envs.testbed import pipeline
+from ins_testbed.envs.testbed import gravity_correction, pipeline
 from ins_testbed.envs.testbed.imu_record import ImuRecord
 from ins_testbed.envs.testbed.unstable import raise_unstable
 from ins_testbed.models import earth, frames
 
-#: MuJoCo's state at the start of a chunk, and rollout's per-step controls (in mjtState's bit order).
+#: MuJoCo's state at the start of a chunk, and rollout's per-step controls (in mjtState's bit order): where nothing
+#: disturbs, the gravity correction as a generalized force and the Earth body's pose; where disturbances act, the
+#: body forces (theirs and the correction's) and the Earth body's pose (:mod:`.gravity_correction`).
 FULL_STATE = mujoco.mjtState.mjSTATE_FULLPHYSICS
-CONTROL_SPEC = (
-    int(mujoco.mjtState.mjSTATE_XFRC_APPLIED)
-    | int(mujoco.mjtState.mjSTATE_MOCAP_POS)
-    | int(mujoco.mjtState.mjSTATE_MOCAP_QUAT)
-)
+_MOCAP = int(mujoco.mjtState.mjSTATE_MOCAP_POS) | int(mujoco.mjtState.mjSTATE_MOCAP_QUAT)
+CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_QFRC_APPLIED) | _MOCAP
+DISTURBED_CONTROL_SPEC = int(mujoco.mjtState.mjSTATE_XFRC_APPLIED) | _MOCAP
 
 #: Stillness truth thresholds: the chassis counts as still when no disturbance acts and its motion
 #: relative to the ground is below both (smaller than a navigation-grade IMU's per-sample noise).
 STILL_RATE_RAD_S = 1e-5
 STILL_SPEED_M_S = 1e-4
+
+#: The first simulated seconds after a reset, while the vehicle sinks onto its suspension, and the longest chunk in
+#: them, s: an undisturbed run's gravity correction takes the Jacobian at each chunk's start
+#: (:func:`.gravity_correction.generalized_force`), and a 10 s first chunk held the pose the vehicle dropped from
+#: (an ideal IMU's latitude 2.3" off on a 10 deg slope after 10 s of settling, 0.0" in 2 s chunks).
+SETTLING_S = 10.0
+SETTLING_CHUNK_S = 2.0
 
 #: Multiply-adds of one matrix product that OpenBLAS runs on the calling thread alone (its threshold is 2^18).
 _BLAS_ONE_THREAD = 1 << 17
@@ -80,7 +85,8 @@ class _Chunk:
     t0: float  # simulated time at its start, s
     t_k: np.ndarray  # (n,) start time of each physics step, s
     t_mid: float  # its mid-time, s (gravity is set for it)
-    control: np.ndarray  # (1, n, ncontrol) rollout controls
+    control: np.ndarray  # (1, n, ncontrol) rollout controls, of control_spec
+    control_spec: int  # their mjtState bits
     active: np.ndarray  # (n,) bool, some disturbance acting
     state: np.ndarray  # (1, nstate) MuJoCo's full physics state at its start
     warmstart: np.ndarray  # (1, nv) the solver's warm start at its start
@@ -119,8 +125,12 @@ class RunLoop:
     # (:mod:`.pipeline` runs them: MuJoCo's part on a worker thread while the IMU and truth of the
     # chunk before are computed, for one vehicle or many)
     def _next_outputs(self, n_out: int) -> int:
-        """Output intervals of the next chunk when ``n_out`` are left to simulate."""
-        return min(n_out, self.outputs_per_chunk, self._outputs_to_next_break())
+        """Output intervals of the next chunk when ``n_out`` are left to simulate (at most
+        :data:`SETTLING_CHUNK_S` in the first :data:`SETTLING_S` after a reset)."""
+        most = self.outputs_per_chunk
+        if self.data.time < SETTLING_S - 0.5 * self.dt:
+            most = min(most, max(1, int(round(SETTLING_CHUNK_S / self.dt_out))))
+        return min(n_out, most, self._outputs_to_next_break())
 
     def _begin(self, n_out: int) -> _Chunk:
         """Set up the chunk of ``n_out`` output intervals from the vehicle's current state: the
@@ -134,7 +144,7 @@ class RunLoop:
         t_mid = t0 + 0.5 * n * self.dt
         g_mid = self.scene.gravity_world(t_mid)
         self.model.opt.gravity[:] = g_mid
-        control, sensordata = self._buffers(n)
+        control, sensordata = self._buffers(n, self._control_width())
         active = self._controls(t_k, g_mid, control)[1]
         state = np.empty((1, self._nstate))
         mujoco.mj_getState(self.model, self.data, state[0], FULL_STATE)
@@ -144,6 +154,7 @@ class RunLoop:
             t_k=t_k,
             t_mid=t_mid,
             control=control,
+            control_spec=self._control_spec(),
             active=active,
             state=state,
             warmstart=self.data.qacc_warmstart[None].copy(),
@@ -172,16 +183,40 @@ class RunLoop:
             )
         return cache[n]
 
-    def _buffers(self, n: int) -> tuple[np.ndarray, np.ndarray]:
+    def _buffers(self, n: int, ncontrol: int) -> tuple[np.ndarray, np.ndarray]:
         """A chunk's controls (1, n, ncontrol) and sensor rows (1, n, nsensordata), handed back by
-        :meth:`_finish` for a later chunk of the same length (new buffers come zeroed and unfaulted memory is
+        :meth:`_finish` for a later chunk of the same shape (new buffers come zeroed and unfaulted memory is
         not touched again): :meth:`_controls` writes the controls (the columns it never writes stay 0), the
         rollout every row, and the record keeps none of them."""
         spare = self.__dict__.setdefault("_spare", {})
-        if spare.get(n):
-            return spare[n].pop()
+        if spare.get((n, ncontrol)):
+            return spare[(n, ncontrol)].pop()
+        return np.zeros((1, n, ncontrol)), np.empty((1, n, self.model.nsensordata))
+
+    def _control_spec(self) -> int:
+        """The mjtState bits of the per-step controls: :data:`DISTURBED_CONTROL_SPEC` where disturbances act,
+        else :data:`CONTROL_SPEC`."""
+        return DISTURBED_CONTROL_SPEC if self.disturbances else CONTROL_SPEC
+
+    def _control_width(self) -> int:
+        """Doubles per step of the per-step controls (:meth:`_control_spec`)."""
         m = self.model
-        return np.zeros((1, n, 6 * m.nbody + 7 * m.nmocap)), np.empty((1, n, m.nsensordata))
+        return (6 * m.nbody if self.disturbances else m.nv) + 7 * m.nmocap
+
+    def control_columns(self, control: np.ndarray) -> tuple:
+        """Views of the per-step controls (1, n, ncontrol), in mjtState's order: ``(qfrc (n, nv), xfrc (n, nbody,
+        6), mocap_pos (n, nmocap, 3), mocap_quat (n, nmocap, 4))``, ``xfrc`` None where nothing disturbs the
+        vehicle and ``qfrc`` None where something does (:meth:`_control_spec`)."""
+        m = self.model
+        row, n, nmocap = control[0], control.shape[1], m.nmocap
+        at = 6 * m.nbody if self.disturbances else m.nv
+        qfrc, xfrc = (None, row[:, :at].reshape(n, m.nbody, 6)) if self.disturbances else (row[:, :at], None)
+        return (
+            qfrc,
+            xfrc,
+            row[:, at : at + 3 * nmocap].reshape(n, nmocap, 3),
+            row[:, at + 3 * nmocap :].reshape(n, nmocap, 4),
+        )
 
     def _roll(self, job: _Chunk) -> None:
         """Step MuJoCo through the chunk's controls into its ``sensordata`` (any thread; the GIL is
@@ -195,7 +230,7 @@ class RunLoop:
                 [self.data],
                 job.state,
                 job.control,
-                control_spec=CONTROL_SPEC,
+                control_spec=job.control_spec,
                 nstep=job.control.shape[1],
                 skip_checks=True,
                 initial_warmstart=job.warmstart,
@@ -221,10 +256,10 @@ class RunLoop:
         rec = self._record(sd, job.t0, job.active, *first, job.m_sprung)
         if more:
             rec.others = tuple(rec.with_imu(*out) for out in more)
-        pool = self.__dict__.setdefault("_spare", {})
-        if sd.shape[0] not in pool and len(pool) > 1:
+        pool, shape = self.__dict__.setdefault("_spare", {}), job.control.shape[1:]
+        if shape not in pool and len(pool) > 1:
             pool.clear()  # buffers of two chunk lengths at most (a model change cuts one short now and then)
-        spare = pool.setdefault(sd.shape[0], [])
+        spare = pool.setdefault(shape, [])
         if len(spare) < 2:  # two are in use at most: one chunk finishing while the next rolls out
             spare.append((job.control, job.sensordata))
         return rec
@@ -234,39 +269,28 @@ class RunLoop:
         disturbance acted at each step: ``(control, active)``, written into ``control`` (1, n, ncontrol)
         where given (zeros, or the controls of an earlier chunk of this vehicle: :meth:`_buffers`).
 
-        The controls (1, n, 6 nbody + 7 nmocap) follow mjtState's bit order: XFRC_APPLIED, MOCAP_POS,
-        MOCAP_QUAT.  They carry the Earth body's pose, the gravity correction ``m (g(t) - g_mid)`` on the sprung
-        mass and on every other massive body (``g_mid``, m/s^2, is the gravity MuJoCo applies this
-        chunk) and the disturbance forces.  Each column is written in place, in one pass (numpy writes
-        columns strided by a whole row, so a temporary copied in would cost as much again).
+        The controls (1, n, :meth:`_control_width`) follow mjtState's bit order (:meth:`control_columns`): the
+        gravity correction ``m (g(t) - g_mid)`` on every massive body (``g_mid``, m/s^2, is the gravity MuJoCo
+        applies this chunk; :mod:`.gravity_correction`), as generalized forces (QFRC_APPLIED) where nothing
+        disturbs the vehicle and as body forces (XFRC_APPLIED) beside the disturbances' forces where something
+        does, then the Earth body's pose (MOCAP_POS, MOCAP_QUAT).  Each column is written in place, in one pass
+        (numpy writes columns strided by a whole row, so a temporary copied in would cost as much again).
         """
-        m = self.model
         n = t_k.shape[0]
-        nbody, nmocap = m.nbody, m.nmocap
         if control is None:
-            control = np.zeros((1, n, 6 * nbody + 7 * nmocap))
+            control = np.zeros((1, n, self._control_width()))
         elif self.disturbances:
             control.fill(0.0)  # what they added to the chunk before (without them, what is not written stays 0)
-        xfrc = control[0, :, : 6 * nbody].reshape(n, nbody, 6)
-        mocap_pos = control[0, :, 6 * nbody : 6 * nbody + 3 * nmocap].reshape(n, nmocap, 3)
-        quat = control[0, :, 6 * nbody + 3 * nmocap :].reshape(n, nmocap, 4)
+        qfrc, xfrc, mocap_pos, quat = self.control_columns(control)
         q_earth = self.scene.earth_quat(t_k)
         quat[:, self._mocap] = q_earth
-        # Gravity correction on the whole sprung mass, as one force at its centre of mass.
         dg = self.scene.gravity_world(t_k)  # (n, 3)
         dg -= g_mid
-        masses = self._body_mass[self.sprung_bodies]
-        m_sprung = masses.sum()
-        com = (masses[:, None] * self.data.xipos[self.sprung_bodies]).sum(axis=0) / m_sprung
-        force = np.multiply(m_sprung, dg, out=xfrc[:, self._chassis, :3])
-        arm = com - self.data.xipos[self._chassis]
-        # arm x force, written out: np.cross's own products and differences, without its overhead
-        xfrc[:, self._chassis, 3:] = arm[_YZX] * force[:, _ZXY] - arm[_ZXY] * force[:, _YZX]
-        # Each other massive body at its own centre of mass (where xfrc_applied acts): without it the
-        # wheels feel a gravity step at every chunk boundary (see the module docstring).
-        # (body by body: numpy broadcasts a (n, bodies, 3) product several times slower than it writes it)
-        for body, mass in zip(self._unsprung, self._body_mass[self._unsprung]):
-            np.multiply(mass, dg, out=xfrc[:, body, :3])
+        if xfrc is not None:
+            gravity_correction.body_forces(self, dg, xfrc)
+        else:
+            turned = gravity_correction.turned_back(self._tables(n).d_e, q_earth[0])
+            gravity_correction.generalized_force(self, dg, turned, qfrc)
         active = np.zeros(n, dtype=bool)
         r_we = None  # the Earth body's attitude at each step, once per chunk and only if the ground moves
         for dist in self.disturbances:

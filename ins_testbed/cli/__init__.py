@@ -110,9 +110,32 @@ def _no_opengl(command: str):
         os.environ.pop("MUJOCO_GL", None)
 
 
+#: The variables that set how many threads OpenBLAS (numpy's BLAS) starts, in the order it reads them.
+_BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
+
+
+@contextlib.contextmanager
+def _one_blas_thread():
+    """While a command runs, numpy's BLAS runs on the calling thread alone (``OPENBLAS_NUM_THREADS=1`` before
+    numpy is first imported).  The testbed's matrices are small (3 x 3 to a Kalman filter's 15 x 15, tall
+    products cut into one-thread blocks), and OpenBLAS's own threads cost CPU time for nothing: at start
+    (``import numpy``: 0.21 -> 0.10 s CPU on 2 cores) and spinning after the products that do reach them
+    (``align --duration 600``: 5.82 -> 5.50 s CPU, two pairs).  ``--jobs`` workers inherit it, one process per
+    core as they are.  Left alone where the user set any of :data:`_BLAS_THREAD_VARIABLES` or numpy is loaded
+    already; the variable is removed again afterwards."""
+    if "numpy" in sys.modules or any(name in os.environ for name in _BLAS_THREAD_VARIABLES):
+        yield
+        return
+    os.environ["OPENBLAS_NUM_THREADS"] = "1"
+    try:
+        yield
+    finally:
+        os.environ.pop("OPENBLAS_NUM_THREADS", None)
+
+
 def main(argv=None) -> int:
     prog = "ins-testbed"
-    with sigterm_as_interrupt():
+    with sigterm_as_interrupt(), _one_blas_thread():  # before parsing: a value's check may load numpy
         try:
             parser = build_parser()
             args = parser.parse_args(argv)

@@ -1,11 +1,16 @@
 """Record observations, rewards and info of AlignTiming episodes: ``tests/data/align_timing_episodes.npz``.
 
-    python tests/data/make_align_timing_fixture.py [OUT]       # default: beside this script
+    python tests/data/make_align_timing_fixture.py [OUT]              # default: beside this script
+    python tests/data/make_align_timing_fixture.py --only CASE [OUT]  # rewrite one case, keep the others
 
 Written with version 0.1.0 of the environment as first released (before its batched features), so that
 ``tests/envs/align_timing/test_align_timing_fixture.py`` holds every later version of the environment to those
 numbers (within the tolerance that test states, for other CPUs' floating-point paths): PPO models and
-evaluations computed with that code must keep meaning the same.
+evaluations computed with that code must keep meaning the same.  One case was rewritten since (``--only
+odd-stretch``): when the gravity correction of undisturbed runs became one generalized force per step (the same
+forces; the increments move by 1e-13 rad), the navigation IMU's quantiser rounds a few increments of a calm
+day the other way (18 of 18,000 in 30 s, by one step: 1.2e-10 rad, 2.3e-9 m/s), which moved that case's
+features by up to 5e-5.  The disturbed days and every other case keep the first release's numbers.
 
 Each case (:data:`CASES`) is an id, its arguments, a ``TimeLimit`` and seeds.  Per seed: a reset with
 the seed, the fixed actions :data:`FIRST` (skips and collects, then finish), a reset without a seed
@@ -72,14 +77,25 @@ def flatten(name: str, seed: int, run: dict) -> dict:
     return out
 
 
-def main(out: Path) -> None:
+def main(out: Path, only: str | None = None) -> None:
+    """Write every case to ``out``; with ``only``, that case alone, the others' arrays kept from ``out``."""
     arrays = {}
+    if only is not None:
+        if only not in CASES:
+            raise SystemExit(f"--only {only!r} is not a case: {', '.join(CASES)}")
+        with np.load(out) as kept:
+            arrays = {k: kept[k] for k in kept.files if not k.startswith(f"{only}/")}
     for name, (env_id, kwargs, max_steps, seeds) in CASES.items():
-        for seed in seeds:
-            arrays.update(flatten(name, seed, play(env_id, kwargs, max_steps, seed)))
+        if only is None or name == only:
+            for seed in seeds:
+                arrays.update(flatten(name, seed, play(env_id, kwargs, max_steps, seed)))
     np.savez_compressed(out, **arrays)
     print(f"wrote {out} ({out.stat().st_size / 1024:.0f} KiB, {len(arrays)} arrays)")
 
 
 if __name__ == "__main__":
-    main(Path(sys.argv[1]) if len(sys.argv) > 1 else Path(__file__).with_name("align_timing_episodes.npz"))
+    args = sys.argv[1:]
+    case = None
+    if args[:1] == ["--only"]:
+        case, args = args[1], args[2:]
+    main(Path(args[0]) if args else Path(__file__).with_name("align_timing_episodes.npz"), case)

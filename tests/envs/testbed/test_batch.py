@@ -9,6 +9,7 @@ from ins_testbed.envs.testbed import disturbances as D
 from ins_testbed.envs.testbed.batch import VehicleBatch
 from ins_testbed.envs.testbed.experiment import Experiment, Simulation
 from ins_testbed.envs.testbed.random_scenarios import LEVELS
+from ins_testbed.envs.testbed.run_loop import SETTLING_CHUNK_S
 from ins_testbed.envs.testbed.sim import ImuRecord, ParkedVehicle, SimulationUnstable
 from ins_testbed.models.scene import Site
 
@@ -100,7 +101,8 @@ def test_the_warning_handler_is_mujocos_own_between_chunks_and_restored():
     try:
         v = _vehicles()[2]
         seen = []
-        for _ in v.stream(2.5 * v.outputs_per_chunk * v.dt_out):  # three chunks, whatever their length
+        # three chunks, whatever their length (in the first SETTLING_S, SETTLING_CHUNK_S long at most)
+        for _ in v.stream(2.5 * min(v.outputs_per_chunk * v.dt_out, SETTLING_CHUNK_S)):
             seen.append(mujoco.get_mju_user_warning() is not None)
             # the caller's code between chunks sees its own handler, not the run loop's
             assert mujoco.get_mju_user_warning() == mine.append

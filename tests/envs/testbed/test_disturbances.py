@@ -137,12 +137,12 @@ def test_ground_motion_moves_the_earth_body_by_its_pose_times_each_steps_offset_
     shorter one's start, inside both, across the longer one's end and after both."""
     tremors = [D.Tremor(time_s=20.0, duration_s=2.0), D.Tremor(time_s=22.0, duration_s=1.0, ppv_mm_s=2.0)]
     tb = ParkedVehicle(Site(lat_deg=10), timestep=2.5e-3, disturbances=tremors)
-    nbody, i = tb.model.nbody, tb.scene.earth_mocap_id
+    i = tb.scene.earth_mocap_id
     partly = 0
     for t0 in (0.0, 6.5, 15.0, 21.0, 32.0, 60.0):
         t_k = t0 + tb.dt * np.arange(800)
         control, _ = tb._controls(t_k, tb.scene.gravity_world(t0 + 1.0))
-        got = control[0, :, 6 * nbody : 6 * nbody + 3 * tb.model.nmocap].reshape(800, -1, 3)[:, i]
+        got = tb.control_columns(control)[2][:, i]
         r_we = frames.quat_to_dcm(tb.scene.earth_quat(t_k))
         want = np.zeros((800, 3))
         for d in tremors:
