@@ -30,6 +30,7 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from ins_testbed.envs.testbed.products import rows_product
 from ins_testbed.models import frames
 
 #: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
@@ -84,8 +85,8 @@ def generalized_force(tb, dg: np.ndarray, turned: np.ndarray, qfrc: np.ndarray) 
     turn since the chunk's start, ``R(t)^T dg(t)``.  The Jacobian is the one at the chunk's start."""
     jac = gravity_jacobian(tb)
     lin = free_linear_dofs(tb.model)
-    np.einsum("nk,kv->nv", turned, jac, out=qfrc)  # row by row (einsum: no BLAS threads)
-    qfrc[:, lin] = np.einsum("nk,kv->nv", dg, jac[:, lin])
+    rows_product(turned, jac, out=qfrc)
+    qfrc[:, lin] = rows_product(dg, jac[:, lin])
 
 
 def turned_back(d_e: np.ndarray, q_earth0: np.ndarray) -> np.ndarray:
@@ -93,4 +94,4 @@ def turned_back(d_e: np.ndarray, q_earth0: np.ndarray) -> np.ndarray:
     chunk's start, from the chunk's table ``d_e`` (n, 3: ``R_we(t)^T g_mid - g_n``, Earth frame) and the Earth
     body's attitude quaternion at the start ``q_earth0`` (4,).  With ``dg(t) = R_we(t) g_n - g_mid = -R_we(t) d_e``
     and ``R(t) = R_we(t) R_we(t0)^T``, it is ``-R_we(t0) d_e``."""
-    return np.einsum("nk,jk->nj", d_e, -frames.quat_to_dcm(q_earth0))  # (einsum: no BLAS threads)
+    return rows_product(d_e, -frames.quat_to_dcm(q_earth0).T)

@@ -36,6 +36,7 @@ import numpy as np
 
 from ins_testbed.envs.testbed import gravity_correction, pipeline
 from ins_testbed.envs.testbed.imu_record import ImuRecord
+from ins_testbed.envs.testbed.products import rows_product
 from ins_testbed.envs.testbed.unstable import raise_unstable
 from ins_testbed.models import earth, frames
 
@@ -59,8 +60,6 @@ STILL_SPEED_M_S = 1e-4
 SETTLING_S = 10.0
 SETTLING_CHUNK_S = 2.0
 
-#: Multiply-adds of one matrix product that OpenBLAS runs on the calling thread alone (its threshold is 2^18).
-_BLAS_ONE_THREAD = 1 << 17
 
 #: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
 _YZX, _ZXY = [1, 2, 0], [2, 0, 1]
@@ -94,17 +93,6 @@ class _Chunk:
     m_sprung: float  # sprung mass during the chunk, kg
     tables: _Tables  # what depends on the chunk's length alone
     caught: list = field(default_factory=list)  # MuJoCo's warning text
-
-
-def _rows_product(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """``a @ b`` for a tall ``a`` (n, k) and a small ``b`` (k, m), in blocks of rows: BLAS on one thread
-    (OpenBLAS spreads a product of more than 2^18 multiply-adds over threads that then spin, several times
-    the CPU time of the product itself)."""
-    out = np.empty((a.shape[0], b.shape[1]))
-    rows = max(1, _BLAS_ONE_THREAD // (a.shape[1] * b.shape[1]))
-    for s in range(0, a.shape[0], rows):
-        np.matmul(a[s : s + rows], b, out=out[s : s + rows])
-    return out
 
 
 class RunLoop:
@@ -319,7 +307,7 @@ class RunLoop:
         n = sd.shape[0]
         w = sd[:, self._sl["imu_gyro"]]
         r_es_mid = frames.quat_to_dcm(sd[n // 2, self._sl["imu_quat_n"]])
-        f = sd[:, self._sl["imu_accel"]] + _rows_product(tables.d_e, r_es_mid)
+        f = sd[:, self._sl["imu_accel"]] + rows_product(tables.d_e, r_es_mid)
         return w, f
 
     def _record(self, sd, t0: float, active, dtheta, dvel, saturated, m_sprung: float) -> ImuRecord:

@@ -287,8 +287,8 @@ class OutputIncrements:
         """
         spo = self.steps_per_output
         m = w_b.shape[0] // spo
-        dtheta = w_b.reshape(m, spo, 3).sum(axis=1) * self.dt
-        dvel = f_b.reshape(m, spo, 3).sum(axis=1) * self.dt
+        dtheta = _interval_sums(w_b, m, spo) * self.dt
+        dvel = _interval_sums(f_b, m, spo) * self.dt
         sat = saturated.reshape(m, spo).any(axis=1)
         q_gyro, q_accel = self.quantizers
         if q_gyro is not None:
@@ -296,3 +296,13 @@ class OutputIncrements:
         if q_accel is not None:
             dvel = q_accel(dvel)[1]
         return dtheta, dvel, sat
+
+
+def _interval_sums(x: np.ndarray, m: int, spo: int) -> np.ndarray:
+    """Sums (m, 3) of ``x`` (m * spo, 3) over each run of ``spo`` rows, added in row order: the bits of
+    ``x.reshape(m, spo, 3).sum(axis=1)``, in a third of its time on the run loop's strided sensor columns."""
+    rows = x.reshape(m, spo, 3)
+    out = rows[:, 0].copy() if spo == 1 else rows[:, 0] + rows[:, 1]
+    for k in range(2, spo):
+        out += rows[:, k]
+    return out

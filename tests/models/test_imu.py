@@ -433,3 +433,15 @@ def test_a_bias_instability_that_underflows_is_none_not_nan(dt):
     b = ImuModel(spec, dt, 5).corrupt(w, f)
     assert np.all(np.isfinite(a[0])) and np.all(np.isfinite(a[1]))
     np.testing.assert_allclose(a[0], b[0], rtol=0, atol=1e-18)
+
+
+@pytest.mark.parametrize("spo", [1, 2, 5, 8, 50, 1000])
+def test_interval_sums_are_numpys_sums_bit_for_bit(spo):
+    """The increments add each interval's steps in row order, the bits of numpy's ``sum(axis=1)``, on strided
+    columns (the run loop's sensor rows) and contiguous arrays alike."""
+    from ins_testbed.models.imu.error_model import _interval_sums
+
+    rng = np.random.default_rng(spo)
+    rows = rng.standard_normal((spo * 40, 9)) * 10.0 ** rng.integers(-8, 3, size=(spo * 40, 1))
+    for x in (rows[:, 3:6], np.ascontiguousarray(rows[:, :3])):
+        assert np.array_equal(_interval_sums(x, 40, spo), x.reshape(40, spo, 3).sum(axis=1))
