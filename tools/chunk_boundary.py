@@ -3,8 +3,9 @@
 :class:`ins_testbed.envs.testbed.sim.ParkedVehicle` steps MuJoCo one chunk of ``chunk_s`` s per rollout call.
 At each chunk it re-sets ``opt.gravity`` to the gravity at the chunk's mid-time and gives the sprung
 mass (chassis, seats, boot) the difference ``M (g(t) - g_mid)`` as a force, and every other massive
-body (the four wheels) its own ``m (g(t) - g_mid)``, so the whole vehicle feels gravity turning
-smoothly; it hands the solver's warm start across.  This script runs the parked vehicle, calm, with
+body (the four wheels) its own ``m (g(t) - g_mid)`` (:mod:`ins_testbed.envs.testbed.gravity_correction`:
+one generalized force per step on a calm run), so the whole vehicle feels gravity turning smoothly; it
+hands the solver's warm start across.  This script runs the parked vehicle, calm, with
 an ideal IMU, over the same simulated time at several chunk lengths and in three variants:
 
 * ``as is``: :class:`ParkedVehicle` unchanged;
@@ -26,7 +27,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import mujoco
 import numpy as np
 
 from ins_testbed.envs.testbed import sim
@@ -45,15 +45,10 @@ class WheelsUncorrected(sim.ParkedVehicle):
 class NoWarmStart(sim.ParkedVehicle):
     """:class:`ParkedVehicle` whose rollout is given no ``initial_warmstart``."""
 
-    def _step(self, control):
-        m, d = self.model, self.data
-        n = control.shape[1]
-        sd = np.empty((1, n, m.nsensordata))
-        mujoco.mj_getState(m, d, self._state[0], sim.FULL_STATE)
-        self._rollout.rollout(
-            [m], [d], self._state, control, control_spec=sim.CONTROL_SPEC, nstep=n, skip_checks=True, sensordata=sd
-        )
-        return sd[0]
+    def _begin(self, n_out):
+        job = super()._begin(n_out)
+        job.warmstart = None
+        return job
 
 
 VARIANTS = {"as is": sim.ParkedVehicle, "wheels uncorrected": WheelsUncorrected, "no warm start": NoWarmStart}
