@@ -5,8 +5,8 @@ chunk's mid-time ``g_mid`` and adds, at every step, the difference ``dg(t) = g(t
 most ``g OMEGA_IE T / 2`` for a chunk of ``T`` s: 73 ug at 2 s, 365 ug at 10 s) times each massive body's mass
 at its centre of mass: the sprung mass (chassis, seated people and cargo, welded to it) as one body at its
 centre of mass on the chassis, and each other massive body (the wheels) on its own.  Without the wheels' share
-the gravity they feel steps at every chunk boundary: a 0.3-1 ug step in the specific force and a kinetic-energy
-spike of about 4e-12 J every chunk (``tools/chunk_boundary.py``).
+the gravity they feel steps at every chunk boundary: in 2 s chunks a 0.3-1 ug step in the specific force and a
+kinetic-energy spike of about 4e-12 J every chunk, in 10 s chunks 5.7 ug and 1e-10 J (``tools/chunk_boundary.py``).
 
 Two forms of the same forces, picked by whether anything disturbs the vehicle:
 
@@ -19,10 +19,13 @@ Two forms of the same forces, picked by whether anything disturbs the vehicle:
   (7e-4 rad in 10 s); every axis of its degrees of freedom turns with it but the free joints' three linear
   ones, which are the world's.  So those take ``dg(t)`` and the others ``dg(t)`` turned back by the Earth's turn
   since the chunk's start: exact for the rigid turn (a Jacobian held fixed instead read 4e-10 rad an increment
-  off at a 10 s chunk's end).  MuJoCo's Jacobians of five bodies at every step cost 4 % of a step's CPU
-  time (``xfrc_applied``: 7.14 against 6.87 us a step, sedan at 1 ms); this form costs nothing per step.
-  While the vehicle settles onto its suspension after a reset it moves more than the Earth turns it, so the
-  run loop keeps those chunks short (:data:`~ins_testbed.envs.testbed.run_loop.SETTLING_S`).
+  off at a 10 s chunk's end).  MuJoCo's Jacobians of the sedan's five massive bodies at every step cost 4 % of
+  a step's CPU time (``xfrc_applied``: 7.14 against 6.87 us a step at 1 ms); this form costs nothing per step.
+  The vehicle's own motion within a chunk is left out: while it sinks onto its suspension after a reset it moves
+  far more than the Earth turns it (2e-10 rad an increment off the body forces' reading, harmless beside any
+  IMU's noise but not rounding), so the run loop keeps the first
+  :data:`~ins_testbed.envs.testbed.run_loop.SETTLING_S` in short chunks; settled, the two forms read the same to
+  2e-14 rad an increment (the truck, whose suspension still creeps at 10 s, 3e-13 rad in the next 2 s).
 """
 
 from __future__ import annotations
@@ -30,11 +33,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
-from ins_testbed.envs.testbed.products import rows_product
+from ins_testbed.envs.testbed.products import YZX, ZXY, rows_product
 from ins_testbed.models import frames
-
-#: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
-_YZX, _ZXY = [1, 2, 0], [2, 0, 1]
 
 
 def body_forces(tb, dg: np.ndarray, xfrc: np.ndarray) -> None:
@@ -48,7 +48,7 @@ def body_forces(tb, dg: np.ndarray, xfrc: np.ndarray) -> None:
     force = np.multiply(m_sprung, dg, out=xfrc[:, tb._chassis, :3])
     arm = com - d.xipos[tb._chassis]
     # arm x force, written out: np.cross's own products and differences, without its overhead
-    xfrc[:, tb._chassis, 3:] = arm[_YZX] * force[:, _ZXY] - arm[_ZXY] * force[:, _YZX]
+    xfrc[:, tb._chassis, 3:] = arm[YZX] * force[:, ZXY] - arm[ZXY] * force[:, YZX]
     # (body by body: numpy broadcasts a (n, bodies, 3) product several times slower than it writes it)
     for body, mass in zip(tb._unsprung, tb._body_mass[tb._unsprung]):
         np.multiply(mass, dg, out=xfrc[:, body, :3])

@@ -1,4 +1,4 @@
-"""Tall matrix products on the calling thread: :func:`rows_product`.
+"""Tall matrix products on the calling thread (:func:`rows_product`) and a cross product's index orders.
 
 OpenBLAS spreads a product of more than 2^18 multiply-adds over its threads, which then spin: several times the
 CPU time of the product itself for the run loop's tall-by-small products (a chunk's steps by 3 x 3 or 3 x nv).
@@ -9,6 +9,10 @@ BLAS threads (the command line asks for one, :mod:`ins_testbed.cli`; a library u
 from __future__ import annotations
 
 import numpy as np
+
+#: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1), as
+#: ``a[YZX] * b[ZXY] - a[ZXY] * b[YZX]`` (np.cross's own products and differences, without its overhead).
+YZX, ZXY = [1, 2, 0], [2, 0, 1]
 
 #: Multiply-adds of one matrix product that OpenBLAS runs on the calling thread alone (its threshold is 2^18).
 BLAS_ONE_THREAD = 1 << 17

@@ -36,7 +36,7 @@ import numpy as np
 
 from ins_testbed.envs.testbed import gravity_correction, pipeline
 from ins_testbed.envs.testbed.imu_record import ImuRecord
-from ins_testbed.envs.testbed.products import rows_product
+from ins_testbed.envs.testbed.products import YZX, ZXY, rows_product
 from ins_testbed.envs.testbed.unstable import raise_unstable
 from ins_testbed.models import earth, frames
 
@@ -59,10 +59,6 @@ STILL_SPEED_M_S = 1e-4
 #: (an ideal IMU's latitude 2.3" off on a 10 deg slope after 10 s of settling, 0.0" in 2 s chunks).
 SETTLING_S = 10.0
 SETTLING_CHUNK_S = 2.0
-
-
-#: Index orders for a cross product written out: (a x b)_i = a_(i+1) b_(i+2) - a_(i+2) b_(i+1).
-_YZX, _ZXY = [1, 2, 0], [2, 0, 1]
 
 
 @dataclass(frozen=True)
@@ -341,7 +337,7 @@ class RunLoop:
         w_rel = sl[:, self._sl["chassis_angvel_n"]] - w_e
         pos = sl[:, self._sl["chassis_pos_n"]]
         # w_e x pos written out, as in _controls (np.cross's products and differences, without its overhead)
-        v_rel = sl[:, self._sl["chassis_linvel_n"]] - (w_e[_YZX] * pos[:, _ZXY] - w_e[_ZXY] * pos[:, _YZX])
+        v_rel = sl[:, self._sl["chassis_linvel_n"]] - (w_e[YZX] * pos[:, ZXY] - w_e[ZXY] * pos[:, YZX])
         w_b = np.einsum("nji,nj->ni", frames.quat_to_dcm(sl[:, self._sl["chassis_quat_n"]]), w_rel)
         energy = 0.5 * m_sprung * np.einsum("ni,ni->n", v_rel, v_rel) + 0.5 * (self._chassis_inertia * w_b**2).sum(
             axis=1

@@ -4,8 +4,10 @@ the Earth's turn, at its end."""
 
 import mujoco
 import numpy as np
+import pytest
 
 from ins_testbed.envs.testbed import gravity_correction as gc
+from ins_testbed.envs.testbed.disturbance_base import Disturbance
 from ins_testbed.envs.testbed.sim import ParkedVehicle
 from ins_testbed.models.scene import Site
 
@@ -58,3 +60,24 @@ def test_free_linear_dofs_are_the_chassis_free_joints_first_three():
     m = tb.model
     j = m.joint("chassis_free").id
     assert gc.free_linear_dofs(m).tolist() == [m.jnt_dofadr[j] + i for i in range(3)]
+
+
+def _settled_run(vehicle: str, body_forces: bool):
+    """20 s of a calm, ideal-IMU run after 10 s of settling on a 10 deg slope in 10 s chunks; with
+    ``body_forces`` a disturbance that does nothing is added, so the run loop takes the body-force form."""
+    extra = [Disturbance()] if body_forces else []
+    tb = ParkedVehicle(Site(lat_deg=50.0, slope_roll_deg=10.0), chunk_s=10.0, disturbances=extra, vehicle=vehicle)
+    return tb.run(20.0, settle=10.0)
+
+
+@pytest.mark.parametrize("vehicle", ["sedan", "truck"])
+def test_a_settled_run_reads_the_same_through_either_form(vehicle):
+    """The whole run loop (its chunk tables, the Earth's pose at each chunk's start, the control columns) through
+    the generalized force and through MuJoCo's own body forces: the same increments to 1e-12 rad and 1e-11 m/s
+    once settled (seen: sedan 2e-14 rad and 2.4e-12 m/s; the truck, whose suspension still creeps 10 s after the
+    reset, 3.2e-13 rad in its first recorded 2 s, 1e-14 after; before settling, while a vehicle still sinks onto
+    its suspension, 2e-10 rad: the Jacobian at a chunk's start lags the pose, the reason for ``SETTLING_S``)."""
+    qfrc, xfrc = _settled_run(vehicle, False), _settled_run(vehicle, True)
+    np.testing.assert_allclose(qfrc.dtheta, xfrc.dtheta, rtol=0, atol=1e-12)
+    np.testing.assert_allclose(qfrc.dvel, xfrc.dvel, rtol=0, atol=1e-11)
+    assert np.abs(qfrc.dtheta - xfrc.dtheta).max() > 0  # two forms, two roundings: the comparison is real

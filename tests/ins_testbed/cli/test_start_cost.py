@@ -74,7 +74,20 @@ def _threads(env_blas: str | None) -> dict:
     return json.loads(done.stdout.splitlines()[-1])
 
 
-@pytest.mark.skipif((os.cpu_count() or 1) < 2 or not os.path.isdir("/proc/self/task"), reason="needs 2 cores, Linux")
+def _openblas() -> bool:
+    """numpy's BLAS is OpenBLAS (the wheels' own; an MKL or Accelerate numpy reads other variables)."""
+    import numpy as np
+
+    try:
+        return "openblas" in np.show_config(mode="dicts")["Build Dependencies"]["blas"]["name"].lower()
+    except (KeyError, TypeError, AttributeError):
+        return False
+
+
+@pytest.mark.skipif(
+    (os.cpu_count() or 1) < 2 or not os.path.isdir("/proc/self/task") or not _openblas(),
+    reason="needs 2 cores, Linux and numpy on OpenBLAS",
+)
 def test_numpys_blas_runs_on_the_calling_thread_unless_the_user_set_a_thread_count():
     """OpenBLAS starts a thread per further core at ``import numpy`` (0.1 s CPU of every start on 2 cores, and
     threads that spin after the products that reach them); the command line asks it for none, and a count the
