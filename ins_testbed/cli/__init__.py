@@ -93,28 +93,33 @@ _MAY_RENDER = ("rl",)
 
 
 @contextlib.contextmanager
+def _environment_while(name: str, value: str, leave_alone: bool):
+    """Set the environment variable ``name`` to ``value`` for the ``with`` block (its children, e.g. ``--jobs``
+    workers, run within it and inherit it) and remove it again afterwards; nothing where ``leave_alone``."""
+    if leave_alone:
+        yield
+        return
+    os.environ[name] = value
+    try:
+        yield
+    finally:
+        os.environ.pop(name, None)
+
+
 def _no_opengl(command: str):
     """While ``command`` runs, a first ``import mujoco`` loads no OpenGL backend (``MUJOCO_GL=disable``): MuJoCo
     otherwise loads GLFW at import, whose library check starts a second Python: about 0.09 s CPU of every start
     (``align --duration 1 --settle 0``: 0.49 -> 0.40 s, best of 9), for commands that never draw.
     Left alone where ``MUJOCO_GL`` is set, MuJoCo is loaded already, or the command may render
-    (:data:`_MAY_RENDER`); the variable is removed again afterwards (its children, e.g. ``--jobs`` workers, run
-    within the command and inherit it)."""
-    if command in _MAY_RENDER or "MUJOCO_GL" in os.environ or "mujoco" in sys.modules:
-        yield
-        return
-    os.environ["MUJOCO_GL"] = "disable"
-    try:
-        yield
-    finally:
-        os.environ.pop("MUJOCO_GL", None)
+    (:data:`_MAY_RENDER`)."""
+    leave = command in _MAY_RENDER or "MUJOCO_GL" in os.environ or "mujoco" in sys.modules
+    return _environment_while("MUJOCO_GL", "disable", leave)
 
 
 #: The variables that set how many threads OpenBLAS (numpy's BLAS) starts, in the order it reads them.
 _BLAS_THREAD_VARIABLES = ("OPENBLAS_NUM_THREADS", "GOTO_NUM_THREADS", "OMP_NUM_THREADS")
 
 
-@contextlib.contextmanager
 def _one_blas_thread():
     """While a command runs, numpy's BLAS runs on the calling thread alone (``OPENBLAS_NUM_THREADS=1`` before
     numpy is first imported).  The testbed's matrices are small (3 x 3 to a Kalman filter's 15 x 15, tall
@@ -122,15 +127,9 @@ def _one_blas_thread():
     (``import numpy``: 0.21 -> 0.10 s CPU on 2 cores) and spinning after the products that do reach them
     (``align --duration 600``: 5.82 -> 5.50 s CPU, two pairs).  ``--jobs`` workers inherit it, one process per
     core as they are.  Left alone where the user set any of :data:`_BLAS_THREAD_VARIABLES` or numpy is loaded
-    already; the variable is removed again afterwards."""
-    if "numpy" in sys.modules or any(name in os.environ for name in _BLAS_THREAD_VARIABLES):
-        yield
-        return
-    os.environ["OPENBLAS_NUM_THREADS"] = "1"
-    try:
-        yield
-    finally:
-        os.environ.pop("OPENBLAS_NUM_THREADS", None)
+    already."""
+    leave = "numpy" in sys.modules or any(name in os.environ for name in _BLAS_THREAD_VARIABLES)
+    return _environment_while("OPENBLAS_NUM_THREADS", "1", leave)
 
 
 def main(argv=None) -> int:
