@@ -78,7 +78,10 @@ class ParkedVehicle(RunLoop):
     chunk_s : float
         Simulated seconds per rollout call (gravity is re-set once per chunk), s; at most
         :data:`envs.limits.MAX_CHUNK_STEPS` physics steps (a longer chunk is cut to that).  Chunks also
-        end where a disturbance changes the model (``next_break``).
+        end where a disturbance changes the model (``next_break``), and in the first
+        :data:`~ins_testbed.envs.testbed.run_loop.SETTLING_S` after a reset they are at most
+        :data:`~ins_testbed.envs.testbed.run_loop.SETTLING_CHUNK_S` (2 s) long, while the vehicle sinks onto its
+        suspension (:mod:`ins_testbed.envs.testbed.gravity_correction`).
     seed : int
         Seed of the IMU error model and of random disturbances.
     disturbances : sequence, optional
