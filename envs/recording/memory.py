@@ -21,20 +21,21 @@ import functools
 
 
 @functools.cache
-def _malloc_trim():
-    """glibc's ``malloc_trim``, or None where the C library is not glibc (musl, macOS, Windows)."""
+def _glibc(name: str, argtypes: tuple):
+    """glibc's function ``name`` (returning int, taking ``argtypes``), or None where the C library is not glibc
+    (musl, macOS, Windows)."""
     try:
-        trim = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").malloc_trim
+        fn = getattr(ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6"), name)
     except (OSError, AttributeError):
         return None
-    trim.argtypes, trim.restype = [ctypes.c_size_t], ctypes.c_int
-    return trim
+    fn.argtypes, fn.restype = list(argtypes), ctypes.c_int
+    return fn
 
 
 def release_free_memory() -> bool:
     """Give the allocator's free heap pages back to the system (glibc ``malloc_trim(0)``, some ms for a
     heap of 100 MB); False where the C library is not glibc (nothing done)."""
-    trim = _malloc_trim()
+    trim = _glibc("malloc_trim", (ctypes.c_size_t,))
     if trim is None:
         return False
     trim(0)
@@ -55,9 +56,5 @@ def map_large_allocations() -> bool:
     10 MB lower, but each large temporary is faulted in again every time (a swaying run's simulation about
     1.5 times the CPU, ``python tools/mmap_threshold.py``), so the library never sets it itself.  True
     where it was set, False where the C library is not glibc (nothing changed)."""
-    try:
-        mallopt = ctypes.CDLL(ctypes.util.find_library("c") or "libc.so.6").mallopt
-    except (OSError, AttributeError):
-        return False
-    mallopt.argtypes, mallopt.restype = [ctypes.c_int, ctypes.c_int], ctypes.c_int
-    return bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))
+    mallopt = _glibc("mallopt", (ctypes.c_int, ctypes.c_int))
+    return mallopt is not None and bool(mallopt(_M_MMAP_THRESHOLD, MMAP_THRESHOLD_BYTES))

@@ -182,18 +182,21 @@ class RunLoop:
         else :data:`CONTROL_SPEC`."""
         return DISTURBED_CONTROL_SPEC if self.disturbances else CONTROL_SPEC
 
+    def _force_columns(self) -> int:
+        """Doubles per step of the per-step controls' forces: ``xfrc_applied`` (6 nbody) where disturbances act,
+        else ``qfrc_applied`` (nv) (:meth:`_control_spec`)."""
+        return 6 * self.model.nbody if self.disturbances else self.model.nv
+
     def _control_width(self) -> int:
-        """Doubles per step of the per-step controls (:meth:`_control_spec`)."""
-        m = self.model
-        return (6 * m.nbody if self.disturbances else m.nv) + 7 * m.nmocap
+        """Doubles per step of the per-step controls: the forces, then the mocap poses (7 nmocap)."""
+        return self._force_columns() + 7 * self.model.nmocap
 
     def control_columns(self, control: np.ndarray) -> tuple:
         """Views of the per-step controls (1, n, ncontrol), in mjtState's order: ``(qfrc (n, nv), xfrc (n, nbody,
         6), mocap_pos (n, nmocap, 3), mocap_quat (n, nmocap, 4))``, ``xfrc`` None where nothing disturbs the
         vehicle and ``qfrc`` None where something does (:meth:`_control_spec`)."""
         m = self.model
-        row, n, nmocap = control[0], control.shape[1], m.nmocap
-        at = 6 * m.nbody if self.disturbances else m.nv
+        row, n, nmocap, at = control[0], control.shape[1], m.nmocap, self._force_columns()
         qfrc, xfrc = (None, row[:, :at].reshape(n, m.nbody, 6)) if self.disturbances else (row[:, :at], None)
         return (
             qfrc,
@@ -336,7 +339,7 @@ class RunLoop:
         w_e = earth.OMEGA_IE * self.scene.axis_n
         w_rel = sl[:, self._sl["chassis_angvel_n"]] - w_e
         pos = sl[:, self._sl["chassis_pos_n"]]
-        # w_e x pos written out, as in _controls (np.cross's products and differences, without its overhead)
+        # w_e x pos written out (products.YZX: np.cross's products and differences, without its overhead)
         v_rel = sl[:, self._sl["chassis_linvel_n"]] - (w_e[YZX] * pos[:, ZXY] - w_e[ZXY] * pos[:, YZX])
         w_b = np.einsum("nji,nj->ni", frames.quat_to_dcm(sl[:, self._sl["chassis_quat_n"]]), w_rel)
         energy = 0.5 * m_sprung * np.einsum("ni,ni->n", v_rel, v_rel) + 0.5 * (self._chassis_inertia * w_b**2).sum(
