@@ -9,6 +9,7 @@ import pytest
 from ins_testbed.align.strapdown import (
     BLOCK,
     StrapdownB0,
+    _qmul_cf,
     dcm_n_i0,
     loci_basis,
     loci_i0,
@@ -110,6 +111,22 @@ def test_quaternion_helpers_agree_with_frames():
     assert np.allclose(quat_to_rotvec(q), phi, rtol=1e-12, atol=1e-20)
     a, b = quat_from_rotvec(phi[:25]), quat_from_rotvec(phi[25:])
     assert np.allclose(quat_to_dcm(quat_mul(a, b)), rotvec_to_dcm(phi[:25]) @ rotvec_to_dcm(phi[25:]), atol=1e-14)
+
+
+@pytest.mark.parametrize(
+    ("shape_a", "shape_b"), [((4, 3, 50), (4, 3, 50)), ((4, 3, 1), (4, 3, 50)), ((4, 7), (4, 7)), ((4,), (4,))]
+)
+def test_component_first_product_has_quat_mul_bits(shape_a, shape_b):
+    """The block scan's product, component first and broadcasting, is quat_mul's to the bit (signed zeros
+    included): the chunk invariance and the recorded results rest on it."""
+    rng = np.random.default_rng(3)
+    a, b = rng.standard_normal(shape_a), rng.standard_normal(shape_b)
+    a.flat[:2] = 0.0
+    b.flat[1:3] = -0.0
+    got = _qmul_cf(a, b)
+    want = np.moveaxis(quat_mul(*np.broadcast_arrays(np.moveaxis(a, 0, -1), np.moveaxis(b, 0, -1))), -1, 0)
+    assert got.shape == want.shape
+    assert np.array_equal(got, want) and np.array_equal(np.signbit(got), np.signbit(want))
 
 
 @pytest.mark.parametrize(
