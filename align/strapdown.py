@@ -137,31 +137,34 @@ def check_increments(dtheta_b, dvel_b, *, allow_empty: bool = False):
 # Quaternions, component-first for the hot path (the (..., 4) forms are in align.quaternions)
 # --------------------------------------------------------------------------------------------------
 # Component-first forms for the hot path: arrays (4, ...) or (3, ...) whose rows are contiguous.
+#: Signs and factor indices of the Hamilton product: row k of ``a b`` is sum_j sign * a[i] * b[j].
+_QMUL = (
+    ((1, 0, 0), (-1, 1, 1), (-1, 2, 2), (-1, 3, 3)),
+    ((1, 0, 1), (1, 1, 0), (1, 2, 3), (-1, 3, 2)),
+    ((1, 0, 2), (-1, 1, 3), (1, 2, 0), (1, 3, 1)),
+    ((1, 0, 3), (1, 1, 2), (-1, 2, 1), (1, 3, 0)),
+)
+
+
+#: The same table as arrays (4 terms, 4 rows): factor indices and the signs of terms 1..3.
+_QMUL_I = np.array([[t[1] for t in row] for row in _QMUL]).T
+_QMUL_J = np.array([[t[2] for t in row] for row in _QMUL]).T
+_QMUL_S = np.array([[t[0] for t in row[1:]] for row in _QMUL], dtype=float).T
+
+
 def _qmul_cf(a, b):
     """Hamilton product of component-first quaternions (4, ...), broadcasting over the trailing axes.
 
-    Each component is the written-out sum of its four products, added left to right (``x - y`` is ``x + (-y)``
-    in IEEE arithmetic: the bits of :func:`align.quaternions.quat_mul`'s sums), one product at a time into the
-    output row, so that no (4, 4, ...) array of products is gathered."""
-    a0, a1, a2, a3 = a
-    b0, b1, b2, b3 = b
-    out = np.empty((4, *np.broadcast_shapes(a.shape[1:], b.shape[1:])))
-    rows = (
-        (a0, b0, ((a1, b1, -1), (a2, b2, -1), (a3, b3, -1))),
-        (a0, b1, ((a1, b0, 1), (a2, b3, 1), (a3, b2, -1))),
-        (a0, b2, ((a1, b3, -1), (a2, b0, 1), (a3, b1, 1))),
-        (a0, b3, ((a1, b2, 1), (a2, b1, -1), (a3, b0, 1))),
-    )
-    term = np.empty(out.shape[1:])
-    for i, (x, y, rest) in enumerate(rows):
-        o = out[i, ...]  # a view, also of a single quaternion's component
-        np.multiply(x, y, out=o)
-        for u, v, sign in rest:
-            np.multiply(u, v, out=term)
-            if sign > 0:
-                o += term
-            else:
-                o -= term
+    Row k of ``a b`` is ``sum_i a[i] s_ki b[j_ki]`` (:data:`_QMUL`), added term by term in the table's order: ``b``
+    gathered and signed once, (4 terms, 4 rows, ...), then each term ``a[i]`` times its rows (``x - y`` is
+    ``x + (-y)`` and ``a (-b)`` is ``-(a b)`` in IEEE arithmetic, so the bits are those of the written-out sums
+    of :func:`align.quaternions.quat_mul`)."""
+    tail = (1,) * (max(a.ndim, b.ndim) - 1)
+    rb = b[_QMUL_J]  # (4 terms, 4 rows, ...)
+    rb[1:] *= _QMUL_S.reshape(3, 4, *tail)
+    out = a[0, None] * rb[0]
+    for i in (1, 2, 3):
+        out += a[i, None] * rb[i]
     return out
 
 
