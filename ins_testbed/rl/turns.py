@@ -12,6 +12,12 @@ policy could know at that step) or of the whole day (``"day"``: not causal, a bo
 the oracle's rule on any such turns on every day of a bank at once, with the oracle's target time, through the
 bank's vector env, so that a policy reading the gyro the way the oracle reads the truth is scored as the oracle
 is.  With the bank's own ``rotation`` it is the oracle, return for return (``tests/ins_testbed/rl/test_turns.py``).
+
+The accelerometers see a turn too, where it tilts the IMU, and with no reference rate: a parked vehicle's specific
+force is gravity in its own axes, so its direction moves only as the IMU tilts.  :func:`tilt_part` keeps the part
+of any turns about the horizontal axes (the one along gravity, a yaw, taken out), :func:`tilt_turns` measures it
+from the samples (a bank made with ``rl days --samples``), and ``play_greedy(..., run_noise=...)`` plays the rule
+on measured turns whose sums are known only to a noise per run of collected stretches.
 """
 
 from __future__ import annotations
@@ -48,13 +54,59 @@ def measured_turns(bank, reference: str = "causal") -> np.ndarray:
     return (w - ref) * (b.samples_per_stretch * b.dt)
 
 
-def expected_z2(a: dict, rows: np.ndarray, turn_sum: np.ndarray, j: np.ndarray, t_col: np.ndarray) -> np.ndarray:
+def _gravity_axis(bank: Bank) -> np.ndarray:
+    """(D, 3) the unit vector of each day's median specific force, IMU frame: up, for a parked vehicle."""
+    f = np.median(bank.arrays["f_mean"], axis=1)
+    return f / np.linalg.norm(f, axis=1, keepdims=True)
+
+
+def tilt_part(bank, turns: np.ndarray) -> np.ndarray:
+    """(D, S, 3) the part of ``turns`` (D, S, 3), rad, IMU frame, about the horizontal axes: each day's component
+    along its gravity axis (a yaw) taken out."""
+    u = _gravity_axis(_open(bank))[:, None, :]
+    return turns - np.sum(turns * u, axis=2, keepdims=True) * u
+
+
+def tilt_turns(bank, window: int = 50) -> np.ndarray:
+    """(D, S, 3) the accelerometers' measured tilt turn of every stretch of every day, rad, IMU frame: the turn
+    that moves the specific force's direction from the mean of the last ``window`` samples of the stretch before
+    to that of this one, ``-u x (f_i - f_(i-1)) / g`` (``u`` the day's gravity axis, ``g`` its median specific
+    force), 0 for the first stretch.  On still stretches it differs from :func:`tilt_part` of the true turns by
+    the accelerometers' noise, ``sqrt(2 / window)`` times a sample's sigma over ``g`` per axis; a vehicle's own
+    accelerations (a suspension ringing after an event) read as tilts.  Summed over consecutive stretches the
+    turns telescope: a run of collected stretches has the noise of its two ends, whatever its length.  Needs the
+    bank's samples (``rl days --samples``)."""
+    b = _open(bank)
+    if not b.samples:
+        raise ValueError(
+            f"the bank {str(b.folder)!r} keeps no samples: tilt turns need a bank made with rl days --samples"
+        )
+    k = b.samples_per_stretch
+    if not (isinstance(window, int | np.integer) and 1 <= window <= k):
+        raise ValueError(f"window = {window!r} must be a whole number of samples from 1 to {k}")
+    f = b.arrays["f_b"][:, :, -window:].mean(axis=2)  # (D, S, 3) m/s^2
+    g = np.linalg.norm(np.median(b.arrays["f_mean"], axis=1), axis=1)[:, None, None]
+    u = _gravity_axis(b)[:, None, :]
+    theta = -np.cross(u, f) / g
+    out = np.zeros_like(theta)
+    out[:, 1:] = np.diff(theta, axis=1)
+    return out
+
+
+def expected_z2(
+    a: dict, rows: np.ndarray, turn_sum: np.ndarray, j: np.ndarray, t_col: np.ndarray, noise=None
+) -> np.ndarray:
     """``ScoringMixin._expected_z2`` with the turns summed in ``turn_sum`` (D, 3), rad, over ``j`` collected
-    stretches (``t_col[j]`` s): the bank's Jacobian, sigmas and reference sigma of days ``rows``."""
+    stretches (``t_col[j]`` s): the bank's Jacobian, sigmas and reference sigma of days ``rows``.  ``noise``: where
+    the sums are measured, ``(var, jpj)``: their variance per axis, rad^2 (D,), and the Jacobian's squared rows
+    over the axes it lies on (D, 2); its share is taken out of the squared motion (not below 0)."""
     with np.errstate(divide="ignore", invalid="ignore"):
         v = turn_sum / t_col[j][:, None]
-    motion = np.matmul(a["jacobian"][rows], v[:, :, None])[:, :, 0]
-    z2 = 0.5 * np.sum((motion**2 + a["sigma"][rows, j] ** 2) / a["sigma_ref"][rows] ** 2, axis=1)
+        motion2 = np.matmul(a["jacobian"][rows], v[:, :, None])[:, :, 0] ** 2
+        if noise is not None:
+            var, jpj = noise
+            motion2 = np.maximum(motion2 - jpj * (var / t_col[j] ** 2)[:, None], 0.0)
+    z2 = 0.5 * np.sum((motion2 + a["sigma"][rows, j] ** 2) / a["sigma_ref"][rows] ** 2, axis=1)
     return np.where(j < 1, a["z2_none"][rows], z2)
 
 
@@ -93,23 +145,45 @@ def play_actions(bank, act, env_id: str = "InsTestbed/AlignTiming-v1", env_kwarg
 
 
 def play_greedy(
-    bank, turns: np.ndarray, target_s: float = 30.0, env_id: str = "InsTestbed/AlignTiming-v1", env_kwargs=None
+    bank,
+    turns: np.ndarray,
+    target_s: float = 30.0,
+    env_id: str = "InsTestbed/AlignTiming-v1",
+    env_kwargs=None,
+    run_noise=None,
 ) -> dict:
     """The oracle's rule on ``turns`` (D, S, 3) on every day of ``bank`` at once (:func:`play_actions`' figures):
-    collect a stretch where adding its turn lowers the expected ``z2``, finish once ``target_s`` s are collected."""
+    collect a stretch where adding its turn lowers the expected ``z2``, finish once ``target_s`` s are collected.
+    ``run_noise`` (a number or (D,), rad^2 per axis): turns measured so (:func:`tilt_turns`) that each run of
+    consecutive collected stretches adds this variance to their sum; the rule then expects the sum's squares less
+    that noise (about the horizontal axes)."""
     b = _open(bank)
     a, k, dt = b.arrays, b.samples_per_stretch, b.dt
     t_col = np.arange(b.stretches + 2) * k * dt  # collected time over j stretches, s
     rows = np.arange(len(b.seeds))
     turn_sum, j = np.zeros((len(rows), 3)), np.zeros(len(rows), dtype=np.int64)
+    var, last = np.zeros(len(rows)), np.full(len(rows), -2)
+    jpj = None
+    if run_noise is not None:
+        u = _gravity_axis(b)
+        horizontal = np.eye(3) - u[:, :, None] * u[:, None, :]
+        jpj = np.einsum("dai,dij,daj->da", a["jacobian"], horizontal, a["jacobian"])
+        run_noise = np.broadcast_to(np.asarray(run_noise, dtype=float), (len(rows),))
 
     def act(obs, info):
         i = np.minimum(info["step"], b.stretches - 1)
         cand = turn_sum + turns[rows, i]
-        better = expected_z2(a, rows, cand, j + 1, t_col) < expected_z2(a, rows, turn_sum, j, t_col)
+        if jpj is None:
+            now = later = None
+            var_c = var
+        else:
+            var_c = np.where(last == i - 1, var, var + run_noise)  # a new run adds its two ends' noise
+            now, later = (var, jpj), (var_c, jpj)
+        better = expected_z2(a, rows, cand, j + 1, t_col, later) < expected_z2(a, rows, turn_sum, j, t_col, now)
         out = np.where(info["collected_s"] >= target_s - 1e-9, FINISH, np.where(better, COLLECT, SKIP))
         collect = out == COLLECT  # a finished day's lane plays on masked (play_actions): its sums no longer count
         turn_sum[collect], j[collect] = cand[collect], j[collect] + 1
+        var[collect], last[collect] = var_c[collect], i[collect]
         return out
 
     return play_actions(b, act, env_id, env_kwargs)

@@ -1,6 +1,8 @@
 """The oracle's rule on given turns (``ins_testbed.rl.turns``): with the bank's true turns it is the oracle, return
 for return, on the single bank env; the gyro's measured turns differ from the true ones by the gyro's noise on
-still stretches, the noise the IMU model gives a stretch's mean rate."""
+still stretches, the noise the IMU model gives a stretch's mean rate; the accelerometers' tilt turns differ from
+the true turns' tilt part by the accelerometers' noise there, and the rule that expects that noise collects where
+the one that does not hardly collects at all."""
 
 import math
 
@@ -11,7 +13,7 @@ import pytest
 from ins_testbed.envs.align_timing.bank import Bank
 from ins_testbed.envs.align_timing.baselines import make_policy
 from ins_testbed.rl.policies import run_episode
-from ins_testbed.rl.turns import measured_turns, play_greedy
+from ins_testbed.rl.turns import measured_turns, play_greedy, tilt_part, tilt_turns
 from tests.envs.align_timing.test_bank import build_bank
 
 ENV_ID = "InsTestbed/AlignTiming-v1"
@@ -56,3 +58,61 @@ def test_measured_turns_differ_from_the_truth_by_the_gyro_noise(bank):
     assert abs(err.std() / expected - 1.0) < 4.0 / math.sqrt(2 * n) + 0.05
     with pytest.raises(ValueError, match="reference 'x' is not one of causal, day"):
         measured_turns(bank, "x")
+
+
+@pytest.fixture(scope="module")
+def sampled_bank(tmp_path_factory):
+    return Bank.open(
+        build_bank(tmp_path_factory.mktemp("tilts") / "b", range(4), DAYS, samples=True, env_id=ENV_ID).folder
+    )
+
+
+def _gravity(bank):
+    f = np.median(bank.arrays["f_mean"], axis=1)
+    return f / np.linalg.norm(f, axis=1, keepdims=True), np.linalg.norm(f, axis=1)
+
+
+@pytest.mark.slow
+def test_tilt_turns_differ_from_the_true_tilts_by_the_accelerometer_noise(sampled_bank):
+    b, a = sampled_bank, sampled_bank.arrays
+    u, g = _gravity(b)
+    tilt = tilt_part(b, a["rotation"])
+    scale = 1e-15 * np.abs(a["rotation"]).max()  # rounding
+    assert np.abs(np.einsum("dsi,di->ds", tilt, u)).max() < scale  # nothing left about the gravity axis
+    yaw = a["rotation"] - tilt
+    assert np.abs(np.cross(yaw, u[:, None, :])).max() < scale  # what was taken out lies along it
+    window = 50
+    measured = tilt_turns(b, window)
+    assert np.all(measured[:, 0] == 0.0)
+    still = (a["still"][:, 1:] > 0.999) & (a["still"][:, :-1] > 0.999)  # both windows' stretches still
+    assert still.sum() >= 30
+    err = (measured - tilt)[:, 1:][still]  # (n, 3), rad, perpendicular to u: two axes each
+    n = 2 * len(err)
+    per_axis = math.sqrt(np.sum(err**2) / n)
+    expected = np.median(a["scales"][:, 2] / g) * math.sqrt(2.0 / window)  # two window means of a sample's sigma
+    # as above: a sample standard deviation of n normal values within 4 / sqrt(2 n) of sigma (relative)
+    assert abs(per_axis / expected - 1.0) < 4.0 / math.sqrt(2 * n) + 0.05
+
+
+@pytest.mark.slow
+def test_the_rule_that_expects_the_tilt_noise_collects(sampled_bank):
+    b, a = sampled_bank, sampled_bank.arrays
+    u, g = _gravity(b)
+    window = 50
+    turns = tilt_turns(b, window)
+    blind = play_greedy(b, turns, 8.0, ENV_ID, DAYS)
+    aware = play_greedy(b, turns, 8.0, ENV_ID, DAYS, run_noise=2 * a["scales"][:, 2] ** 2 / (window * g**2))
+    target = 8.0 / (b.samples_per_stretch * b.dt)
+    assert np.all(aware["collects"] == target)  # it reaches the target on every day
+    assert np.all(blind["collects"] < target / 2)  # each stretch's noise reads as a turn that adds to the error
+    assert aware["return"].mean() > blind["return"].mean()
+    none = play_greedy(b, a["rotation"], 8.0, ENV_ID, DAYS, run_noise=0.0)
+    np.testing.assert_array_equal(none["return"], play_greedy(b, a["rotation"], 8.0, ENV_ID, DAYS)["return"])
+
+
+def test_tilt_turns_refuse_a_bank_without_samples_and_a_bad_window(bank, sampled_bank):
+    with pytest.raises(ValueError, match="keeps no samples: tilt turns need a bank made with rl days --samples"):
+        tilt_turns(bank)
+    for w in (0, 101, 2.5):
+        with pytest.raises(ValueError, match=rf"window = {w!r} must be a whole number of samples from 1 to 100"):
+            tilt_turns(sampled_bank, w)
