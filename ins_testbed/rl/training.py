@@ -222,15 +222,10 @@ class _Training:
 
     def learn(self, progress=None) -> None:
         """PPO's training, with the learning curve and the checkpoints written as it goes."""
-        from stable_baselines3.common.callbacks import CallbackList, CheckpointCallback
+        from stable_baselines3.common.callbacks import CallbackList
 
         o = self.options
-        ckpt = CheckpointCallback(
-            save_freq=max(1, int(o.checkpoint_every) // o.num_envs),  # counted in steps of the vector env
-            save_path=str(self.out / "checkpoints"),
-            name_prefix="model",
-            save_vecnormalize=self.normalizer is not None,
-        )
+        ckpt = checkpoint_callback(self, max(1, int(o.checkpoint_every) // o.num_envs))  # in vector-env steps
         callbacks = CallbackList([curve_callback(self, progress), ckpt])
         self.model.learn(total_timesteps=int(o.steps), callback=callbacks, progress_bar=False)
 
@@ -301,6 +296,29 @@ class TrainingJob:
 
     def folder(self, i: int) -> Path:
         return Path(self.out) / f"seed{self.seeds[i]}"
+
+
+def checkpoint_callback(trainer, every: int):
+    """A callback that saves ``trainer``'s model every ``every`` calls (steps of the vector env) as
+    ``checkpoints/model_<steps>_steps.zip`` by :func:`~ins_testbed.rl.policies.save_model`: whole or not at all (a
+    training killed while it writes leaves the checkpoints before), and its observation statistics, if any, where
+    :func:`~ins_testbed.rl.policies.normalizer_path` looks for them, so that ``rl evaluate`` plays a checkpoint
+    as it was trained.  (stable-baselines3's ``CheckpointCallback`` writes the zip in place and names the
+    statistics ``model_vecnormalize_<steps>_steps.pkl``, which a model's loader does not find.)"""
+    from stable_baselines3.common.callbacks import BaseCallback
+
+    folder = trainer.out / "checkpoints"
+
+    class Checkpoints(BaseCallback):
+        def _init_callback(self) -> None:
+            folder.mkdir(parents=True, exist_ok=True)
+
+        def _on_step(self) -> bool:
+            if self.n_calls % every == 0:
+                save_model(self.model, folder / f"model_{self.num_timesteps}_steps.zip", trainer.normalizer)
+            return True
+
+    return Checkpoints()
 
 
 def training_env(
