@@ -3,7 +3,8 @@
 Every policy has ``reset(env, seed)`` (called after each ``env.reset``; ``env`` is the unwrapped
 environment, for its ``decision_s`` and limits) and ``act(obs, info) -> action``.  All but the oracle
 decide from the observation and the IMU-only ``info`` keys (``time_s``, ``collected_s``); the oracle
-reads ``truth_`` keys and is an upper bound, not a method.
+reads ``truth_`` keys: a reference, not a method (and no upper bound: a policy given its two figures scores
+above it, docs/results/rl-benchmark.md).
 
 ==========================  ==========================================================================
 name                        policy
@@ -18,7 +19,7 @@ name                        policy
                             (hysteresis), finish once ``target_s`` seconds are collected
 ``oracle``                  collect where the true turns say the stretch lowers the expected error
                             (``truth_expected_z2_if_collect < truth_expected_z2``), finish once
-                            ``target_s`` seconds are collected (upper bound: reads the truth)
+                            ``target_s`` seconds are collected (a reference: reads the truth)
 ==========================  ==========================================================================
 
 The parameters of ``clock``, the detectors and ``oracle`` are tuned on training seeds only
@@ -39,7 +40,7 @@ class Policy:
     """Base class: ``reset(env, seed)`` at the start of an episode, ``act(obs, info)`` every step."""
 
     name = "policy"
-    #: True only for policies that read ``truth_`` keys of ``info`` (upper bounds, not methods).
+    #: True only for policies that read ``truth_`` keys of ``info`` (references, not methods).
     reads_truth = False
 
     def reset(self, env, seed: int | None = None) -> None:

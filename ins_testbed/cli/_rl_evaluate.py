@@ -324,7 +324,7 @@ def format_table(summary: dict) -> str:
     )
     lines = [head]
     for name, s in summary["policies"].items():
-        label = f"{name} (upper bound, reads truth)" if s.get("reads_truth") else name
+        label = f"{name} (reads the truth)" if s.get("reads_truth") else name
         diff = "-" if name == ref else f"{s['paired_difference']:+.3f} +- {s['paired_se']:.3f}"
         lines.append(
             f"| {label} | {s['mean_return']:.3f} +- {s['se_return']:.3f} | {diff} | "

@@ -305,7 +305,7 @@ def format_report(report: dict) -> str:
     )
     lines = [head]
     for name, s in report["policies"].items():
-        label = f"{name} (upper bound, reads truth)" if s["reads_truth"] else name
+        label = f"{name} (reads the truth)" if s["reads_truth"] else name
         cells = [format_interval(s[k]) for k in STATISTICS]
         lines.append(
             f"| {label} | {s['runs']} | {s['episodes']} | {' | '.join(cells)} | {100 * s['failure_rate']:.0f}% |"

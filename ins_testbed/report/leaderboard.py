@@ -3,7 +3,7 @@
 An entry is identified by the environment id, its keyword arguments, the seed range and the policy name; a new
 evaluation of the same identity replaces the old entry, any other adds one. Entries are sorted by environment and
 then by mean return, best first, so the file reads as a ranking per environment. Policies that read the truth (the
-oracle) stay in the file, marked ``reads_truth``: an upper bound, not a competitor. The file is JSON::
+oracle) stay in the file, marked ``reads_truth``: a reference, not a competitor. The file is JSON::
 
     {"format": "ins-testbed leaderboard 1", "entries": [{"env": ..., "policy": ..., "mean_return": ...}, ...]}
 

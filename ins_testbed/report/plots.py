@@ -246,7 +246,7 @@ def evaluation_figure(summary: dict) -> Figure:
 
     ``summary`` is ``ins-testbed rl evaluate``'s summary (policies by name, each with ``mean_return``,
     ``se_return``, ``paired_difference``, ``paired_se`` and ``reads_truth``). Policies that read the truth
-    (the oracle) are hatched: an upper bound, not a competitor.
+    (the oracle) are hatched: a reference, not a competitor.
     """
     names = list(summary["policies"])
     pol = summary["policies"]
@@ -269,7 +269,7 @@ def evaluation_figure(summary: dict) -> Figure:
     ax_ret.set_xlabel("mean return [-] (+-2 SE)")
     ax_diff.set_xlabel(f"paired difference vs {summary['reference']} [-] (+-2 SE)")
     first, last = summary["seeds"]
-    fig.suptitle(f"{summary['env']}: seeds {first}..{last}; hatched: reads the truth (upper bound)", fontsize=10)
+    fig.suptitle(f"{summary['env']}: seeds {first}..{last}; hatched: reads the truth", fontsize=10)
     return fig
 
 

@@ -84,7 +84,7 @@ def test_report_of_an_rl_evaluate_folder(tmp_path, capsys):
     assert not [p.name for p in out.iterdir() if p.name.startswith(".")]  # no temporary file left
     assert main(["rl", "report", str(ev), *FAST]) == 0
     printed = capsys.readouterr().out
-    assert "| oracle (upper bound, reads truth) | 1 | 6 |" in printed and "P(> clock)" in printed
+    assert "| oracle (reads the truth) | 1 | 6 |" in printed and "P(> clock)" in printed
 
 
 def test_runs_grouped_over_tasks_stratified(tmp_path, capsys):

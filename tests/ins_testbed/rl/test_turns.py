@@ -116,3 +116,55 @@ def test_tilt_turns_refuse_a_bank_without_samples_and_a_bad_window(bank, sampled
     for w in (0, 101, 2.5):
         with pytest.raises(ValueError, match=rf"window = {w!r} must be a whole number of samples from 1 to 100"):
             tilt_turns(sampled_bank, w)
+
+
+def _ablation_tool():
+    import importlib.util
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parents[3] / "tools" / "observation_ablation.py"
+    spec = importlib.util.spec_from_file_location("observation_ablation", path)
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+@pytest.mark.slow
+def test_the_ablations_entries_are_the_oracles_figures(sampled_bank):
+    """tools/observation_ablation.py's two entries: with the true turns, the env's own truth_expected_z2 and
+    truth_expected_z2_if_collect; with the measured tilts, the noise-expecting z2 of the sums the test keeps."""
+    from ins_testbed.rl.turns import expected_z2
+
+    tool = _ablation_tool()
+    b, a = sampled_bank, sampled_bank.arrays
+    rng = np.random.default_rng(5)
+    for turns in ("true", "tilt"):
+        env = tool.extra_env(turns)(num_envs=len(b.seeds), bank=b, **DAYS)
+        obs, info = env.reset(seed=[int(s) for s in b.seeds])
+        rows = np.arange(len(b.seeds))
+        total, var, last = np.zeros((len(rows), 3)), np.zeros(len(rows)), np.full(len(rows), -2)
+        u, g = _gravity(b)
+        noise = 2 * a["scales"][:, 2] ** 2 / (tool.WINDOW * g**2)
+        tilts = tilt_turns(b, tool.WINDOW)
+        for _ in range(30):
+            assert obs.shape[1] == 20
+            if turns == "true":
+                want = np.log10(1 + info["truth_expected_z2"])
+                change = np.log10(1 + info["truth_expected_z2_if_collect"]) - want
+                np.testing.assert_allclose(obs[:, 18], np.minimum(want, 12.0), rtol=1e-6)
+                np.testing.assert_allclose(obs[:, 19], np.clip(change, -12.0, 12.0), rtol=1e-5, atol=1e-6)
+            else:
+                horizontal = np.eye(3) - u[:, :, None] * u[:, None, :]
+                jpj = np.einsum("dai,dij,daj->da", a["jacobian"], horizontal, a["jacobian"])
+                t_col = np.arange(b.stretches + 2) * b.samples_per_stretch * b.dt
+                j = np.rint(info["collected_s"] / (b.samples_per_stretch * b.dt)).astype(int)
+                want = np.log10(1 + expected_z2(a, rows, total, j, t_col, (var, jpj)))
+                np.testing.assert_allclose(obs[:, 18], np.minimum(want, 12.0), rtol=1e-6)
+            actions = rng.integers(0, 2, len(rows))  # skip or collect: every day plays on
+            i = info["step"]
+            collect = actions == 1
+            var = np.where(collect & (last != i - 1), var + noise, var)
+            total = np.where(collect[:, None], total + tilts[rows, np.minimum(i, b.stretches - 1)], total)
+            last = np.where(collect, i, last)
+            obs, _, term, trunc, info = env.step(actions)
+            assert not (term | trunc).any()
