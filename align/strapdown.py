@@ -159,7 +159,9 @@ def _qmul_cf(a, b):
     gathered and signed once, (4 terms, 4 rows, ...), then each term ``a[i]`` times its rows (``x - y`` is
     ``x + (-y)`` and ``a (-b)`` is ``-(a b)`` in IEEE arithmetic, so the bits are those of the written-out sums
     of :func:`align.quaternions.quat_mul`)."""
-    tail = (1,) * (max(a.ndim, b.ndim) - 1)
+    if a.ndim != b.ndim:  # the fewer trailing axes of the two padded with 1s after the component axis
+        a, b = (x.reshape(4, *(1,) * (max(a.ndim, b.ndim) - x.ndim), *x.shape[1:]) for x in (a, b))
+    tail = (1,) * (a.ndim - 1)
     rb = b[_QMUL_J]  # (4 terms, 4 rows, ...)
     rb[1:] *= _QMUL_S.reshape(3, 4, *tail)
     out = a[0, None] * rb[0]

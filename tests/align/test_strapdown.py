@@ -114,7 +114,15 @@ def test_quaternion_helpers_agree_with_frames():
 
 
 @pytest.mark.parametrize(
-    ("shape_a", "shape_b"), [((4, 3, 50), (4, 3, 50)), ((4, 3, 1), (4, 3, 50)), ((4, 7), (4, 7)), ((4,), (4,))]
+    ("shape_a", "shape_b"),
+    [
+        ((4, 3, 50), (4, 3, 50)),
+        ((4, 3, 1), (4, 3, 50)),
+        ((4, 7), (4, 7)),
+        ((4,), (4,)),
+        ((4, 9), (4,)),
+        ((4,), (4, 3, 5)),
+    ],
 )
 def test_component_first_product_has_quat_mul_bits(shape_a, shape_b):
     """The block scan's product, component first and broadcasting, is quat_mul's to the bit (signed zeros

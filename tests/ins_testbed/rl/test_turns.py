@@ -106,8 +106,73 @@ def test_the_rule_that_expects_the_tilt_noise_collects(sampled_bank):
     assert np.all(aware["collects"] == target)  # it reaches the target on every day
     assert np.all(blind["collects"] < target / 2)  # each stretch's noise reads as a turn that adds to the error
     assert aware["return"].mean() > blind["return"].mean()
-    none = play_greedy(b, a["rotation"], 8.0, ENV_ID, DAYS, run_noise=0.0)
-    np.testing.assert_array_equal(none["return"], play_greedy(b, a["rotation"], 8.0, ENV_ID, DAYS)["return"])
+
+
+def _greedy_collects(b, turns, target_s, run_noise):
+    """The noise-expecting rule played day by day in plain Python (an independent reading of play_greedy's
+    bookkeeping): the number of stretches each day collects."""
+    from ins_testbed.rl.turns import expected_z2
+
+    a, u = b.arrays, _gravity(b)[0]
+    t_col = np.arange(b.stretches + 2) * b.samples_per_stretch * b.dt
+    out = []
+    for d in range(len(b.seeds)):
+        rows = np.array([d])
+        jpj = np.array(
+            [[a["jacobian"][d, r] @ (np.eye(3) - np.outer(u[d], u[d])) @ a["jacobian"][d, r] for r in (0, 1)]]
+        )
+        total, var, j, last = np.zeros(3), 0.0, 0, None
+        for i in range(b.stretches):
+            if j * b.samples_per_stretch * b.dt >= target_s - 1e-9:
+                break
+            var_c = var if last == i - 1 else var + run_noise[d]
+            cand = total + turns[d, i]
+            z_now = expected_z2(a, rows, total[None], np.array([j]), t_col, (np.array([var]), jpj))[0]
+            z_cand = expected_z2(a, rows, cand[None], np.array([j + 1]), t_col, (np.array([var_c]), jpj))[0]
+            if z_cand < z_now:
+                total, var, j, last = cand, var_c, j + 1, i
+        out.append(j)
+    return np.array(out)
+
+
+@pytest.mark.slow
+def test_the_noise_expecting_rule_keeps_its_runs_as_a_plain_loop_does(sampled_bank):
+    b, a = sampled_bank, sampled_bank.arrays
+    g = _gravity(b)[1]
+    noise = 2 * a["scales"][:, 2] ** 2 / (50 * g**2)
+    for scale in (0.02, 0.1, 0.3):  # noise scaled down: the rule skips some stretches and where runs begin decides
+        played = play_greedy(b, tilt_turns(b, 50), 8.0, ENV_ID, DAYS, run_noise=scale * noise)
+        np.testing.assert_array_equal(played["collects"], _greedy_collects(b, tilt_turns(b, 50), 8.0, scale * noise))
+
+
+@pytest.mark.slow
+def test_tilt_turns_follow_the_true_tilts_where_the_body_turns(sampled_bank):
+    """Where the body turns, the measured tilt turns follow the true ones axis by axis (a flipped sign would
+    correlate at -1, an axis turned about gravity near 0), but larger: the IMU rides above the sway's pivot, so
+    its own acceleration in the sway adds to gravity's tilt (``f_h = (g + h w^2) theta`` for a sway of angular
+    frequency ``w`` about a pivot ``h`` below it); and a run of consecutive stretches has the noise of its two ends,
+    whatever its length."""
+    b, a = sampled_bank, sampled_bank.arrays
+    x = tilt_part(b, a["rotation"])[:, 1:].ravel()
+    y = tilt_turns(b, 10)[:, 1:].ravel()
+    assert np.corrcoef(x, y)[0, 1] > 0.9
+    assert 1.0 < (x @ y) / (x @ x) < 2.5  # 1.58 on these busy days (1.59 over 200 random ones)
+    g = _gravity(b)[1]
+    still = a["still"] > 0.999
+    err = tilt_turns(b, 50) - tilt_part(b, a["rotation"])
+    spreads = []
+    for length in (1, 4):
+        sums = [
+            err[d, i : i + length].sum(axis=0)
+            for d in range(err.shape[0])
+            for i in range(1, err.shape[1] - length)
+            if still[d, i - 1 : i + length].all()
+        ]
+        assert len(sums) >= 20
+        spreads.append(math.sqrt(np.sum(np.square(sums)) / (2 * len(sums))))  # per horizontal axis: two each
+    expected = np.median(a["scales"][:, 2] / g) * math.sqrt(2.0 / 50)
+    for spread in spreads:
+        assert abs(spread / expected - 1.0) < 0.3  # a run of 4 as one stretch (1.01, 1.09): not twice it
 
 
 def test_tilt_turns_refuse_a_bank_without_samples_and_a_bad_window(bank, sampled_bank):
@@ -160,6 +225,11 @@ def test_the_ablations_entries_are_the_oracles_figures(sampled_bank):
                 j = np.rint(info["collected_s"] / (b.samples_per_stretch * b.dt)).astype(int)
                 want = np.log10(1 + expected_z2(a, rows, total, j, t_col, (var, jpj)))
                 np.testing.assert_allclose(obs[:, 18], np.minimum(want, 12.0), rtol=1e-6)
+                i_now = np.minimum(info["step"], b.stretches - 1)
+                var_c = np.where(last == info["step"] - 1, var, var + noise)
+                cand = total + tilts[rows, i_now]
+                later = np.log10(1 + expected_z2(a, rows, cand, j + 1, t_col, (var_c, jpj)))
+                np.testing.assert_allclose(obs[:, 19], np.clip(later - want, -12.0, 12.0), rtol=1e-5, atol=1e-6)
             actions = rng.integers(0, 2, len(rows))  # skip or collect: every day plays on
             i = info["step"]
             collect = actions == 1
