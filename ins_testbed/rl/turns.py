@@ -73,9 +73,10 @@ def tilt_turns(bank, window: int = 50) -> np.ndarray:
     to that of this one, ``-u x (f_i - f_(i-1)) / g`` (``u`` the day's gravity axis, ``g`` its median specific
     force), 0 for the first stretch.  On still stretches it differs from :func:`tilt_part` of the true turns by
     the accelerometers' noise, ``sqrt(2 / window)`` times a sample's sigma over ``g`` per axis; a vehicle's own
-    accelerations (a suspension ringing after an event) read as tilts.  Summed over consecutive stretches the
-    turns telescope: a run of collected stretches has the noise of its two ends, whatever its length.  Needs the
-    bank's samples (``rl days --samples``)."""
+    accelerations (a suspension ringing after an event) read as tilts, and where the body sways the IMU's
+    acceleration about the sway's pivot adds to the tilt (the sedan's: 1.6 times the true tilt turn, window 10).
+    Summed over consecutive stretches the turns telescope: a run of collected stretches has the noise of its two
+    ends, whatever its length.  Needs the bank's samples (``rl days --samples``)."""
     b = _open(bank)
     if not b.samples:
         raise ValueError(
