@@ -146,8 +146,8 @@ _QMUL = (
 )
 
 
-#: The same table as arrays (4 terms, 4 rows): factor indices and the signs of terms 1..3.
-_QMUL_I = np.array([[t[1] for t in row] for row in _QMUL]).T
+#: The same table as arrays (4 terms, 4 rows): ``b``'s factor indices (``a``'s is the term's) and the signs of
+#: terms 1..3.
 _QMUL_J = np.array([[t[2] for t in row] for row in _QMUL]).T
 _QMUL_S = np.array([[t[0] for t in row[1:]] for row in _QMUL], dtype=float).T
 

@@ -31,7 +31,7 @@ import numpy as np
 
 from ins_testbed.envs.align_timing.interface import OBS_BOUND
 from ins_testbed.rl import bank_training as bt
-from ins_testbed.rl.turns import _gravity_axis, expected_z2, tilt_turns
+from ins_testbed.rl.turns import added_run_noise, expected_z2, horizontal_jacobian, tilt_noise, tilt_turns
 
 #: Samples of each end window of a measured tilt turn.
 WINDOW = 50
@@ -49,13 +49,9 @@ def extra_env(turns: str):
             self.single_observation_space = spaces.Box(-OBS_BOUND, OBS_BOUND, shape=(n,), dtype=np.float32)
             self.observation_space = batch_space(self.single_observation_space, self.num_envs)
             if turns == "tilt":
-                b, a = self.rp.bank, self.rp.a
-                self._tilts = tilt_turns(b, WINDOW)
-                g = np.linalg.norm(np.median(a["f_mean"], axis=1), axis=1)
-                self._run_noise = 2 * a["scales"][:, 2] ** 2 / (WINDOW * g**2)
-                u = _gravity_axis(b)
-                horizontal = np.eye(3) - u[:, :, None] * u[:, None, :]
-                self._jpj = np.einsum("dai,dij,daj->da", a["jacobian"], horizontal, a["jacobian"])
+                b = self.rp.bank
+                self._tilts, self._run_noise = tilt_turns(b, WINDOW), tilt_noise(b, WINDOW)
+                self._jpj = horizontal_jacobian(b)
             self._sum, self._var = np.zeros((self.num_envs, 3)), np.zeros(self.num_envs)
             self._last_collected = np.full(self.num_envs, -2)
 
@@ -65,13 +61,12 @@ def extra_env(turns: str):
                 self._sum[envs], self._var[envs], self._last_collected[envs] = 0.0, 0.0, -2
 
         def _var_if_collected(self, rows, i):
-            return np.where(self._last_collected == i - 1, self._var, self._var + self._run_noise[rows])
+            return added_run_noise(self._var, self._last_collected, i, self._run_noise[rows])
 
         def _collect(self, e):
             if len(e) and turns == "tilt":
                 rows, i = self._row[e], self._step[e]
-                fresh = self._last_collected[e] != i - 1  # a new run of collected stretches: its two ends' noise
-                self._var[e] += np.where(fresh, self._run_noise[rows], 0.0)
+                self._var[e] = added_run_noise(self._var[e], self._last_collected[e], i, self._run_noise[rows])
                 self._sum[e] += self._tilts[rows, i]
                 self._last_collected[e] = i
             super()._collect(e)
@@ -98,15 +93,10 @@ def use(turns: str) -> None:
     """Make the bank training and its validation (``bt.bank_vector_env``) use the env of ``turns``."""
     if turns == "none":
         return
-    import gymnasium as gym
-
-    cls = extra_env(turns)
+    cls, made = extra_env(turns), bt.bank_vector_env
 
     def vector_env(env_id, bank, num_envs, env_kwargs=None):
-        bt.register_envs()
-        spec = gym.spec(env_id)
-        kwargs = {**spec.kwargs, **(env_kwargs or {})}
-        return cls(num_envs=num_envs, bank=bank, max_episode_steps=spec.max_episode_steps, **kwargs)
+        return made(env_id, bank, num_envs, env_kwargs, cls=cls)
 
     bt.bank_vector_env = vector_env
 

@@ -49,13 +49,16 @@ def potentials(expected_z2: np.ndarray) -> np.ndarray:
     return -0.5 * np.log1p(np.asarray(expected_z2, dtype=np.float64))
 
 
-def bank_vector_env(env_id: str, bank, num_envs: int, env_kwargs: dict | None = None) -> SameStepBank:
+def bank_vector_env(
+    env_id: str, bank, num_envs: int, env_kwargs: dict | None = None, cls: type = SameStepBank
+) -> SameStepBank:
     """``num_envs`` sub-environments of ``bank`` (a folder or an open ``Bank``) as ``gym.make_vec`` of
-    ``env_id``'s vector id gives them (the id's own arguments and step limit, ``env_kwargs`` over them)."""
+    ``env_id``'s vector id gives them (the id's own arguments and step limit, ``env_kwargs`` over them); ``cls``:
+    the vector env's class (a subclass of :class:`SameStepBank`, e.g. with other observations)."""
     register_envs()
     spec = gym.spec(env_id)
     kwargs = {**spec.kwargs, **(env_kwargs or {})}
-    return SameStepBank(num_envs=num_envs, bank=bank, max_episode_steps=spec.max_episode_steps, **kwargs)
+    return cls(num_envs=num_envs, bank=bank, max_episode_steps=spec.max_episode_steps, **kwargs)
 
 
 class BankLanes:

@@ -300,11 +300,12 @@ class TrainingJob:
 
 def checkpoint_callback(trainer, every: int):
     """A callback that saves ``trainer``'s model every ``every`` calls (steps of the vector env) as
-    ``checkpoints/model_<steps>_steps.zip`` by :func:`~ins_testbed.rl.policies.save_model`: whole or not at all (a
-    training killed while it writes leaves the checkpoints before), and its observation statistics, if any, where
-    :func:`~ins_testbed.rl.policies.normalizer_path` looks for them, so that ``rl evaluate`` plays a checkpoint
-    as it was trained.  (stable-baselines3's ``CheckpointCallback`` writes the zip in place and names the
-    statistics ``model_vecnormalize_<steps>_steps.pkl``, which a model's loader does not find.)"""
+    ``checkpoints/model_<steps>_steps.zip`` by its ``save`` (:func:`~ins_testbed.rl.policies.save_model`): whole
+    or not at all (a training killed while it writes leaves the checkpoints before), and its observation
+    statistics, if any, where :func:`~ins_testbed.rl.policies.normalizer_path` looks for them, so that ``rl
+    evaluate`` plays a checkpoint as it was trained.  (stable-baselines3's ``CheckpointCallback`` writes the zip
+    in place and names the statistics ``model_vecnormalize_<steps>_steps.pkl``, which a model's loader does not
+    find.)"""
     from stable_baselines3.common.callbacks import BaseCallback
 
     folder = trainer.out / "checkpoints"
@@ -315,7 +316,7 @@ def checkpoint_callback(trainer, every: int):
 
         def _on_step(self) -> bool:
             if self.n_calls % every == 0:
-                save_model(self.model, folder / f"model_{self.num_timesteps}_steps.zip", trainer.normalizer)
+                trainer.save(folder / f"model_{self.num_timesteps}_steps.zip")
             return True
 
     return Checkpoints()

@@ -54,16 +54,42 @@ def measured_turns(bank, reference: str = "causal") -> np.ndarray:
     return (w - ref) * (b.samples_per_stretch * b.dt)
 
 
-def _gravity_axis(bank: Bank) -> np.ndarray:
-    """(D, 3) the unit vector of each day's median specific force, IMU frame: up, for a parked vehicle."""
+def _gravity(bank: Bank) -> tuple[np.ndarray, np.ndarray]:
+    """``(u, g)``: the unit vector (D, 3) of each day's median specific force, IMU frame (up, for a parked
+    vehicle), and its norm (D,), m/s^2."""
     f = np.median(bank.arrays["f_mean"], axis=1)
-    return f / np.linalg.norm(f, axis=1, keepdims=True)
+    g = np.linalg.norm(f, axis=1, keepdims=True)
+    return f / g, g[:, 0]
+
+
+def tilt_noise(bank, window: int = 50) -> np.ndarray:
+    """(D,) the variance, rad^2 per horizontal axis, that a run of consecutive stretches adds to the sum of its
+    :func:`tilt_turns` (its two ends' window means): ``2 sigma^2 / (window g^2)``, ``sigma`` a specific-force
+    sample's sigma, ``g`` the day's specific force."""
+    b = _open(bank)
+    return 2 * b.arrays["scales"][:, 2] ** 2 / (window * _gravity(b)[1] ** 2)
+
+
+def horizontal_jacobian(bank) -> np.ndarray:
+    """(D, 2) the squares of the error Jacobian's rows over the horizontal axes (the day's gravity axis taken
+    out): per unit variance of a tilt sum on each horizontal axis, the variance of the (latitude, azimuth)
+    error's motion term (:func:`expected_z2`'s ``noise``)."""
+    b = _open(bank)
+    u, jac = _gravity(b)[0], b.arrays["jacobian"]
+    horizontal = np.eye(3) - u[:, :, None] * u[:, None, :]
+    return np.einsum("dai,dij,daj->da", jac, horizontal, jac)
+
+
+def added_run_noise(var: np.ndarray, last: np.ndarray, i: np.ndarray, run_noise: np.ndarray) -> np.ndarray:
+    """The variance of a measured tilt sum (``var``) once stretch ``i`` is added: unchanged where it continues
+    the run that ended at stretch ``last``, ``run_noise`` more where it begins a new one."""
+    return np.where(last == i - 1, var, var + run_noise)
 
 
 def tilt_part(bank, turns: np.ndarray) -> np.ndarray:
     """(D, S, 3) the part of ``turns`` (D, S, 3), rad, IMU frame, about the horizontal axes: each day's component
     along its gravity axis (a yaw) taken out."""
-    u = _gravity_axis(_open(bank))[:, None, :]
+    u = _gravity(_open(bank))[0][:, None, :]
     return turns - np.sum(turns * u, axis=2, keepdims=True) * u
 
 
@@ -86,9 +112,8 @@ def tilt_turns(bank, window: int = 50) -> np.ndarray:
     if not (isinstance(window, int | np.integer) and 1 <= window <= k):
         raise ValueError(f"window = {window!r} must be a whole number of samples from 1 to {k}")
     f = b.arrays["f_b"][:, :, -window:].mean(axis=2)  # (D, S, 3) m/s^2
-    g = np.linalg.norm(np.median(b.arrays["f_mean"], axis=1), axis=1)[:, None, None]
-    u = _gravity_axis(b)[:, None, :]
-    theta = -np.cross(u, f) / g
+    u, g = _gravity(b)
+    theta = -np.cross(u[:, None, :], f) / g[:, None, None]
     out = np.zeros_like(theta)
     out[:, 1:] = np.diff(theta, axis=1)
     return out
@@ -155,9 +180,9 @@ def play_greedy(
 ) -> dict:
     """The oracle's rule on ``turns`` (D, S, 3) on every day of ``bank`` at once (:func:`play_actions`' figures):
     collect a stretch where adding its turn lowers the expected ``z2``, finish once ``target_s`` s are collected.
-    ``run_noise`` (a number or (D,), rad^2 per axis): turns measured so (:func:`tilt_turns`) that each run of
-    consecutive collected stretches adds this variance to their sum; the rule then expects the sum's squares less
-    that noise (about the horizontal axes)."""
+    ``run_noise`` (a number or (D,), rad^2 per axis, e.g. :func:`tilt_noise`): turns measured so
+    (:func:`tilt_turns`) that each run of consecutive collected stretches adds this variance to their sum; the rule
+    then expects the sum's squares less that noise (about the horizontal axes)."""
     b = _open(bank)
     a, k, dt = b.arrays, b.samples_per_stretch, b.dt
     t_col = np.arange(b.stretches + 2) * k * dt  # collected time over j stretches, s
@@ -166,9 +191,7 @@ def play_greedy(
     var, last = np.zeros(len(rows)), np.full(len(rows), -2)
     jpj = None
     if run_noise is not None:
-        u = _gravity_axis(b)
-        horizontal = np.eye(3) - u[:, :, None] * u[:, None, :]
-        jpj = np.einsum("dai,dij,daj->da", a["jacobian"], horizontal, a["jacobian"])
+        jpj = horizontal_jacobian(b)
         run_noise = np.broadcast_to(np.asarray(run_noise, dtype=float), (len(rows),))
 
     def act(obs, info):
@@ -178,7 +201,7 @@ def play_greedy(
             now = later = None
             var_c = var
         else:
-            var_c = np.where(last == i - 1, var, var + run_noise)  # a new run adds its two ends' noise
+            var_c = added_run_noise(var, last, i, run_noise)
             now, later = (var, jpj), (var_c, jpj)
         better = expected_z2(a, rows, cand, j + 1, t_col, later) < expected_z2(a, rows, turn_sum, j, t_col, now)
         out = np.where(info["collected_s"] >= target_s - 1e-9, FINISH, np.where(better, COLLECT, SKIP))
